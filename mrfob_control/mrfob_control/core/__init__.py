@@ -1,0 +1,1 @@
+"""ROS-free force control: PD, MR-FOB, baselines, reference profiles, passivity."""

@@ -1,0 +1,126 @@
+"""Reference source node: publishes the torque reference tau_ref(t) on ``tau_ref``.
+
+The profile (constant, step, the paper's square wave, sine, chirp) comes from parameters and can
+be changed while the node runs with ``ros2 param set``; a change is validated as a whole profile
+(:class:`mrfob_control.core.reference.ReferenceProfile`) and rejected with its reason if invalid.
+Time t [s] is measured on the node's clock (simulation time with ``use_sim_time``) from the first
+tick, so a profile always starts at its t = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields, replace
+
+from mrfob_control.core.reference import evaluate, KINDS, ReferenceProfile
+from mrfob_interfaces.msg import TorqueReference
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+
+# name -> (description with unit, lower bound, upper bound); bounds are enforced by rclpy.
+_FLOAT_PARAMETERS = {
+    'offset': ('constant part of tau_ref [N m]', -1e3, 1e3),
+    'amplitude': ('amplitude of the varying part of tau_ref [N m]', -1e3, 1e3),
+    'frequency': ('square/sine frequency, chirp start frequency f0 [Hz]', 0.0, 1e4),
+    'frequency_end': ('chirp frequency f1 reached at t_end [Hz]', 0.0, 1e4),
+    't_end': ('chirp: time at which frequency_end is reached [s]', 0.0, 1e6),
+    't_step': ('step: time of the step [s]', 0.0, 1e6),
+}
+
+
+def _float_descriptor(description: str, lower: float, upper: float) -> ParameterDescriptor:
+    return ParameterDescriptor(
+        type=ParameterType.PARAMETER_DOUBLE,
+        description=description,
+        floating_point_range=[FloatingPointRange(from_value=lower, to_value=upper, step=0.0)],
+    )
+
+
+class ReferenceNode(Node):
+    """Publish ``mrfob_interfaces/TorqueReference`` at ``rate_hz`` from a live-tunable profile."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('reference', **kwargs)
+        self.declare_parameter(
+            'profile', 'constant',
+            ParameterDescriptor(
+                type=ParameterType.PARAMETER_STRING,
+                description='reference profile kind',
+                additional_constraints='one of: ' + ', '.join(KINDS)))
+        for name, (description, lower, upper) in _FLOAT_PARAMETERS.items():
+            self.declare_parameter(name, 0.0, _float_descriptor(description, lower, upper))
+        self.declare_parameter(
+            'rate_hz', 100.0,
+            _float_descriptor('publication rate of tau_ref [Hz]', 1.0, 1e4))
+
+        self._profile = self._candidate({})
+        self._publisher = self.create_publisher(
+            TorqueReference, 'tau_ref', qos_profile_sensor_data)
+        self._t0 = None
+        self._timer = None
+        self._start_timer()
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+
+    def _candidate(self, changes: dict) -> ReferenceProfile:
+        """Profile from the current parameters overridden by ``changes`` (raises ValueError)."""
+        values = {f.name: self.get_parameter(f.name if f.name != 'kind' else 'profile').value
+                  for f in fields(ReferenceProfile)}
+        profile = ReferenceProfile(**values)
+        if changes:
+            profile = replace(profile, **changes)
+        return profile
+
+    def _validate(self, parameters) -> SetParametersResult:
+        changes = {('kind' if p.name == 'profile' else p.name): p.value
+                   for p in parameters if p.name != 'rate_hz'}
+        try:
+            self._candidate(changes)
+        except (TypeError, ValueError) as exc:
+            return SetParametersResult(successful=False, reason=f'invalid reference: {exc}')
+        return SetParametersResult(successful=True)
+
+    def _apply(self, parameters) -> None:
+        self._profile = self._candidate({})
+        if any(p.name == 'rate_hz' for p in parameters):
+            self._start_timer()
+
+    def _start_timer(self) -> None:
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        period = 1.0 / self.get_parameter('rate_hz').value
+        self._timer = self.create_timer(period, self._tick)
+
+    def _tick(self) -> None:
+        now = self.get_clock().now()
+        if self._t0 is None:
+            self._t0 = now
+        t = (now - self._t0).nanoseconds * 1e-9
+        msg = TorqueReference()
+        msg.header.stamp = now.to_msg()
+        msg.tau_ref = evaluate(self._profile, t)
+        self._publisher.publish(msg)
+
+
+def main(args=None) -> None:
+    """Run the reference node until Ctrl-C or shutdown."""
+    rclpy.init(args=args)
+    node = ReferenceNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,12 @@
+# State of the series-elastic actuator, eq. (1) of the MR-FOB paper:
+#   J_m theta'' = tau_m - tau_e - tau_frc,   tau_e = k (theta - q)
+# Published by the (simulated or real) actuator at every control period.
+
+std_msgs/Header header
+
+float64 theta        # motor angle theta at the output shaft [rad]
+float64 theta_dot    # motor velocity theta' [rad/s]
+float64 tau_e        # spring (interaction) torque tau_e = k (theta - q) [N m]
+float64 tau_m        # motor torque actually applied after clamping and timeout [N m]
+bool command_timeout # true while no torque command arrived within the timeout (tau_m = 0)
+bool saturated       # true when the commanded torque was clamped to the torque limit

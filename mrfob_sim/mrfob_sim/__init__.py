@@ -1,0 +1,1 @@
+"""mrfob_sim package."""

@@ -1,0 +1,1 @@
+"""ROS-free physics of the simulated series-elastic actuator and its environment."""

@@ -1,0 +1,29 @@
+"""Build script for the mrfob_sim ament_python package."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'mrfob_sim'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='mrfob developers',
+    maintainer_email='mrfob-dev@example.org',
+    description='Simulated series-elastic actuator and virtual environment actuator.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+
+        ],
+    },
+)
