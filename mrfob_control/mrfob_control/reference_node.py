@@ -10,6 +10,7 @@ tick, so a profile always starts at its t = 0.
 from __future__ import annotations
 
 from dataclasses import fields, replace
+import signal
 
 from mrfob_control.core.reference import evaluate, KINDS, ReferenceProfile
 from mrfob_interfaces.msg import TorqueReference
@@ -118,6 +119,9 @@ def main(args=None) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        # A Ctrl-C reaches the whole process group, and `ros2 run` forwards it once more:
+        # ignore the second one so that clean-up finishes quietly.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         node.destroy_node()
         rclpy.try_shutdown()
 

@@ -1,0 +1,7 @@
+"""ros2_pip: ``ros2 run`` and ``ros2 param`` for pip-installed ROS 2 Jazzy (no ros2cli)."""
+
+from __future__ import annotations
+
+__all__ = ['__version__']
+
+__version__ = '0.1.0'

@@ -1,0 +1,194 @@
+"""End-to-end tests of the installed ``ros2`` command (devtools/ros2_pip) against live nodes.
+
+Expected texts are ros2cli 0.32 (Jazzy) messages, and rclpy's own rejection reasons.
+"""
+
+from __future__ import annotations
+
+import signal
+
+import pytest
+import yaml
+
+from .conftest import PROBE_PACKAGE, start_ros2, stop
+from .helpers import NODE_TIMEOUT, REFERENCE_PACKAGE, run_ros2, wait_until
+
+
+def _param(ros2_exe, env, verb, *args):
+    return run_ros2(ros2_exe, env, 'param', verb, *args, '--timeout', NODE_TIMEOUT)
+
+
+# --------------------------------------------------------------------------- ros2 param
+
+
+def test_set_then_get_double(ros2_exe, cli_env, reference_node):
+    """Setting amplitude to 1.5 N m succeeds and reads back as ros2cli's 'Double value is: 1.5'."""
+    result = _param(ros2_exe, cli_env, 'set', 'reference', 'amplitude', '1.5')
+    assert (result.returncode, result.stdout, result.stderr) == (
+        0, 'Set parameter successful\n', '')
+    result = _param(ros2_exe, cli_env, 'get', 'reference', 'amplitude')
+    assert (result.returncode, result.stdout) == (0, 'Double value is: 1.5\n')
+    result = _param(ros2_exe, cli_env, 'get', '/reference', 'amplitude', '--hide-type')
+    assert (result.returncode, result.stdout) == (0, '1.5\n')
+
+
+def test_set_then_get_string(ros2_exe, cli_env, reference_node):
+    """A plain word is typed as a string: profile 'square' reads back as 'String value is:'."""
+    result = _param(ros2_exe, cli_env, 'set', 'reference', 'profile', 'square')
+    assert (result.returncode, result.stdout) == (0, 'Set parameter successful\n')
+    result = _param(ros2_exe, cli_env, 'get', 'reference', 'profile')
+    assert (result.returncode, result.stdout) == (0, 'String value is: square\n')
+
+
+def test_rejected_out_of_range_keeps_value(ros2_exe, cli_env, reference_node):
+    """Frequency -1.0 Hz is outside [0, 1e4]: rclpy's reason on stderr, value unchanged."""
+    assert _param(ros2_exe, cli_env, 'set', 'reference', 'frequency', '2.5').returncode == 0
+    result = _param(ros2_exe, cli_env, 'set', 'reference', 'frequency', '-1.0')
+    # ros2cli reports a rejected set on stderr but keeps exit status 0.
+    assert (result.returncode, result.stdout) == (0, '')
+    assert result.stderr == (
+        'Setting parameter failed: Parameter frequency out of range '
+        'Min: 0.0, Max: 10000.0, value: -1.0\n')
+    result = _param(ros2_exe, cli_env, 'get', 'reference', 'frequency')
+    assert result.stdout == 'Double value is: 2.5\n'
+
+
+def test_rejected_unknown_profile_reports_node_reason(ros2_exe, cli_env, reference_node):
+    """An unknown profile is refused by the node's callback and its reason is printed verbatim."""
+    result = _param(ros2_exe, cli_env, 'set', 'reference', 'profile', 'bogus')
+    assert result.returncode == 0
+    assert result.stdout == ''
+    assert result.stderr.startswith('Setting parameter failed: invalid reference: ')
+    assert "'bogus'" in result.stderr
+
+
+def test_integer_string_is_typed_as_integer(ros2_exe, cli_env, reference_node):
+    """'3' parses (YAML) as an integer, which the double parameter rejects with rclpy's reason."""
+    result = _param(ros2_exe, cli_env, 'set', 'reference', 'offset', '3')
+    assert result.stderr == (
+        "Setting parameter failed: Wrong parameter type, expected 'Type.DOUBLE' "
+        "got 'Type.INTEGER'\n")
+
+
+def test_missing_node_and_parameter(ros2_exe, cli_env, reference_node):
+    """A missing node gives 'Node not found', an undeclared one 'Parameter not set', status 1."""
+    result = run_ros2(ros2_exe, cli_env, 'param', 'get', 'no_such_node', 'offset',
+                      '--spin-time', '0.5', '--timeout', '1')
+    assert (result.returncode, result.stdout, result.stderr) == (1, '', 'Node not found\n')
+    result = _param(ros2_exe, cli_env, 'get', 'reference', 'no_such_parameter')
+    assert (result.returncode, result.stdout, result.stderr) == (1, '', 'Parameter not set\n')
+
+
+def test_list_with_type_and_filter(ros2_exe, cli_env, reference_node):
+    """List shows declared names indented by two; --filter and --param-type narrow, type them."""
+    result = run_ros2(ros2_exe, cli_env, 'param', 'list', 'reference', '--spin-time', '10')
+    assert result.returncode == 0
+    names = result.stdout.splitlines()
+    for name in ('amplitude', 'frequency', 'offset', 'profile', 'rate_hz', 'use_sim_time'):
+        assert f'  {name}' in names
+    assert names == sorted(names)
+    result = run_ros2(ros2_exe, cli_env, 'param', 'list', 'reference', '--param-type',
+                      '--filter', 'freq.*', '--spin-time', '10')
+    assert result.stdout == '  frequency (type: double)\n  frequency_end (type: double)\n'
+
+
+def test_describe_layout(ros2_exe, cli_env, reference_node):
+    """Describe prints name, type, description and the range as ros2cli lays them out."""
+    result = _param(ros2_exe, cli_env, 'describe', 'reference', 'frequency')
+    assert result.returncode == 0
+    assert result.stdout == (
+        'Parameter name: frequency\n'
+        '  Type: double\n'
+        '  Description: square/sine frequency, chirp start frequency f0 [Hz]\n'
+        '  Constraints:\n'
+        '    Min value: 0.0\n'
+        '    Max value: 10000.0\n')
+
+
+def test_dump_edit_load_round_trip(ros2_exe, cli_env, reference_node, tmp_path):
+    """A dumped file with offset edited to -0.75 N m loads back and get returns -0.75."""
+    assert _param(ros2_exe, cli_env, 'set', 'reference', 'offset', '0.25').returncode == 0
+    result = _param(ros2_exe, cli_env, 'dump', 'reference')
+    assert result.returncode == 0
+    assert result.stdout.startswith('/reference:\n  ros__parameters:\n')
+    dumped = yaml.safe_load(result.stdout)
+    params = dumped['/reference']['ros__parameters']
+    assert params['offset'] == 0.25
+    assert params['rate_hz'] == 100.0
+    params['offset'] = -0.75
+    path = tmp_path / 'reference.yaml'
+    path.write_text(yaml.safe_dump(dumped))
+    result = _param(ros2_exe, cli_env, 'load', 'reference', str(path))
+    assert result.returncode == 0
+    assert 'Set parameter offset successful' in result.stdout.splitlines()
+    result = _param(ros2_exe, cli_env, 'get', 'reference', 'offset')
+    assert result.stdout == 'Double value is: -0.75\n'
+
+
+def test_bad_usage_is_argparse_error(ros2_exe, cli_env):
+    """A set without name and value is an argparse usage error with exit status 2."""
+    result = run_ros2(ros2_exe, cli_env, 'param', 'set', 'reference')
+    assert result.returncode == 2
+    assert result.stderr.startswith('usage: ros2 param set')
+    assert result.stderr.endswith(
+        'ros2 param set: error: the following arguments are required: parameter_name, value\n')
+
+
+# --------------------------------------------------------------------------- ros2 run
+
+
+def test_run_missing_package_and_executable(ros2_exe, cli_env):
+    """Unknown package, unknown executable and a non-executable file each fail with status 1."""
+    result = run_ros2(ros2_exe, cli_env, 'run', 'no_such_package_xyz', 'x')
+    assert (result.returncode, result.stderr) == (1, "Package 'no_such_package_xyz' not found\n")
+    result = run_ros2(ros2_exe, cli_env, 'run', PROBE_PACKAGE, 'no_such_executable')
+    assert (result.returncode, result.stderr) == (1, 'No executable found\n')
+    result = run_ros2(ros2_exe, cli_env, 'run', PROBE_PACKAGE, 'not_executable')
+    assert (result.returncode, result.stderr) == (1, 'No executable found\n')
+    result = run_ros2(ros2_exe, cli_env, 'run', REFERENCE_PACKAGE, 'no_such_executable')
+    assert (result.returncode, result.stderr) == (1, 'No executable found\n')
+
+
+def test_run_forwards_argv_and_exit_status(ros2_exe, cli_env):
+    """Arguments reach the child unchanged and its status 7 becomes ros2's status."""
+    result = run_ros2(ros2_exe, cli_env, 'run', PROBE_PACKAGE, 'exit_with', '7', '--ros-args',
+                      '-p', 'x:=1')
+    assert result.returncode == 7
+    assert result.stdout == (
+        'args: 7 --ros-args -p x:=1\n[ros2run]: Process exited with failure 7\n')
+    result = run_ros2(ros2_exe, cli_env, 'run', PROBE_PACKAGE, 'exit_with', '0')
+    assert (result.returncode, result.stdout) == (0, 'args: 0\n')
+    result = run_ros2(ros2_exe, cli_env, 'run', '--prefix', 'echo PREFIX', PROBE_PACKAGE,
+                      'exit_with', '5')
+    assert result.returncode == 0
+    assert result.stdout.startswith('PREFIX ')
+    assert result.stdout.rstrip().endswith(f'lib/{PROBE_PACKAGE}/exit_with 5')
+
+
+@pytest.mark.parametrize(('sig', 'word', 'status'), [
+    (signal.SIGINT, 'INT', 42), (signal.SIGTERM, 'TERM', 43)])
+def test_run_forwards_signal_to_child(ros2_exe, cli_env, sig, word, status):
+    """A signal sent to `ros2 run` alone reaches the child, whose trap exit status is returned."""
+    process = start_ros2(ros2_exe, cli_env, 'run', PROBE_PACKAGE, 'trap_signals')
+    first = process.stdout.readline()
+    assert first == 'ready\n'
+    rc, out, err = stop(process, sig)
+    assert rc == status
+    assert f'[ros2run]: Received signal:  {signal.strsignal(sig)}\n' in out
+    assert f'caught {word}\n' in out
+    assert out.endswith(f'[ros2run]: Process exited with failure {status}\n')
+
+
+def test_sigint_to_ros2_run_stops_reference_cleanly(ros2_exe, cli_env):
+    """SIGINT sent to `ros2 run` alone (kill -INT) is forwarded and reference exits with 0."""
+    process = start_ros2(ros2_exe, cli_env, 'run', REFERENCE_PACKAGE, 'reference')
+    assert wait_until(
+        lambda: process.poll() is not None or run_ros2(
+            ros2_exe, cli_env, 'param', 'get', 'reference', 'rate_hz', '--timeout', '5',
+        ).stdout == 'Double value is: 100.0\n',
+        timeout=30.0)
+    assert process.poll() is None
+    rc, out, err = stop(process, signal.SIGINT)
+    assert rc == 0, err
+    assert out == '[ros2run]: Received signal:  Interrupt\n'
+    assert 'Traceback' not in err
