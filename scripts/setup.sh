@@ -107,8 +107,10 @@ other_ros2="$(PATH="${PATH#"$VENV/bin:"}" command -v ros2 || true)"
 if [ -n "$other_ros2" ] && [ "$other_ros2" != "$VENV/bin/ros2" ]; then
   log "ros2: using the existing $other_ros2 (stand-in not installed)"
 else
-  shim_hash="$(find "$ROOT/devtools/ros2_pip" -type f \( -name '*.py' -o -name '*.toml' \) \
-               -print0 | sort -z | xargs -0 cat | sha256sum | cut -d' ' -f1)"
+  # pip's in-tree build/ and egg-info copies are left out, or every install would change it.
+  shim_hash="$(find "$ROOT/devtools/ros2_pip" \( -name build -o -name '*.egg-info' \) -prune \
+               -o -type f \( -name '*.py' -o -name '*.toml' \) -print0 \
+               | sort -z | xargs -0 cat | sha256sum | cut -d' ' -f1)"
   if stamp_ok ros2 "$shim_hash" && [ -x "$VENV/bin/ros2" ]; then
     log 'ros2 stand-in: up to date'
   else

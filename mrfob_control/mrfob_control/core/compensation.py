@@ -1,0 +1,219 @@
+"""Force controller = PD + a friction compensation selectable by name.
+
+    tau_m = sat(u + tau_frc_hat),   u = tau_ref + P tau_err + D d_f(tau_err)   (see :mod:`pd`)
+
+Compensations (``COMPENSATIONS``):
+
+- ``'none'``:  tau_frc_hat = 0 (PD only).
+- ``'model'``: model-based feed-forward with the static model of eq. (21) and identified
+  parameters (Table I validation column by default), using the simulator's regularised sign:
+  tau_frc_hat = g(theta_dot) sgn_eps(theta_dot) + f_m theta_dot
+  (:func:`mrfob_sim.core.friction.static_friction_model`).
+- ``'mrfob'``: the MR-FOB of eq. (2) (:mod:`observer`), parameters J_r, f_r, omega_q.
+- ``'dob'``:   conventional DOB with nominal inertia J_n = J_r field, input tau_m only.
+
+theta_dot is the measured velocity when given (``velocity='given'`` and a value passed) and is
+otherwise estimated from theta by :mod:`velocity`. The whole step is one jitted kernel,
+:func:`controller_step`, which the offline runner calls in its loop and
+:class:`ForceController` calls once per ``update``: offline and node paths share the code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import math
+
+from numba import njit
+import numpy as np
+
+from mrfob_control.core.filters import lowpass_difference_step
+from mrfob_control.core.observer import observer_commit, observer_output, observer_retune
+from mrfob_control.core.pd import PDParams, pd_step
+from mrfob_control.core.velocity import VelocityParams
+from mrfob_sim.core.actuator import saturate
+from mrfob_sim.core.friction import StribeckFriction, static_friction_model
+from mrfob_sim.core.validation import (
+    require_nonnegative,
+    require_positive,
+    require_positive_or_inf,
+)
+
+__all__ = [
+    'COMPENSATIONS',
+    'VELOCITY_SOURCES',
+    'ControllerParams',
+    'ForceController',
+    'controller_step',
+]
+
+COMPENSATIONS = ('none', 'model', 'mrfob', 'dob')
+VELOCITY_SOURCES = ('given', 'estimated')
+COMP_NONE, COMP_MODEL, COMP_MRFOB, COMP_DOB = 0, 1, 2, 3
+
+# Controller parameter vector layout.
+C_P, C_D, C_OMEGA_D, C_COMP, C_J_R, C_F_R, C_OMEGA_Q, C_TAU_MAX = 0, 1, 2, 3, 4, 5, 6, 7
+C_VEL_EST, C_OMEGA_V, C_M_F_M, C_M_F_C, C_M_F_S, C_M_V_S, C_M_V_EPS = 8, 9, 10, 11, 12, 13, 14
+N_CTRL_PARAMS = 15
+
+# Controller state vector layout.
+S_PD = 0  # PD derivative filter (3)
+S_VEL = 3  # velocity estimator filter (3)
+S_OBS = 6  # observer [z, last theta_dot] (2)
+S_U, S_HAT, S_TAU_M, S_THETA_DOT = 8, 9, 10, 11  # outputs of the last step
+N_CTRL_STATE = 12
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Parameters of the force controller; validated on construction."""
+
+    compensation: str = 'mrfob'  # one of COMPENSATIONS
+    pd: PDParams = field(default_factory=PDParams)  # PD gains
+    J_r: float = 1.1 * 0.14  # MR-FOB reference inertia / DOB nominal inertia J_n [kg m^2]
+    f_r: float = 0.0  # MR-FOB reference viscous friction [N m s/rad] (DOB: unused)
+    omega_q: float = 2.0 * math.pi * 20.0  # observer cut-off [rad/s] (not Hz)
+    model: StribeckFriction = field(default_factory=StribeckFriction)  # 'model' compensation
+    velocity: str = 'given'  # 'given': use the measured theta_dot; 'estimated': from theta
+    velocity_params: VelocityParams = field(default_factory=VelocityParams)  # estimator
+    tau_max: float = math.inf  # clamp of tau_m [N m]; inf: none
+
+    def __post_init__(self) -> None:
+        """Validate names and values (ValueError naming the field and the rule)."""
+        if self.compensation not in COMPENSATIONS:
+            msg = f'compensation {self.compensation!r} is not one of {", ".join(COMPENSATIONS)}'
+            raise ValueError(msg)
+        if self.velocity not in VELOCITY_SOURCES:
+            msg = f'velocity {self.velocity!r} is not one of {", ".join(VELOCITY_SOURCES)}'
+            raise ValueError(msg)
+        require_positive('J_r', self.J_r)
+        require_nonnegative('f_r', self.f_r)
+        require_positive('omega_q', self.omega_q)
+        require_positive_or_inf('tau_max', self.tau_max)
+        for name, cls in (('pd', PDParams), ('model', StribeckFriction),
+                          ('velocity_params', VelocityParams)):
+            if not isinstance(getattr(self, name), cls):
+                msg = f'{name} must be a {cls.__name__}, got {getattr(self, name)!r}'
+                raise ValueError(msg)
+
+    def as_array(self) -> np.ndarray:
+        """Return the parameter vector of :func:`controller_step`."""
+        p = np.zeros(N_CTRL_PARAMS)
+        p[C_P], p[C_D], p[C_OMEGA_D] = self.pd.P, self.pd.D, self.pd.omega_d
+        p[C_COMP] = COMPENSATIONS.index(self.compensation)
+        p[C_J_R], p[C_F_R], p[C_OMEGA_Q], p[C_TAU_MAX] = self.J_r, self.f_r, self.omega_q, \
+            self.tau_max
+        p[C_VEL_EST] = 1.0 if self.velocity == 'estimated' else 0.0
+        p[C_OMEGA_V] = self.velocity_params.omega_v
+        m = self.model
+        p[C_M_F_M], p[C_M_F_C], p[C_M_F_S], p[C_M_V_S], p[C_M_V_EPS] = (
+            m.f_m, m.f_c, m.f_s, m.v_s, m.v_eps)
+        return p
+
+
+@njit(cache=True)
+def controller_step(cp, cs, tau_ref, tau_e, theta, theta_dot, has_theta_dot, dt):
+    """One controller tick: return tau_m [N m]; outputs stored in ``cs[S_U:S_THETA_DOT+1]``.
+
+    cp: parameter vector (:meth:`ControllerParams.as_array`), cs: state vector (zeros at start).
+    tau_ref, tau_e [N m]; theta [rad]; theta_dot [rad/s] used if has_theta_dot and the
+    velocity source is 'given'; dt [s] the controller period.
+    """
+    v_est = lowpass_difference_step(cs, S_VEL, theta, cp[C_OMEGA_V], dt)
+    v = theta_dot if (has_theta_dot and cp[C_VEL_EST] == 0.0) else v_est
+    u = pd_step(cs, S_PD, cp[C_P], cp[C_D], cp[C_OMEGA_D], tau_ref, tau_e, dt)
+    comp = int(cp[C_COMP])
+    if comp == COMP_MODEL:
+        hat = static_friction_model(v, cp[C_M_F_M], cp[C_M_F_C], cp[C_M_F_S], cp[C_M_V_S],
+                                    cp[C_M_V_EPS])
+    elif comp == COMP_MRFOB or comp == COMP_DOB:
+        hat = observer_output(cs, S_OBS, cp[C_J_R], cp[C_OMEGA_Q], v)
+    else:
+        hat = 0.0
+    tau_m = saturate(u + hat, cp[C_TAU_MAX])
+    if comp == COMP_MRFOB:
+        observer_commit(cs, S_OBS, cp[C_J_R], cp[C_F_R], cp[C_OMEGA_Q], tau_m, tau_e, v, dt)
+    elif comp == COMP_DOB:
+        observer_commit(cs, S_OBS, cp[C_J_R], 0.0, cp[C_OMEGA_Q], tau_m, 0.0, v, dt)
+    else:
+        cs[S_OBS + 1] = v
+    cs[S_U] = u
+    cs[S_HAT] = hat
+    cs[S_TAU_M] = tau_m
+    cs[S_THETA_DOT] = v
+    return tau_m
+
+
+@njit(cache=True)
+def controller_retune(cs, cp_old, cp_new):
+    """Carry the observer state over a parameter change without a jump of tau_m."""
+    old_obs = cp_old[C_COMP] == COMP_MRFOB or cp_old[C_COMP] == COMP_DOB
+    new_obs = cp_new[C_COMP] == COMP_MRFOB or cp_new[C_COMP] == COMP_DOB
+    if old_obs and new_obs:
+        observer_retune(cs, S_OBS, cp_old[C_J_R], cp_old[C_OMEGA_Q], cp_new[C_J_R],
+                        cp_new[C_OMEGA_Q])
+    elif new_obs:
+        # Switching an observer in: start with tau_frc_hat = 0 at the last velocity seen.
+        cs[S_OBS] = cp_new[C_J_R] * cp_new[C_OMEGA_Q] * cs[S_OBS + 1]
+
+
+class ForceController:
+    """PD + selectable compensation, one step at a time.
+
+    ``update(tau_ref, tau_e, theta, theta_dot_or_None, dt) -> tau_m`` [N m]; after a call,
+    :attr:`u`, :attr:`tau_frc_hat`, :attr:`tau_m` [N m] and :attr:`theta_dot` [rad/s] (the
+    velocity used) describe that step.
+    """
+
+    def __init__(self, params: ControllerParams | None = None) -> None:
+        """Build the controller in its initial state (z = 0, filters empty)."""
+        self.params = ControllerParams() if params is None else params
+        self._cp = self.params.as_array()
+        self._cs = np.zeros(N_CTRL_STATE)
+
+    def reset(self) -> None:
+        """Return all filters and the observer to their initial state."""
+        self._cs[:] = 0.0
+
+    def set_params(self, params: ControllerParams | None = None, **changes) -> None:
+        """Replace parameters (ControllerParams or field=value); observer change is bumpless.
+
+        Changing J_r, f_r or omega_q keeps tau_m continuous (contract re-initialisation of z);
+        switching an observer in starts it at tau_frc_hat = 0 for the last velocity seen.
+        """
+        new = replace(self.params if params is None else params, **changes)
+        cp_new = new.as_array()
+        controller_retune(self._cs, self._cp, cp_new)
+        self.params, self._cp = new, cp_new
+
+    def update(self, tau_ref: float, tau_e: float, theta: float, theta_dot: float | None,
+               dt: float) -> float:
+        """Return tau_m [N m] for tau_ref, tau_e [N m], theta [rad], theta_dot [rad/s] or None.
+
+        dt [s] is the time since the previous call (the controller period).
+        """
+        if not dt > 0.0:
+            msg = f'dt = {dt} s must be > 0'
+            raise ValueError(msg)
+        has = theta_dot is not None
+        return controller_step(self._cp, self._cs, float(tau_ref), float(tau_e), float(theta),
+                               float(theta_dot) if has else 0.0, has, float(dt))
+
+    @property
+    def u(self) -> float:
+        """PD output u of the last step [N m]."""
+        return float(self._cs[S_U])
+
+    @property
+    def tau_frc_hat(self) -> float:
+        """Friction (or DOB disturbance) estimate of the last step [N m]."""
+        return float(self._cs[S_HAT])
+
+    @property
+    def tau_m(self) -> float:
+        """Motor torque command of the last step [N m]."""
+        return float(self._cs[S_TAU_M])
+
+    @property
+    def theta_dot(self) -> float:
+        """Velocity used in the last step (given or estimated) [rad/s]."""
+        return float(self._cs[S_THETA_DOT])

@@ -1,0 +1,422 @@
+"""Friction models of the actuator: viscous, Coulomb, static Stribeck (eq. 21), LuGre (eq. 18).
+
+One place for each model: the simulator (truth) and the model-based compensator of the control
+core both call the jitted kernels defined here.
+
+Models (theta_dot [rad/s], torques [N m])
+
+- viscous:   tau_frc = f_m theta_dot
+- Coulomb:   tau_frc = f_c sgn(theta_dot)
+- Stribeck, paper eq. (21):
+  tau_frc = g(theta_dot) sgn(theta_dot) + f_m theta_dot,
+  g(v) = f_c + (f_s - f_c) exp(-(v / v_s)^2)
+- LuGre, paper eq. (18), bristle deflection z [rad]:
+  tau_frc = sigma_0 z + sigma_1 z_dot + f_m theta_dot,
+  z_dot = theta_dot - sigma_0 |theta_dot| z / g(theta_dot)
+
+Sticking with a fixed-step integrator (Coulomb and Stribeck models)
+-------------------------------------------------------------------
+The sgn() of eq. (21) is discontinuous at theta_dot = 0; integrated as is by fixed-step RK4 the
+velocity chatters around zero and the motor creeps instead of sticking. A plain regularised sign
+(a steep slope through zero) removes the chatter but not the creep: under a constant load below
+stiction the motor slides at a velocity of the order of the regularisation width, i.e. it drifts.
+The simulator therefore uses a regularised sign *plus* a Karnopp-style stick term:
+
+    sgn_eps(v) = clip(v / v_eps, -1, 1),     w = min(|v| / v_eps, 1)
+    tau_frc    = g(v) sgn_eps(v) + f_m v + (1 - w) clip(tau_app - f_m v, -g(v), g(v))
+
+where tau_app = tau_m - tau_e is the torque applied to the motor by everything but friction.
+For |v| >= v_eps this is exactly eq. (21). At v = 0 friction equals the applied torque as long as
+|tau_app| <= g(0) = f_s, so the acceleration is exactly zero: the motor sticks without creep. The
+law is continuous (Lipschitz) in v and tau_app, so RK4 keeps its order and does not chatter; its
+slope near zero is at most ~2 f_s / v_eps, so RK4 with step h stays well inside its stability
+limit when h * 2 f_s / (v_eps * J_m) << 2.8 (Table I, h = 1e-4 s, v_eps = 1e-3 rad/s: 0.63).
+The model-based compensator uses the same regularised sign without the stick term (it cannot
+know tau_app of the real plant): tau_model = g(v) sgn_eps(v) + f_m v. ``v_eps = 0`` selects the
+ideal sgn() of eq. (21) (exact point-wise checks; not meant for integration).
+
+LuGre needs no such treatment: its bristle state z makes the friction a continuous function of
+the state, and sticking appears as elastic pre-sliding.
+
+Presets
+-------
+``TABLE_I['simulation']`` and ``TABLE_I['validation']`` hold the two columns of the paper's
+Table I (friction and system parameters). ``friction_from_preset(model, preset)`` builds a model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import ClassVar
+
+from numba import njit
+import numpy as np
+
+from mrfob_sim.core.validation import require_nonnegative, require_positive
+
+__all__ = [
+    'CODE_COULOMB',
+    'CODE_LUGRE',
+    'CODE_NONE',
+    'CODE_STRIBECK',
+    'CODE_VISCOUS',
+    'DEFAULT_V_EPS',
+    'FRICTION_MODELS',
+    'TABLE_I',
+    'CoulombFriction',
+    'LuGreFriction',
+    'NoFriction',
+    'StribeckFriction',
+    'ViscousFriction',
+    'friction_from_preset',
+    'friction_state_derivative',
+    'friction_torque',
+    'lugre_torque',
+    'lugre_z_dot',
+    'regularised_sign',
+    'static_friction_model',
+    'static_friction_plant',
+    'stribeck_curve',
+]
+
+# Model codes used by the jitted kernels.
+CODE_NONE = 0
+CODE_VISCOUS = 1
+CODE_COULOMB = 2
+CODE_STRIBECK = 3
+CODE_LUGRE = 4
+
+# Layout of the parameter vector passed to the kernels.
+P_F_M = 0  # viscous coefficient f_m [N m s/rad]
+P_F_C = 1  # Coulomb level f_c [N m]
+P_F_S = 2  # stiction level f_s [N m]
+P_V_S = 3  # Stribeck velocity v_s [rad/s]
+P_V_EPS = 4  # regularisation width of sgn [rad/s]
+P_SIGMA_0 = 5  # bristle stiffness sigma_0 [N m/rad]
+P_SIGMA_1 = 6  # bristle damping sigma_1 [N m s/rad]
+N_PARAMS = 7
+
+DEFAULT_V_EPS = 1.0e-3  # regularisation width of sgn(theta_dot) [rad/s]
+
+# Paper Table I. The paper prints sigma_0 as "260 N m"; its unit is N m/rad.
+TABLE_I: dict[str, dict[str, float]] = {
+    'simulation': {
+        'sigma_0': 260.0,  # bristle stiffness [N m/rad]
+        'sigma_1': 0.6,  # bristle damping [N m s/rad]
+        'f_m': 0.01,  # viscous friction [N m s/rad]
+        'f_s': 0.5,  # stiction [N m]
+        'f_c': 0.4,  # Coulomb friction [N m]
+        'v_s': 0.1,  # Stribeck velocity [rad/s]
+        'J_m': 0.14,  # actuator inertia [kg m^2]
+        'k': 58.0,  # spring stiffness [N m/rad]
+        'P': 5.0,  # proportional gain [-]
+        'D': 0.1,  # derivative gain [s]
+        'omega_q': 2.0 * math.pi * 100.0,  # MR-FOB cut-off [rad/s] (100 Hz)
+    },
+    'validation': {
+        'f_m': 0.26,  # viscous friction [N m s/rad]
+        'f_s': 0.439,  # stiction [N m]
+        'f_c': 0.401,  # Coulomb friction [N m]
+        'v_s': 0.01,  # Stribeck velocity [rad/s]
+        'J_m': 0.14,  # actuator inertia [kg m^2]
+        'k': 58.0,  # spring stiffness [N m/rad]
+        'P': 5.0,  # proportional gain [-]
+        'D': 0.1,  # derivative gain [s]
+        'omega_q': 2.0 * math.pi * 20.0,  # MR-FOB cut-off [rad/s] (20 Hz)
+    },
+}
+
+
+# --------------------------------------------------------------------------------------------
+# Jitted kernels (scalars in, scalar out). Shared by the simulator and the control core.
+# --------------------------------------------------------------------------------------------
+@njit(cache=True)
+def regularised_sign(v, v_eps):
+    """Return sgn_eps(v) = clip(v / v_eps, -1, 1); the ideal sgn(v) if ``v_eps <= 0``."""
+    if v_eps <= 0.0:
+        if v > 0.0:
+            return 1.0
+        if v < 0.0:
+            return -1.0
+        return 0.0
+    s = v / v_eps
+    if s > 1.0:
+        return 1.0
+    if s < -1.0:
+        return -1.0
+    return s
+
+
+@njit(cache=True)
+def stribeck_curve(v, f_c, f_s, v_s):
+    """Return g(v) = f_c + (f_s - f_c) exp(-(v / v_s)^2) [N m] (eqs. 18 and 21)."""
+    r = v / v_s
+    return f_c + (f_s - f_c) * math.exp(-r * r)
+
+
+@njit(cache=True)
+def static_friction_model(v, f_m, f_c, f_s, v_s, v_eps):
+    """Return the regularised eq. (21): g(v) sgn_eps(v) + f_m v [N m] (compensator model)."""
+    return stribeck_curve(v, f_c, f_s, v_s) * regularised_sign(v, v_eps) + f_m * v
+
+
+@njit(cache=True)
+def static_friction_plant(v, tau_app, f_m, f_c, f_s, v_s, v_eps):
+    """Return the simulated static friction [N m]: regularised eq. (21) plus the stick term.
+
+    ``tau_app = tau_m - tau_e`` [N m] is the torque on the motor other than friction; see the
+    module docstring for the law and why it is used.
+    """
+    g = stribeck_curve(v, f_c, f_s, v_s)
+    out = g * regularised_sign(v, v_eps) + f_m * v
+    if v_eps > 0.0:
+        w = abs(v) / v_eps
+        if w < 1.0:
+            f_app = tau_app - f_m * v
+            if f_app > g:
+                f_app = g
+            elif f_app < -g:
+                f_app = -g
+            out += (1.0 - w) * f_app
+    return out
+
+
+@njit(cache=True)
+def lugre_z_dot(v, z, sigma_0, f_c, f_s, v_s):
+    """Return the LuGre bristle rate z_dot = v - sigma_0 |v| z / g(v) [rad/s] (eq. 18)."""
+    return v - sigma_0 * abs(v) * z / stribeck_curve(v, f_c, f_s, v_s)
+
+
+@njit(cache=True)
+def lugre_torque(v, z, sigma_0, sigma_1, f_m, f_c, f_s, v_s):
+    """Return the LuGre torque sigma_0 z + sigma_1 z_dot + f_m v [N m] (eq. 18)."""
+    return sigma_0 * z + sigma_1 * lugre_z_dot(v, z, sigma_0, f_c, f_s, v_s) + f_m * v
+
+
+@njit(cache=True)
+def friction_torque(code, p, v, z, tau_app):
+    """Dispatch on the model ``code``: tau_frc [N m] at velocity v, bristle z, applied tau_app."""
+    if code == CODE_NONE:
+        return 0.0
+    if code == CODE_VISCOUS:
+        return p[P_F_M] * v
+    if code == CODE_LUGRE:
+        return lugre_torque(v, z, p[P_SIGMA_0], p[P_SIGMA_1], p[P_F_M], p[P_F_C], p[P_F_S],
+                            p[P_V_S])
+    return static_friction_plant(v, tau_app, p[P_F_M], p[P_F_C], p[P_F_S], p[P_V_S], p[P_V_EPS])
+
+
+@njit(cache=True)
+def friction_state_derivative(code, p, v, z):
+    """Return the rate of the internal friction state (LuGre z_dot; 0 for static models)."""
+    if code == CODE_LUGRE:
+        return lugre_z_dot(v, z, p[P_SIGMA_0], p[P_F_C], p[P_F_S], p[P_V_S])
+    return 0.0
+
+
+@njit(cache=True)
+def _friction_torque_array(code, p, v, z, tau_app):
+    out = np.empty(v.shape[0])
+    for i in range(v.shape[0]):
+        out[i] = friction_torque(code, p, v[i], z[i], tau_app[i])
+    return out
+
+
+@njit(cache=True)
+def _friction_state_derivative_array(code, p, v, z):
+    out = np.empty(v.shape[0])
+    for i in range(v.shape[0]):
+        out[i] = friction_state_derivative(code, p, v[i], z[i])
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Parameter objects
+# --------------------------------------------------------------------------------------------
+class _FrictionBase:
+    """Common Python interface: kernel code, parameter vector, vectorised evaluation."""
+
+    code: ClassVar[int] = CODE_NONE
+
+    def as_array(self) -> np.ndarray:
+        """Return the parameter vector the jitted kernels take (layout ``P_*``)."""
+        return np.zeros(N_PARAMS)
+
+    def torque(self, theta_dot, z=0.0, tau_app=0.0):
+        """Return tau_frc [N m] for theta_dot [rad/s] (scalar or array).
+
+        ``z`` [rad] is the LuGre bristle deflection, ``tau_app`` [N m] the applied torque
+        tau_m - tau_e used by the stick term of the static models (0: free motor).
+        """
+        v, zz, ta = np.broadcast_arrays(np.asarray(theta_dot, dtype=float),
+                                        np.asarray(z, dtype=float),
+                                        np.asarray(tau_app, dtype=float))
+        out = _friction_torque_array(self.code, self.as_array(), np.ascontiguousarray(v.ravel()),
+                                     np.ascontiguousarray(zz.ravel()),
+                                     np.ascontiguousarray(ta.ravel())).reshape(v.shape)
+        return float(out) if out.ndim == 0 else out
+
+    def state_derivative(self, theta_dot, z):
+        """Return the internal-state rate z_dot [rad/s] (LuGre; 0 for memoryless models)."""
+        v, zz = np.broadcast_arrays(np.asarray(theta_dot, dtype=float),
+                                    np.asarray(z, dtype=float))
+        out = _friction_state_derivative_array(
+            self.code, self.as_array(), np.ascontiguousarray(v.ravel()),
+            np.ascontiguousarray(zz.ravel())).reshape(v.shape)
+        return float(out) if out.ndim == 0 else out
+
+
+@dataclass(frozen=True)
+class NoFriction(_FrictionBase):
+    """Frictionless actuator: tau_frc = 0."""
+
+    code: ClassVar[int] = CODE_NONE
+
+
+@dataclass(frozen=True)
+class ViscousFriction(_FrictionBase):
+    """Viscous friction tau_frc = f_m theta_dot."""
+
+    f_m: float = 0.01  # viscous coefficient [N m s/rad]
+    code: ClassVar[int] = CODE_VISCOUS
+
+    def __post_init__(self) -> None:
+        """Validate: f_m finite and >= 0."""
+        require_nonnegative('f_m', self.f_m)
+
+    def as_array(self) -> np.ndarray:
+        """Return the kernel parameter vector."""
+        p = np.zeros(N_PARAMS)
+        p[P_F_M] = self.f_m
+        return p
+
+
+@dataclass(frozen=True)
+class CoulombFriction(_FrictionBase):
+    """Coulomb friction tau_frc = f_c sgn(theta_dot), with the stick handling of eq. (21)."""
+
+    f_c: float = 0.4  # Coulomb level [N m]
+    v_eps: float = DEFAULT_V_EPS  # sgn regularisation width [rad/s]; 0 = ideal sgn
+    code: ClassVar[int] = CODE_COULOMB
+
+    def __post_init__(self) -> None:
+        """Validate: f_c >= 0, v_eps >= 0, all finite."""
+        require_nonnegative('f_c', self.f_c)
+        require_nonnegative('v_eps', self.v_eps)
+
+    def as_array(self) -> np.ndarray:
+        """Return the kernel parameter vector (a Stribeck law with f_s = f_c, f_m = 0)."""
+        p = np.zeros(N_PARAMS)
+        p[P_F_C] = self.f_c
+        p[P_F_S] = self.f_c
+        p[P_V_S] = 1.0
+        p[P_V_EPS] = self.v_eps
+        return p
+
+
+@dataclass(frozen=True)
+class StribeckFriction(_FrictionBase):
+    """Static friction of eq. (21): [f_c + (f_s - f_c) exp(-(v/v_s)^2)] sgn(v) + f_m v.
+
+    Sticking: regularised sign plus stick term, see the module docstring.
+    """
+
+    f_c: float = 0.401  # Coulomb level [N m]
+    f_s: float = 0.439  # stiction level [N m]
+    v_s: float = 0.01  # Stribeck velocity [rad/s]
+    f_m: float = 0.26  # viscous coefficient [N m s/rad]
+    v_eps: float = DEFAULT_V_EPS  # sgn regularisation width [rad/s]; 0 = ideal sgn
+    code: ClassVar[int] = CODE_STRIBECK
+
+    def __post_init__(self) -> None:
+        """Validate: f_c, f_s, f_m, v_eps >= 0, v_s > 0, all finite."""
+        for name in ('f_c', 'f_s', 'f_m', 'v_eps'):
+            require_nonnegative(name, getattr(self, name))
+        require_positive('v_s', self.v_s)
+
+    def as_array(self) -> np.ndarray:
+        """Return the kernel parameter vector."""
+        p = np.zeros(N_PARAMS)
+        p[P_F_M] = self.f_m
+        p[P_F_C] = self.f_c
+        p[P_F_S] = self.f_s
+        p[P_V_S] = self.v_s
+        p[P_V_EPS] = self.v_eps
+        return p
+
+    def model_torque(self, theta_dot):
+        """Return the compensator's model g(v) sgn_eps(v) + f_m v [N m] (no stick term)."""
+        v = np.asarray(theta_dot, dtype=float)
+        f = np.vectorize(lambda x: static_friction_model(x, self.f_m, self.f_c, self.f_s,
+                                                         self.v_s, self.v_eps), otypes=[float])
+        out = f(v)
+        return float(out) if out.ndim == 0 else out
+
+
+@dataclass(frozen=True)
+class LuGreFriction(_FrictionBase):
+    """LuGre friction of eq. (18) with bristle state z [rad].
+
+    tau_frc = sigma_0 z + sigma_1 z_dot + f_m theta_dot,
+    z_dot = theta_dot - sigma_0 |theta_dot| z / g(theta_dot).
+    """
+
+    sigma_0: float = 260.0  # bristle stiffness [N m/rad]
+    sigma_1: float = 0.6  # bristle damping [N m s/rad]
+    f_c: float = 0.4  # Coulomb level [N m]
+    f_s: float = 0.5  # stiction level [N m]
+    v_s: float = 0.1  # Stribeck velocity [rad/s]
+    f_m: float = 0.01  # viscous coefficient [N m s/rad]
+    code: ClassVar[int] = CODE_LUGRE
+
+    def __post_init__(self) -> None:
+        """Validate: sigma_0, f_c, v_s > 0 (g > 0), sigma_1, f_s, f_m >= 0, all finite."""
+        for name in ('sigma_0', 'f_c', 'v_s'):
+            require_positive(name, getattr(self, name))
+        for name in ('sigma_1', 'f_s', 'f_m'):
+            require_nonnegative(name, getattr(self, name))
+
+    def as_array(self) -> np.ndarray:
+        """Return the kernel parameter vector."""
+        p = np.zeros(N_PARAMS)
+        p[P_F_M] = self.f_m
+        p[P_F_C] = self.f_c
+        p[P_F_S] = self.f_s
+        p[P_V_S] = self.v_s
+        p[P_SIGMA_0] = self.sigma_0
+        p[P_SIGMA_1] = self.sigma_1
+        return p
+
+
+FRICTION_MODELS = ('none', 'viscous', 'coulomb', 'stribeck', 'lugre')
+
+
+def friction_from_preset(model: str, preset: str = 'validation', **overrides: float):
+    """Return a friction object of ``model`` (one of FRICTION_MODELS) with Table I values.
+
+    ``preset`` is 'simulation' or 'validation' (Table I column); keyword overrides replace
+    single values (e.g. ``v_eps=2e-3``). LuGre needs the 'simulation' column (sigma_0, sigma_1).
+    """
+    if preset not in TABLE_I:
+        msg = f'preset {preset!r} is not one of {", ".join(TABLE_I)}'
+        raise ValueError(msg)
+    table = TABLE_I[preset]
+    classes = {'none': NoFriction, 'viscous': ViscousFriction, 'coulomb': CoulombFriction,
+               'stribeck': StribeckFriction, 'lugre': LuGreFriction}
+    if model not in classes:
+        msg = f'friction model {model!r} is not one of {", ".join(FRICTION_MODELS)}'
+        raise ValueError(msg)
+    cls = classes[model]
+    names = [f for f in cls.__dataclass_fields__ if f != 'code']
+    if model == 'lugre' and 'sigma_0' not in table:
+        msg = f'LuGre needs sigma_0 and sigma_1, which Table I gives only for "simulation", ' \
+              f'not {preset!r}'
+        raise ValueError(msg)
+    values = {n: table[n] for n in names if n in table}
+    unknown = sorted(set(overrides) - set(names))
+    if unknown:
+        msg = f'unknown {model} friction parameter(s): {", ".join(unknown)}'
+        raise ValueError(msg)
+    values.update(overrides)
+    return cls(**values)

@@ -1,0 +1,105 @@
+"""Paper-style PNG figures (matplotlib, Agg backend) for Figs. 4, 5 and 7.
+
+Each function takes :class:`~mrfob_tools.offline.runner.OfflineResult` objects and a path and
+writes one PNG; nothing is shown on screen.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402  (backend must be chosen first)
+
+__all__ = ['plot_fig4', 'plot_fig5', 'plot_fig7']
+
+_REF = {'color': 'black', 'lw': 1.0, 'ls': '--', 'label': r'$\tau_{ref}$'}
+_OUT = {'color': 'tab:blue', 'lw': 1.0, 'label': r'$\tau_e$'}
+
+
+def _style(ax) -> None:
+    ax.grid(True, lw=0.3, alpha=0.6)
+    ax.tick_params(labelsize=8)
+
+
+def _save(fig, path: Path | str) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
+def plot_fig4(result, path: Path | str, title: str = '') -> Path:
+    """Fig. 4 panel: tau_ref and tau_e [N m] above, eps_frc = E_frc - E_MR-FOB [J] below."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.0, 4.0), sharex=True)
+    a1.plot(result.t, result.tau_e, **_OUT)
+    a1.plot(result.t, result.tau_ref, **{**_REF, 'lw': 0.6})
+    a1.set_ylabel('torque [N m]', fontsize=8)
+    a1.legend(fontsize=7, loc='upper left', ncol=2)
+    a2.plot(result.t, result.eps_frc, color='tab:red', lw=1.0)
+    a2.axhline(0.0, color='black', lw=0.5)
+    a2.set_ylabel(r'$\epsilon_{frc}$ [J]', fontsize=8)
+    a2.set_xlabel('t [s]', fontsize=8)
+    for a in (a1, a2):
+        _style(a)
+    a1.set_title(title or result.label, fontsize=9)
+    return _save(fig, path)
+
+
+def plot_fig5(results: Sequence, path: Path | str, title: str = '') -> Path:
+    """Fig. 5: one column per controller; tau_ref/tau_e, tau_err, tau_frc vs its estimate."""
+    n = len(results)
+    fig, axes = plt.subplots(3, n, figsize=(4.0 * n, 5.5), sharex=True, squeeze=False)
+    for j, r in enumerate(results):
+        a1, a2, a3 = axes[:, j]
+        a1.plot(r.t, r.tau_e, **_OUT)
+        a1.plot(r.t, r.tau_ref, **_REF)
+        a1.set_title(r.label, fontsize=9)
+        a2.plot(r.t, r.tau_err, color='tab:green', lw=1.0)
+        a3.plot(r.t, r.tau_frc, color='tab:red', lw=1.0, label=r'$\tau_{frc}$')
+        if any(abs(v) > 0.0 for v in r.tau_frc_hat[:: max(1, r.t.size // 200)]):
+            a3.plot(r.t, r.tau_frc_hat, color='tab:blue', lw=0.8, ls='--',
+                    label=r'$\hat\tau_{frc}$')
+        a3.legend(fontsize=7, loc='upper right')
+        a3.set_xlabel('t [s]', fontsize=8)
+        if j == 0:
+            a1.set_ylabel('torque [N m]', fontsize=8)
+            a2.set_ylabel(r'$\tau_{err}$ [N m]', fontsize=8)
+            a3.set_ylabel('friction [N m]', fontsize=8)
+        a1.legend(fontsize=7, loc='upper right')
+        for a in (a1, a2, a3):
+            _style(a)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def plot_fig7(results: Sequence, path: Path | str, switch_times: Sequence[float] = (),
+              env_labels: Sequence[str] = (), title: str = '') -> Path:
+    """Fig. 7: one row per controller, tau_ref and tau_e [N m]; red dashed environment switch."""
+    n = len(results)
+    fig, axes = plt.subplots(n, 1, figsize=(7.0, 1.9 * n), sharex=True, squeeze=False)
+    for i, r in enumerate(results):
+        a = axes[i, 0]
+        a.plot(r.t, r.tau_e, **_OUT)
+        a.plot(r.t, r.tau_ref, **_REF)
+        for ts in switch_times:
+            a.axvline(ts, color='red', ls='--', lw=1.0)
+        a.set_ylabel('torque [N m]', fontsize=8)
+        a.set_title(f'({chr(97 + i)}) {r.label}', fontsize=9, loc='left')
+        _style(a)
+        if i == 0:
+            a.legend(fontsize=7, loc='upper right', ncol=2)
+            edges = [r.t[0], *switch_times, r.t[-1]]
+            for label, t0, t1 in zip(env_labels, edges[:-1], edges[1:], strict=False):
+                a.text(0.5 * (t0 + t1), 1.02, label, transform=a.get_xaxis_transform(),
+                       ha='center', va='bottom', fontsize=7)
+    axes[-1, 0].set_xlabel('t [s]', fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
