@@ -1,0 +1,333 @@
+"""``passivity``: passivity verdicts of the MR-FOB ports (paper Section III) and maps.
+
+Usage::
+
+    ros2 run mrfob_tools passivity --J_m 0.14 --k 58 --J_r 0.154 --f_r 0 --omega_q 628.32
+    ros2 run mrfob_tools passivity --preset validation --rate_hz 2000 --port environment
+    ros2 run mrfob_tools passivity map --out /tmp/maps --preset simulation --rate_hz 2000
+
+Prints, per port and termination, the verdict, min Re[Z(jw)], the w where it occurs and the
+J_r margin (continuous time, and for ``--rate_hz`` the sampled-data loop of the observer
+contract). Exit status: 0 when every row of the ports chosen with ``--port`` (default: all)
+is passive, 1 when one is not, 2 for bad arguments (one line on stderr). omega_q and omega_d
+are in rad/s (the paper quotes Hz: 100 Hz is 2 pi 100 = 628.3 rad/s).
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+import math
+import os
+from pathlib import Path
+import sys
+
+from mrfob_control.core.passivity import (
+    PORTS,
+    Case,
+    ControlOpen,
+    EnvironmentImpedance,
+    EnvironmentLocked,
+    MrfobParameters,
+    NoFriction,
+    PDController,
+    Report,
+    Sampling,
+    SpringEndFree,
+    is_passive,
+    check_port,
+    port_model,
+    standard_cases,
+)
+
+__all__ = ['main']
+
+PROG = 'passivity'
+PRESET_KEYS = ('J_m', 'k', 'J_r', 'f_r', 'omega_q', 'f_m', 'P', 'D', 'omega_d', 'J_e', 'd_e',
+               'k_e', 'rate_hz', 'delay')
+
+
+class UsageError(Exception):
+    """Bad command-line arguments or preset: reported as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line instead of usage + error
+        raise UsageError(message)
+
+
+def _add_parameters(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group('parameters (SI units; command-line values override the preset)')
+    g.add_argument('--preset', help="YAML preset file, or a name: 'simulation', 'validation' "
+                   '(Table I columns, installed in share/mrfob_tools/config)')
+    g.add_argument('--J_m', type=float, help='actuator inertia J_m [kg m^2]')
+    g.add_argument('--k', type=float, help='series stiffness k [N m/rad]')
+    g.add_argument('--J_r', type=float, help='MR-FOB reference inertia J_r [kg m^2]')
+    g.add_argument('--f_r', type=float, help='MR-FOB reference viscous friction f_r '
+                   '[N m s/rad] (default 0)')
+    g.add_argument('--omega_q', type=float,
+                   help='MR-FOB cut-off omega_q in rad/s, NOT Hz (100 Hz = 628.32 rad/s)')
+    g.add_argument('--f_m', type=float, help='viscous friction f_m of the actuator [N m s/rad] '
+                   "for Lemma 4's rows (default 0: only the worst case tau_frc = 0)")
+    g.add_argument('--P', type=float, help='PD proportional gain [-] (default 5, Table I)')
+    g.add_argument('--D', type=float, help='PD derivative gain [s] (default 0.1, Table I)')
+    g.add_argument('--omega_d', type=float, help='PD derivative filter cut-off in rad/s '
+                   '(default 2 pi 100 = 628.32 rad/s, as the core PD)')
+    g.add_argument('--J_e', type=float, help='optional environment inertia J_e [kg m^2]: adds '
+                   'control/friction rows with this environment')
+    g.add_argument('--d_e', type=float, help='environment damping d_e [N m s/rad] (default 0)')
+    g.add_argument('--k_e', type=float, help='environment stiffness k_e [N m/rad] (default 0)')
+    g.add_argument('--rate_hz', type=float, help='controller rate 1/T [Hz]: adds the verdicts of '
+                   'the sampled-data loop (ZOH, exact discrete MR-FOB)')
+    g.add_argument('--delay', action='store_true', default=None,
+                   help='sampled-data loop with one sample of computation delay')
+
+
+def _preset_path(name: str) -> Path:
+    path = Path(name)
+    if path.suffix in ('.yaml', '.yml') or path.exists():
+        return path
+    candidates = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        candidates.append(Path(get_package_share_directory('mrfob_tools')) / 'config')
+    except Exception:  # noqa: BLE001 - not installed or no ROS: fall back to the source tree
+        pass
+    candidates.append(Path(__file__).resolve().parent.parent / 'config')
+    for base in candidates:
+        p = base / f'passivity_{name}.yaml'
+        if p.exists():
+            return p
+    msg = f'preset {name!r} not found (looked for passivity_{name}.yaml in '
+    msg += ', '.join(str(c) for c in candidates) + ')'
+    raise UsageError(msg)
+
+
+def _load_preset(name: str | None) -> dict:
+    if name is None:
+        return {}
+    import yaml
+
+    path = _preset_path(name)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise UsageError(f'cannot read preset {path}: {exc.strerror}') from None
+    except yaml.YAMLError as exc:
+        raise UsageError(f'preset {path} is not valid YAML: {exc}'.splitlines()[0]) from None
+    if not isinstance(data, dict):
+        raise UsageError(f'preset {path} must be a mapping of parameter: value')
+    unknown = sorted(set(data) - set(PRESET_KEYS) - {'name', 'description'})
+    if unknown:
+        raise UsageError(f'preset {path}: unknown keys {unknown}; allowed {list(PRESET_KEYS)}')
+    return data
+
+
+def _settings(args: argparse.Namespace) -> dict:
+    """Merge preset and command line; validate numbers (ValueError -> UsageError)."""
+    s = {'f_r': 0.0, 'f_m': 0.0, 'P': 5.0, 'D': 0.1, 'omega_d': 2.0 * math.pi * 100.0,
+         'd_e': 0.0, 'k_e': 0.0, 'J_e': None, 'rate_hz': None, 'delay': False}
+    s.update(_load_preset(args.preset))
+    for key in PRESET_KEYS:
+        value = getattr(args, key, None)
+        if value is not None:
+            s[key] = value
+    missing = [k for k in ('J_m', 'k', 'J_r', 'omega_q') if s.get(k) is None]
+    if missing:
+        raise UsageError('missing ' + ', '.join(f'--{k}' for k in missing)
+                         + ' (or give them in --preset)')
+    try:
+        s['params'] = MrfobParameters(J_m=s['J_m'], k=s['k'], J_r=s['J_r'], f_r=s['f_r'],
+                                      omega_q=s['omega_q'])
+        s['pd'] = PDController(s['P'], s['D'], s['omega_d'])
+        s['env'] = None if s['J_e'] is None else EnvironmentImpedance(s['J_e'], s['d_e'],
+                                                                        s['k_e'])
+        f_m = s['f_m']
+        if isinstance(f_m, bool) or not isinstance(f_m, (int, float)) or not f_m >= 0.0 \
+                or not math.isfinite(f_m):
+            raise ValueError(f'f_m = {f_m} must be finite and >= 0')
+        rate = s['rate_hz']
+        s['sampling'] = None if rate is None else Sampling(
+            1.0 / rate if isinstance(rate, (int, float)) and rate > 0 and math.isfinite(rate)
+            else _bad_rate(rate), bool(s['delay']))
+    except (ValueError, TypeError) as exc:
+        raise UsageError(str(exc)) from None
+    return s
+
+
+def _bad_rate(rate: object) -> float:
+    raise ValueError(f'rate_hz = {rate} must be finite and > 0')
+
+
+def _header(s: dict) -> str:
+    p = s['params']
+    lines = [f'MR-FOB passivity: J_m = {p.J_m:g} kg m^2, k = {p.k:g} N m/rad, '
+             f'J_r = {p.J_r:g} kg m^2 (J_r/J_m = {p.J_r / p.J_m:.4g}), f_r = {p.f_r:g} N m s/rad, '
+             f'omega_q = {p.omega_q:.6g} rad/s ({p.omega_q / (2 * math.pi):.4g} Hz)']
+    if s['sampling'] is not None:
+        T = s['sampling'].period
+        lines.append(f'sampled-data: T = {T:g} s, omega_q T = {p.omega_q * T:.4g}, '
+                     f'one-sample delay: {"yes" if s["sampling"].delay else "no"}')
+    return '\n'.join(lines)
+
+
+def _run_check(argv: list[str]) -> int:
+    parser = _Parser(prog=PROG, description=__doc__.split('\n\n')[0] + ' Subcommand: '
+                     f'"{PROG} map --out DIR" writes PNG maps.',
+                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    _add_parameters(parser)
+    parser.add_argument('--port', action='append', choices=PORTS,
+                        help='port deciding the exit status (repeatable; default: all)')
+    parser.add_argument('--no-margin', dest='margin', action='store_false',
+                        help='skip the J_r margin search (faster)')
+    args = parser.parse_args(argv)
+    s = _settings(args)
+    chosen = tuple(args.port) if args.port else PORTS
+    cases = standard_cases(s['f_m'], s['pd'], s['env'])
+    samplings = [None] if s['sampling'] is None else [None, s['sampling']]
+    verdicts = tuple(check_port(port_model(s['params'], c, sm), margin=args.margin)
+                     for sm in samplings for c in cases)
+    print(_header(s))
+    print(Report(all(v.passive for v in verdicts), '', verdicts).table())
+    deciding = [v for v in verdicts if v.port in chosen]
+    failed = [v for v in deciding if not v.passive]
+    print(f'\nexit status decided by: {", ".join(chosen)} port(s)')
+    for v in failed:
+        print('  ' + v.summary())
+    print('result: ' + ('PASSIVE' if not failed else f'NOT PASSIVE ({len(failed)} of '
+                                                     f'{len(deciding)} rows)'))
+    return 1 if failed else 0
+
+
+def _run_map(argv: list[str]) -> int:
+    parser = _Parser(prog=f'{PROG} map', description='Write PNG maps of the passive region over '
+                     '(J_r/J_m, omega_q) for continuous time and, with --rate_hz, the sampled '
+                     'loop, and Re[Z(jw)] plots at the chosen point (J_r, omega_q).',
+                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument('--out', required=True, help='output directory (created)')
+    _add_parameters(parser)
+    parser.add_argument('--ratio', type=float, nargs=2, default=(0.5, 2.0),
+                        metavar=('MIN', 'MAX'), help='J_r/J_m range of the map')
+    parser.add_argument('--omega_q_range', type=float, nargs=2,
+                        default=(2 * math.pi * 1.0, 2 * math.pi * 1000.0), metavar=('MIN', 'MAX'),
+                        help='omega_q range of the map in rad/s (log axis)')
+    parser.add_argument('--resolution', type=int, nargs=2, default=(41, 31), metavar=('NR', 'NW'),
+                        help='grid points in J_r/J_m and omega_q')
+    args = parser.parse_args(argv)
+    s = _settings(args)
+    lo, hi = args.ratio
+    wlo, whi = args.omega_q_range
+    nr, nw = args.resolution
+    if not (0 < lo < hi and math.isfinite(hi) and 0 < wlo < whi and math.isfinite(whi)):
+        raise UsageError('--ratio and --omega_q_range need 0 < MIN < MAX, finite')
+    if nr < 2 or nw < 2 or nr * nw > 40000:
+        raise UsageError('--resolution needs 2 <= NR, NW and NR * NW <= 40000')
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f'cannot create {out}: {exc.strerror}') from None
+    written = _write_maps(out, s, (lo, hi, nr), (wlo, whi, nw))
+    for path in written:
+        print(path)
+    return 0
+
+
+def _map_cases(pd: PDController) -> tuple[Case, ...]:
+    return (
+        Case('environment', control=ControlOpen(), friction=NoFriction()),
+        Case('environment', control=pd, friction=NoFriction()),
+        Case('control', environment=EnvironmentLocked(), friction=NoFriction()),
+        Case('friction', environment=SpringEndFree(), control=ControlOpen()),
+        Case('friction', environment=EnvironmentLocked(), control=ControlOpen()),
+    )
+
+
+def _write_maps(out: Path, s: dict, ratio_axis, omega_axis) -> list[Path]:
+    """Passive-region maps (continuous, and sampled if a rate is given) and Re[Z] plots."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    params, sampling = s['params'], s['sampling']
+    ratios = np.linspace(*ratio_axis)
+    omegas = np.geomspace(*omega_axis)
+    cases = _map_cases(s['pd'])
+    written = []
+    for sm in [None] if sampling is None else [None, sampling]:
+        fig, axes = plt.subplots(1, len(cases), figsize=(4.0 * len(cases), 3.8), sharey=True,
+                                 constrained_layout=True)
+        for ax, case in zip(axes, cases, strict=True):
+            grid = np.zeros((len(omegas), len(ratios)))
+            for i, wq in enumerate(omegas):
+                for j, r in enumerate(ratios):
+                    p = replace(params, J_r=r * params.J_m, omega_q=float(wq))
+                    grid[i, j] = is_passive(p, case, sm)
+            ax.pcolormesh(ratios, omegas / (2 * math.pi), grid, cmap='RdYlGn', vmin=0, vmax=1,
+                          shading='nearest')
+            ax.set_yscale('log')
+            ax.axvline(1.0, color='k', lw=0.8, ls='--')
+            if sm is not None:
+                ax.plot(2.0 / (omegas * sm.period), omegas / (2 * math.pi), 'b:', lw=1.0,
+                        label='J_r omega_q T = 2 J_m')
+                ax.set_xlim(ratios[0], ratios[-1])
+                ax.legend(loc='lower right', fontsize=7)
+            ax.plot(params.J_r / params.J_m, params.omega_q / (2 * math.pi), 'k*', ms=9)
+            ax.set_title(f'{case.port} port\n{case.describe()}', fontsize=7)
+            ax.set_xlabel('J_r / J_m')
+        axes[0].set_ylabel('omega_q / (2 pi) [Hz]  (omega_q in rad/s)')
+        tag = 'continuous' if sm is None else f'{1.0 / sm.period:g}hz' + (
+            '_delay' if sm.delay else '')
+        where = 'continuous time' if sm is None else sm.describe()
+        fig.suptitle(f'passive region (green), {where}; J_m = {params.J_m:g} kg m^2, '
+                     f'k = {params.k:g} N m/rad, f_r = {params.f_r:g} N m s/rad', fontsize=9)
+        path = out / f'passive_region_{tag}.png'
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    # Re[Z(jw)] at the chosen point, one figure per port.
+    for port in PORTS:
+        fig, ax = plt.subplots(figsize=(7.0, 4.2), constrained_layout=True)
+        for case in (c for c in standard_cases(s['f_m'], s['pd'], s['env']) if c.port == port):
+            for sm in [None] if sampling is None else [None, sampling]:
+                m = port_model(params, case, sm)
+                top = math.pi / sm.period if sm else 1e5
+                w = np.geomspace(1e-1, top * (0.999 if sm else 1.0), 2000)
+                ax.plot(w, m.frequency_response(w).real, ls='-' if sm is None else '--',
+                        lw=1.0, label=('continuous: ' if sm is None else 'sampled: ')
+                        + case.describe())
+        ax.axhline(0.0, color='k', lw=0.6)
+        ax.set_xscale('log')
+        ax.set_yscale('symlog', linthresh=1e-6)
+        ax.set_xlabel('w [rad/s]')
+        ax.set_ylabel(f'Re[Z(jw)] [{port_model(params, case).unit}]')
+        ax.set_title(f'{port} port, J_r = {params.J_r:g} kg m^2, omega_q = '
+                     f'{params.omega_q:.5g} rad/s', fontsize=9)
+        ax.legend(fontsize=6)
+        path = out / f're_z_{port}.png'
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run mrfob_tools passivity``; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    os.environ.setdefault('MPLBACKEND', 'Agg')
+    try:
+        if argv and argv[0] == 'map':
+            return _run_map(argv[1:])
+        return _run_check(argv)
+    except UsageError as exc:
+        print(f'{PROG}: error: {exc}', file=sys.stderr)
+        return 2
+    except SystemExit as exc:  # --help
+        return exc.code if isinstance(exc.code, int) else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
