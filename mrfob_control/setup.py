@@ -23,6 +23,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'controller = mrfob_control.controller_node:main',
             'reference = mrfob_control.reference_node:main',
         ],
     },

@@ -26,6 +26,10 @@ setup(
         'console_scripts': [
             'reproduce = mrfob_tools.reproduce:main',
             'passivity = mrfob_tools.passivity_cli:main',
+            'record = mrfob_tools.record_node:main',
+            'analyze = mrfob_tools.analyze:main',
+            'compare = mrfob_tools.analyze:compare_main',
+            'stack = mrfob_tools.stack:main',
         ],
     },
 )

@@ -3,14 +3,20 @@
 The profile (constant, step, the paper's square wave, sine, chirp) comes from parameters and can
 be changed while the node runs with ``ros2 param set``; a change is validated as a whole profile
 (:class:`mrfob_control.core.reference.ReferenceProfile`) and rejected with its reason if invalid.
-Time t [s] is measured on the node's clock (simulation time with ``use_sim_time``) from the first
-tick, so a profile always starts at its t = 0.
+Timing (``timing``):
+
+- ``realtime``: a timer at ``rate_hz``; t [s] is measured on the node's clock from the first
+  tick, so a profile always starts at its t = 0.
+- ``lockstep``: one sample per simulation step: every ``/clock`` message t_k (from the
+  actuator node) is answered with tau_ref(t_k) stamped t_k, where t_k = k / ``rate_hz`` is
+  computed exactly as the offline runner does (``rate_hz`` = the controller rate), so a
+  lockstep run and an offline run see bit-identical references. A repeated clock message is
+  answered with the same sample.
 """
 
 from __future__ import annotations
 
 from dataclasses import fields, replace
-import signal
 
 from mrfob_control.core.reference import evaluate, KINDS, ReferenceProfile
 from mrfob_interfaces.msg import TorqueReference
@@ -20,10 +26,9 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from mrfob_sim.node_utils import declare_choice, MODES, ns_from_stamp, run_node, state_qos
+from rosgraph_msgs.msg import Clock
 
 # name -> (description with unit, lower bound, upper bound); bounds are enforced by rclpy.
 _FLOAT_PARAMETERS = {
@@ -49,6 +54,9 @@ class ReferenceNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('reference', **kwargs)
+        self.timing = declare_choice(self, 'timing', 'realtime', MODES,
+                                     'realtime: own timer; lockstep: one sample per /clock step',
+                                     read_only=True)
         self.declare_parameter(
             'profile', 'constant',
             ParameterDescriptor(
@@ -59,14 +67,20 @@ class ReferenceNode(Node):
             self.declare_parameter(name, 0.0, _float_descriptor(description, lower, upper))
         self.declare_parameter(
             'rate_hz', 100.0,
-            _float_descriptor('publication rate of tau_ref [Hz]', 1.0, 1e4))
+            _float_descriptor('publication rate of tau_ref [Hz]; lockstep: the controller '
+                              'rate', 1.0, 1e5))
 
         self._profile = self._candidate({})
-        self._publisher = self.create_publisher(
-            TorqueReference, 'tau_ref', qos_profile_sensor_data)
+        qos = state_qos(self.timing)
+        self._publisher = self.create_publisher(TorqueReference, 'tau_ref', qos)
         self._t0 = None
         self._timer = None
-        self._start_timer()
+        if self.timing == 'lockstep':
+            self._last_k = -1
+            self._last_msg = None
+            self.create_subscription(Clock, '/clock', self._on_clock, qos)
+        else:
+            self._start_timer()
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
@@ -90,7 +104,7 @@ class ReferenceNode(Node):
 
     def _apply(self, parameters) -> None:
         self._profile = self._candidate({})
-        if any(p.name == 'rate_hz' for p in parameters):
+        if any(p.name == 'rate_hz' for p in parameters) and self.timing == 'realtime':
             self._start_timer()
 
     def _start_timer(self) -> None:
@@ -109,21 +123,24 @@ class ReferenceNode(Node):
         msg.tau_ref = evaluate(self._profile, t)
         self._publisher.publish(msg)
 
+    def _on_clock(self, clock: Clock) -> None:
+        period = 1.0 / self.get_parameter('rate_hz').value
+        k = round(ns_from_stamp(clock.clock) / round(period * 1e9))
+        if k == self._last_k:
+            self._publisher.publish(self._last_msg)  # a re-sent step: the same sample
+            return
+        if k < self._last_k:
+            return
+        msg = TorqueReference()
+        msg.header.stamp = clock.clock
+        msg.tau_ref = evaluate(self._profile, k * period)  # as the offline runner: k T
+        self._last_k, self._last_msg = k, msg
+        self._publisher.publish(msg)
+
 
 def main(args=None) -> None:
     """Run the reference node until Ctrl-C or shutdown."""
-    rclpy.init(args=args)
-    node = ReferenceNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        # A Ctrl-C reaches the whole process group, and `ros2 run` forwards it once more:
-        # ignore the second one so that clean-up finishes quietly.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(ReferenceNode, args)
 
 
 if __name__ == '__main__':

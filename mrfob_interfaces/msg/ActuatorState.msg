@@ -7,6 +7,7 @@ std_msgs/Header header
 float64 theta        # motor angle theta at the output shaft [rad]
 float64 theta_dot    # motor velocity theta' [rad/s]
 float64 tau_e        # spring (interaction) torque tau_e = k (theta - q) [N m]
-float64 tau_m        # motor torque actually applied after clamping and timeout [N m]
-bool command_timeout # true while no torque command arrived within the timeout (tau_m = 0)
-bool saturated       # true when the commanded torque was clamped to the torque limit
+float64 tau_m        # motor torque applied over the period that ended at this stamp, after
+                     # clamping and command timeout [N m]
+bool command_timeout # that period ran with tau_m = 0 because no command came in time
+bool saturated       # that period's command was clamped to the torque limit tau_max

@@ -3,6 +3,8 @@
 
 std_msgs/Header header
 
-float64 tau_frc      # true friction torque tau_frc acting on the motor [N m]
+# Stamped with the start t_k of the control period it describes.
+
+float64 tau_frc      # true friction torque tau_frc at t_k, with that period's tau_m [N m]
 float64 z            # LuGre bristle deflection z (0 for static models) [rad]
-float64 e_frc        # energy dissipated by friction E_frc = int theta' tau_frc dt [J]
+float64 e_frc        # energy dissipated by friction up to t_k, E_frc = int theta' tau_frc dt [J]

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from mrfob_sim.core.actuator import ActuatorParams
-from mrfob_sim.core.environment import EnvironmentSchedule
+from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
 from mrfob_sim.core.friction import NoFriction, friction_torque
 from mrfob_sim.core.integrator import (
     COUPLING_MONOLITHIC,
@@ -152,3 +152,23 @@ class EnvironmentSim:
             rk4_environment(x, d0, d1, d2, j * self.h, J_e, d_e, k_e, self.h)
         self.t += dt
         return x.copy()
+
+    def set_environment(self, params: EnvironmentParams) -> None:
+        """Render ``params`` from the current time on, replacing the rest of the schedule.
+
+        Used for a live change (e.g. ``ros2 param set``): an explicit change wins over the
+        switches the schedule still had ahead.
+        """
+        times = [t for t in self.environment.times if t <= self.t]
+        kept = list(self.environment.params[:len(times)])
+        if times and abs(times[-1] - self.t) <= 1e-12:
+            kept[-1] = params
+        else:
+            times.append(self.t)
+            kept.append(params)
+        self.environment = EnvironmentSchedule(tuple(times), tuple(kept))
+        self._env_t, self._env_p = self.environment.as_arrays()
+
+    def active(self, dt: float) -> EnvironmentParams:
+        """Environment that :meth:`step` renders over the next period of dt [s]."""
+        return self.environment.params[self.environment.index_at(self.t + 1e-6 * dt)]

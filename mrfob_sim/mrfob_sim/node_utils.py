@@ -1,0 +1,156 @@
+"""Small rclpy helpers shared by every mrfob node (parameters, QoS, stamps, main loop).
+
+Kept in the lowest package of the stack (mrfob_control and mrfob_tools depend on mrfob_sim) so
+that the actuator, environment, controller and reference nodes declare parameters, choose QoS
+and spin the same way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+import math
+import signal
+import sys
+
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+)
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+__all__ = [
+    'MODES',
+    'declare_choice',
+    'declare_float',
+    'declare_int',
+    'finite_or_reason',
+    'ns_from_stamp',
+    'run_node',
+    'spin_nodes',
+    'state_qos',
+    'stamp_from_ns',
+]
+
+MODES = ('realtime', 'lockstep')
+
+
+def declare_float(node: Node, name: str, default: float, description: str,
+                  lower: float = -1e9, upper: float = 1e9, read_only: bool = False):
+    """Declare a double parameter whose descriptor carries the unit and the range [lower, upper].
+
+    rclpy enforces the range itself and rejects a set outside it with a reason naming the bounds.
+    """
+    descriptor = ParameterDescriptor(
+        type=ParameterType.PARAMETER_DOUBLE, description=description, read_only=read_only,
+        floating_point_range=[FloatingPointRange(from_value=float(lower), to_value=float(upper),
+                                                 step=0.0)])
+    return node.declare_parameter(name, float(default), descriptor).value
+
+
+def declare_int(node: Node, name: str, default: int, description: str, lower: int = 0,
+                upper: int = 2**31 - 1, read_only: bool = False):
+    """Declare an integer parameter with its unit in the description and a range."""
+    descriptor = ParameterDescriptor(
+        type=ParameterType.PARAMETER_INTEGER, description=description, read_only=read_only,
+        integer_range=[IntegerRange(from_value=int(lower), to_value=int(upper), step=1)])
+    return node.declare_parameter(name, int(default), descriptor).value
+
+
+def declare_choice(node: Node, name: str, default: str, choices: Sequence[str],
+                   description: str, read_only: bool = False):
+    """Declare a string parameter restricted (by the node's own validation) to ``choices``."""
+    descriptor = ParameterDescriptor(
+        type=ParameterType.PARAMETER_STRING, description=description, read_only=read_only,
+        additional_constraints='one of: ' + ', '.join(choices))
+    return node.declare_parameter(name, default, descriptor).value
+
+
+def finite_or_reason(name: str, value) -> str | None:
+    """Return a rejection reason if a numeric parameter value is NaN or infinite, else None.
+
+    rclpy's FloatingPointRange check already refuses NaN and inf for ranged doubles; this covers
+    array parameters and anything unranged, so every node calls it in its on-set callback.
+    """
+    if isinstance(value, float) and not math.isfinite(value):
+        return f'{name} = {value} is not a finite number'
+    if isinstance(value, (list, tuple)) or hasattr(value, 'tolist'):
+        for v in list(value):
+            if isinstance(v, float) and not math.isfinite(v):
+                return f'{name} contains {v}, not a finite number'
+    return None
+
+
+def state_qos(mode: str) -> QoSProfile:
+    """QoS of the high-rate state topics.
+
+    realtime: best effort, depth 1 — a late sample is worthless, the newest one is what counts.
+    lockstep: reliable with some depth — every sample of every step must arrive, in order.
+    """
+    if mode == 'lockstep':
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def stamp_from_ns(ns: int) -> Time:
+    """builtin_interfaces/Time from integer nanoseconds."""
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def ns_from_stamp(stamp: Time) -> int:
+    """Integer nanoseconds of a builtin_interfaces/Time."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def spin_nodes(nodes: Sequence[Node], until: Callable[[], bool] | None = None,
+               timeout_sec: float = 0.05, context=None) -> None:
+    """Spin ``nodes`` on one EventsExecutor until ``until()`` is true or the context shuts down.
+
+    The EventsExecutor is driven by ``spin_once`` in a loop: its blocking ``spin()`` does not
+    serve timers or subscriptions in this rclpy build (shared/ROS_ON_PIP.md), and measured on
+    this 2-core machine it is the fastest executor rclpy offers (lockstep real-time factor
+    several times that of the SingleThreadedExecutor; numbers in the README).
+    """
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor(context=context)
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        while (context or rclpy.get_default_context()).ok() and not (until and until()):
+            executor.spin_once(timeout_sec=timeout_sec)
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+        executor.shutdown()
+
+
+def run_node(factory: Callable[[], Node], args=None) -> None:
+    """Run a node as a ``main``: init, spin until Ctrl-C or shutdown, clean up quietly."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = factory()
+        spin_nodes([node])
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        # Invalid configuration (parameters, presets): one line naming it, no traceback.
+        print(f'error: {exc}', file=sys.stderr)
+        raise SystemExit(2) from None
+    finally:
+        # A Ctrl-C reaches the whole process group, and `ros2 run` forwards it once more:
+        # ignore the second one so that clean-up finishes quietly.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

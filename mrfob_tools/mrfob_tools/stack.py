@@ -1,0 +1,264 @@
+"""Run the actuator, environment, reference and controller nodes of a scenario in one process.
+
+The nodes are the real ones (`mrfob_sim` actuator and environment, `mrfob_control` reference
+and controller), talking over ROS topics; only their placement in one process on one
+EventsExecutor is chosen here, because on a 2-core machine three processes exchanging messages
+at 2 kHz cannot keep up (lockstep real-time factor measured in the README).
+
+:func:`node_parameters` maps an offline scenario (``mrfob_tools/config/scenarios/*.yaml``) and
+one of its controllers to the nodes' parameters, so that a lockstep run and the offline runner
+with the same split coupling compute the same numbers. ``ros2 run mrfob_tools stack`` runs it
+from the command line.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+import math
+import sys
+import time
+
+import numpy as np
+
+__all__ = ['LockstepResult', 'main', 'node_parameters', 'run_stack']
+
+_BIG = 1e6  # stands in for an infinite torque limit (ROS parameters need finite ranges) [N m]
+
+
+def _finite(value: float) -> float:
+    return value if math.isfinite(value) else _BIG
+
+
+def _passive(actuator, c) -> bool:
+    from mrfob_control.core.passivity import check_mrfob_parameters
+    if c.compensation != 'mrfob':
+        return True
+    return check_mrfob_parameters(actuator.J_m, actuator.k, c.J_r, c.f_r, c.omega_q).passive
+
+
+def node_parameters(scenario, spec, *, timing: str = 'lockstep',
+                    coupling: str = 'split_extrapolate', duration: float | None = None
+                    ) -> dict[str, dict]:
+    """Return {node name: {parameter: value}} reproducing ``spec`` of ``scenario``."""
+    plant = scenario.plant
+    rate_hz = 1.0 / plant.controller_period
+    friction = dict(scenario.raw.get('friction', {'model': 'none'}))
+    model = friction.pop('model', 'none')
+    preset = friction.pop('preset', 'validation')
+    actuator = {
+        'timing': timing, 'rate_hz': rate_hz, 'h': plant.h, 'J_m': plant.actuator.J_m,
+        'k': plant.actuator.k, 'tau_max': _finite(plant.actuator.tau_max),
+        'friction_model': model, 'friction_preset': preset, 'coupling': coupling,
+        'duration': float(plant.duration if duration is None else duration),
+    }
+    actuator.update({'friction.' + k: float(v) for k, v in friction.items()})
+    env = plant.environment
+    first, rest = env.params[0], env.params[1:]
+    environment = {
+        'timing': timing, 'rate_hz': rate_hz, 'h': plant.h, 'k': plant.actuator.k,
+        'coupling': coupling, 'damping': 'd_e', 'J_e': first.J_e, 'k_e': first.k_e,
+        'd_e': first.damping,
+    }
+    if rest:
+        environment.update({
+            'schedule_t': [float(t) for t in env.times[1:]],
+            'schedule_J_e': [p.J_e for p in rest], 'schedule_k_e': [p.k_e for p in rest],
+            'schedule_d_e': [p.damping for p in rest]})
+    c = spec.params
+    controller = {
+        'timing': timing, 'rate_hz': rate_hz, 'mode': c.compensation, 'J_r': c.J_r,
+        'f_r': c.f_r, 'omega_q': c.omega_q, 'P': c.pd.P, 'D': c.pd.D,
+        'omega_d': _finite(c.pd.omega_d), 'velocity': c.velocity,
+        'omega_v': _finite(c.velocity_params.omega_v), 'tau_max': _finite(c.tau_max),
+        'model.f_m': c.model.f_m, 'model.f_c': c.model.f_c, 'model.f_s': c.model.f_s,
+        'model.v_s': c.model.v_s, 'model.v_eps': c.model.v_eps,
+        'J_m': plant.actuator.J_m, 'k': plant.actuator.k,
+        # A scenario may study a non-passive setting on purpose (Fig. 4a): only then is the
+        # controller's passivity guard overridden.
+        'allow_non_passive': not _passive(plant.actuator, c),
+    }
+    ref = scenario.reference
+    reference = {'timing': timing, 'rate_hz': rate_hz, 'profile': ref.kind,
+                 'offset': ref.offset, 'amplitude': ref.amplitude, 'frequency': ref.frequency,
+                 'frequency_end': ref.frequency_end, 't_end': ref.t_end, 't_step': ref.t_step}
+    if timing == 'lockstep':
+        for params in (controller, reference):
+            params['use_sim_time'] = True
+    return {'actuator': actuator, 'environment': environment, 'controller': controller,
+            'reference': reference}
+
+
+@dataclass(frozen=True)
+class LockstepResult:
+    """Signals of a run, one entry per controller tick (units as in ControllerState)."""
+
+    t: np.ndarray  # tick time [s]
+    tau_ref: np.ndarray  # [N m]
+    tau_e: np.ndarray  # [N m]
+    tau_err: np.ndarray  # [N m]
+    tau_m: np.ndarray  # [N m]
+    u: np.ndarray  # [N m]
+    tau_frc_hat: np.ndarray  # [N m]
+    theta_dot: np.ndarray  # velocity used by the controller [rad/s]
+    E_frc: np.ndarray  # friction energy at the tick (ground truth, eq. 19) [J]
+    J_r: np.ndarray  # reference inertia in force [kg m^2]
+    f_r: np.ndarray  # reference viscous friction in force [N m s/rad]
+    omega_q: np.ndarray  # observer cut-off in force [rad/s]
+    wall_time: float  # wall-clock duration of the run [s]
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated time per wall-clock time [-]."""
+        return float(self.t[-1] - self.t[0]) / self.wall_time if self.wall_time > 0 else 0.0
+
+
+def _make_probe(node_cls, context):
+    """Build a node that collects controller_state and sim_ground_truth into lists."""
+    from mrfob_interfaces.msg import ControllerState, SimGroundTruth
+    from mrfob_sim.node_utils import ns_from_stamp, state_qos
+
+    class Probe(node_cls):
+        def __init__(self):
+            super().__init__('stack_probe', context=context)
+            self.rows = []
+            self.energy = {}
+            qos = state_qos('lockstep')
+            self.create_subscription(ControllerState, 'controller_state', self._on_state, qos)
+            self.create_subscription(SimGroundTruth, 'sim_ground_truth', self._on_truth, qos)
+
+        def _on_state(self, m):
+            self.rows.append((ns_from_stamp(m.header.stamp), m.tau_ref, m.tau_e, m.tau_err,
+                              m.tau_m, m.u, m.tau_frc_hat, m.theta_dot, m.j_r, m.f_r,
+                              m.omega_q))
+
+        def _on_truth(self, m):
+            self.energy[ns_from_stamp(m.header.stamp)] = m.e_frc
+
+    return Probe()
+
+
+def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | None = None,
+              coupling: str = 'split_extrapolate', context=None, collect: bool = True,
+              extra_nodes: Callable[[object], Sequence] | None = None,
+              progress: Callable[[float], None] | None = None,
+              timeout: float | None = None) -> LockstepResult | None:
+    """Build the four nodes (and a collecting probe), spin them until the run's end.
+
+    ``extra_nodes(context)`` may add nodes (e.g. a recorder) to the same executor. In lockstep
+    the run ends when the actuator reaches ``duration``; in realtime after ``duration`` [s] of
+    wall time. ``timeout`` [s] of wall time aborts a stalled run with RuntimeError.
+    Returns the collected signals (None with ``collect=False``).
+    """
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from mrfob_control.controller_node import ControllerNode
+    from mrfob_control.reference_node import ReferenceNode
+    from mrfob_sim.actuator_node import ActuatorNode
+    from mrfob_sim.environment_node import EnvironmentNode
+    from mrfob_sim.node_utils import spin_nodes
+
+    own_context = context is None
+    if own_context:
+        context = rclpy.Context()
+        rclpy.init(context=context)
+    params = node_parameters(scenario, spec, timing=timing, coupling=coupling,
+                             duration=duration)
+    run_duration = params['actuator']['duration']
+
+    def overrides(name):
+        return [Parameter(k, value=v) for k, v in params[name].items()]
+
+    nodes = []
+    try:
+        probe = _make_probe(Node, context) if collect else None
+        nodes = [n for n in [probe] if n is not None]
+        nodes += list(extra_nodes(context)) if extra_nodes else []
+        # Subscribers first, the actuator (which starts the run) last.
+        nodes += [ControllerNode(context=context, parameter_overrides=overrides('controller')),
+                  ReferenceNode(context=context, parameter_overrides=overrides('reference')),
+                  EnvironmentNode(context=context,
+                                  parameter_overrides=overrides('environment'))]
+        actuator = ActuatorNode(context=context, parameter_overrides=overrides('actuator'))
+        nodes.append(actuator)
+        start = time.monotonic()
+        last_report = [start]
+
+        def done() -> bool:
+            now = time.monotonic()
+            if progress and now - last_report[0] > 1.0:
+                last_report[0] = now
+                progress(actuator.k * actuator.period)
+            if timeout is not None and now - start > timeout:
+                msg = (f'stack run stalled: t = {actuator.k * actuator.period:.4f} s of '
+                       f'{run_duration} s after {timeout} s wall time')
+                raise RuntimeError(msg)
+            if timing == 'lockstep':
+                # The controller's last tick is published after the actuator finished.
+                return actuator.finished and (probe is None or len(probe.rows) > actuator.k)
+            return now - start >= run_duration
+
+        spin_nodes(nodes, until=done, timeout_sec=0.01, context=context)
+        wall = time.monotonic() - start
+        if probe is None:
+            return None
+        rows = np.array(sorted(probe.rows), dtype=float).reshape(-1, 11)
+        stamps = rows[:, 0].astype(np.int64)
+        energy = np.array([probe.energy.get(int(s), np.nan) for s in stamps])
+        return LockstepResult(t=stamps * 1e-9, tau_ref=rows[:, 1], tau_e=rows[:, 2],
+                              tau_err=rows[:, 3], tau_m=rows[:, 4], u=rows[:, 5],
+                              tau_frc_hat=rows[:, 6], theta_dot=rows[:, 7], E_frc=energy,
+                              J_r=rows[:, 8], f_r=rows[:, 9], omega_q=rows[:, 10],
+                              wall_time=wall)
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        if own_context:
+            rclpy.try_shutdown(context=context)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``ros2 run mrfob_tools stack``: one scenario controller through the ROS nodes."""
+    from mrfob_tools.offline.scenario import available_scenarios, load_scenario
+
+    parser = argparse.ArgumentParser(
+        prog='stack', description='Run the actuator, environment, reference and controller '
+        'nodes of a scenario in one process (lockstep: simulation time, exact and repeatable).')
+    parser.add_argument('--scenario', default='fig7',
+                        help=f'scenario name ({", ".join(available_scenarios())}) or YAML path')
+    parser.add_argument('--controller', type=int, default=0,
+                        help='index of the controller in the scenario (0-based)')
+    parser.add_argument('--timing', choices=('lockstep', 'realtime'), default='lockstep')
+    parser.add_argument('--duration', type=float, default=None,
+                        help='simulated (lockstep) or wall (realtime) time [s]; default: the '
+                        "scenario's")
+    args = parser.parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+        if not 0 <= args.controller < len(scenario.controllers):
+            msg = (f'--controller {args.controller}: the scenario has '
+                   f'{len(scenario.controllers)} controllers')
+            raise ValueError(msg)
+        if args.duration is not None and not (math.isfinite(args.duration)
+                                              and args.duration > 0):
+            msg = f'--duration {args.duration} must be > 0'
+            raise ValueError(msg)
+    except ValueError as exc:
+        print(f'stack: error: {exc}', file=sys.stderr)
+        return 2
+    spec = scenario.controllers[args.controller]
+    print(f'{scenario.name}: {spec.label} ({args.timing})', file=sys.stderr)
+    result = run_stack(scenario, spec, timing=args.timing, duration=args.duration,
+                       progress=lambda t: print(f'  t = {t:.2f} s', file=sys.stderr))
+    rmse = float(np.sqrt(np.mean(result.tau_err**2)))
+    print(f'ticks: {len(result.t)}, RMSE tau_err = {rmse:.6g} N m, '
+          f'real-time factor = {result.real_time_factor:.2f}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
+

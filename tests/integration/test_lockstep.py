@@ -1,0 +1,156 @@
+"""Lockstep closed loop through the real nodes against the offline runner, and live tuning.
+
+The scenario is Fig. 7's protocol compressed to 2 s (square wave at 1 Hz, soft environment
+switching to stiff at 1 s) so that every test stays within seconds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from mrfob_control.core.compensation import ForceController
+from mrfob_control.core.reference import evaluate, ReferenceProfile
+from mrfob_sim.core.environment import EnvironmentSchedule
+from mrfob_sim.core.plant import ActuatorSim, EnvironmentSim
+from mrfob_tools.offline.runner import simulate
+from mrfob_tools.offline.scenario import load_scenario
+from mrfob_tools.stack import run_stack
+import numpy as np
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+
+DURATION = 2.0  # s
+
+
+@pytest.fixture(scope='module')
+def scenario():
+    sc = load_scenario('fig7')
+    env = sc.plant.environment
+    plant = dataclasses.replace(
+        sc.plant, duration=DURATION, coupling='split_extrapolate',
+        environment=EnvironmentSchedule((0.0, 1.0), env.params))
+    reference = ReferenceProfile(kind='square', offset=0.6, amplitude=0.2, frequency=1.0)
+    return dataclasses.replace(sc, plant=plant, reference=reference)
+
+
+@pytest.fixture(scope='module')
+def lockstep_runs(scenario):
+    spec = scenario.controllers[3]  # PD + MR-FOB, f_r = f_m
+    return [run_stack(scenario, spec, timeout=120.0) for _ in range(2)]
+
+
+def test_lockstep_matches_offline_split_coupling(scenario, lockstep_runs):
+    """Every signal of the ROS lockstep run equals the offline runner's to 1e-9 relative."""
+    spec = scenario.controllers[3]
+    offline = simulate(scenario.plant, spec.params, scenario.reference, label=spec.label)
+    run = lockstep_runs[0]
+    assert len(run.t) == len(offline.t) == round(DURATION / scenario.plant.controller_period) + 1
+    np.testing.assert_allclose(run.t, offline.t, rtol=0, atol=1e-12)
+    # The last sample starts no period, so it has no ground truth (E_frc is NaN there).
+    assert np.isnan(run.E_frc[-1]) and not np.isnan(run.E_frc[:-1]).any()
+    for name in ('tau_ref', 'tau_e', 'tau_err', 'tau_m', 'u', 'tau_frc_hat', 'E_frc'):
+        a, b = getattr(run, name)[:-1], getattr(offline, name)[:-1]
+        scale = max(np.max(np.abs(b)), 1e-12)
+        assert np.max(np.abs(a - b)) <= 1e-9 * scale, name
+    rmse_ros = np.sqrt(np.mean(run.tau_err**2))
+    rmse_off = np.sqrt(np.mean(offline.tau_err**2))
+    assert rmse_ros == pytest.approx(rmse_off, rel=1e-9)
+    assert rmse_off > 0.01  # the run moved: steps at 0, 0.5, 1, 1.5 s and a switch at 1 s
+
+
+def test_two_lockstep_runs_are_identical(lockstep_runs):
+    """Two lockstep runs give bit-identical signals (no dependence on timing or load)."""
+    a, b = lockstep_runs
+    for name in ('t', 'tau_ref', 'tau_e', 'tau_m', 'u', 'tau_frc_hat', 'theta_dot', 'E_frc'):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert len(a.t) == round(DURATION * 2000) + 1
+
+
+class Tuner(Node):
+    """Sets controller parameters over its service when simulation time passes given times."""
+
+    def __init__(self, context, plan):
+        super().__init__('tuner', context=context)
+        from mrfob_interfaces.msg import ControllerState
+        from mrfob_sim.node_utils import state_qos
+        self.client = AsyncParameterClient(self, 'controller')
+        self.plan = list(plan)  # [(t [s], [Parameter, ...]), ...]
+        self.results = []
+        self.sent_at = []
+        self.create_subscription(ControllerState, 'controller_state', self._on_state,
+                                 state_qos('lockstep'))
+
+    def _on_state(self, msg):
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if self.plan and t >= self.plan[0][0]:
+            _, params = self.plan.pop(0)
+            future = self.client.set_parameters(params)
+            future.add_done_callback(lambda f: self.results.append(f.result().results))
+            self.sent_at.append(t)
+
+
+def test_live_tuning_is_bumpless_and_rejections_keep_values(scenario):
+    """Live J_r, f_r, omega_q changes are bumpless and exact; J_r < J_m is refused.
+
+    Passes if the change applies from one tick on, the run equals a one-step replay with the
+    same change at that tick, the torque does not jump, and J_r = 0.1 < J_m is refused with
+    its reason while the previous values stay in force.
+    """
+    spec = scenario.controllers[2]  # PD + MR-FOB, f_r = 0 (J_r = 1.1 J_m)
+    new = {'J_r': 0.2, 'f_r': 0.26, 'omega_q': 200.0}
+    tuners = []
+
+    def extra(context):
+        tuners.append(Tuner(context, [
+            (0.52, [Parameter(n, value=v) for n, v in new.items()]),
+            (1.2, [Parameter('J_r', value=0.1)]),  # below J_m = 0.14: not passive
+        ]))
+        return tuners
+
+    run = run_stack(scenario, spec, extra_nodes=extra, timeout=120.0)
+    tuner = tuners[0]
+    assert len(tuner.results) == 2
+    assert all(r.successful for r in tuner.results[0])
+    (rejected,) = tuner.results[1]
+    assert not rejected.successful
+    assert 'passivity' in rejected.reason and 'J_r' in rejected.reason
+    assert 'Lemma 1' in rejected.reason
+
+    changed = np.flatnonzero(run.J_r != run.J_r[0])
+    assert changed.size > 0
+    k_star = int(changed[0])
+    assert np.all(run.J_r[k_star:] == new['J_r'])  # the rejected 0.1 never took effect
+    assert np.all(run.f_r[k_star:] == new['f_r'])
+    assert np.all(run.omega_q[k_star:] == new['omega_q'])
+    assert tuner.sent_at[0] <= run.t[k_star] <= tuner.sent_at[0] + 0.01  # applied promptly
+
+    # Independent replay with the one-step core objects, changing the parameters at k_star.
+    plant = scenario.plant
+    T = plant.controller_period
+    act = ActuatorSim(plant.actuator, plant.friction, coupling='split_extrapolate', h=plant.h)
+    env = EnvironmentSim(plant.actuator.k, plant.environment, coupling='split_extrapolate',
+                         h=plant.h)
+    ctrl = ForceController(spec.params)
+    tau_m = np.empty(len(run.t))
+    for k in range(len(run.t)):
+        if k == k_star:
+            ctrl.set_params(**new)
+        theta, theta_dot = act.x[0], act.x[1]
+        q, q_dot = env.x[2], env.x[3]
+        tau_e = plant.actuator.k * (theta - q)
+        tau_m[k] = ctrl.update(evaluate(scenario.reference, k * T), tau_e, theta, theta_dot, T)
+        act.step(tau_m[k], q, q_dot, T)
+        env.step(theta, theta_dot, T)
+    np.testing.assert_allclose(run.tau_m, tau_m, rtol=0, atol=1e-9)
+
+    # Bumpless: the torque step at the change is of the size of its neighbours, far below
+    # the jump a naive (state-preserving) switch would make, -(J_r' w_q' - J_r w_q) theta_dot.
+    p = spec.params
+    naive = abs((new['J_r'] * new['omega_q'] - p.J_r * p.omega_q) * run.theta_dot[k_star - 1])
+    jump = abs(run.tau_m[k_star] - run.tau_m[k_star - 1])
+    neighbours = np.max(np.abs(np.diff(run.tau_m[k_star - 20:k_star])))
+    assert naive > 0.05  # the change happened while the motor moved
+    assert jump < 0.2 * naive
+    assert jump <= 3.0 * neighbours + 1e-6

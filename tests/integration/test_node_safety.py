@@ -1,0 +1,145 @@
+"""Torque limit, command timeout, stale input and parameter validation of the real nodes."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import time
+
+from mrfob_control.controller_node import ControllerNode
+from mrfob_interfaces.msg import (
+    ActuatorState,
+    ControllerState,
+    EnvironmentState,
+    TorqueCommand,
+    TorqueReference,
+)
+from mrfob_sim.actuator_node import ActuatorNode
+from mrfob_sim.environment_node import EnvironmentNode
+from mrfob_sim.node_utils import state_qos
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+QOS = state_qos('realtime')
+
+
+def _probe(ros, topic, msg_type):
+    node = ros.add(Node(f'probe_{topic}', context=ros.context))
+    received = []
+    node.create_subscription(msg_type, topic, lambda m: received.append((time.monotonic(), m)),
+                             QOS)
+    return node, received
+
+
+def test_actuator_clamps_and_times_out_to_zero_torque(ros):
+    """2 N m is applied as tau_max = 0.5 N m (flagged); 30 ms after the last command it is 0."""
+    ros.add(ActuatorNode(context=ros.context, parameter_overrides=[
+        Parameter('rate_hz', value=500.0), Parameter('tau_max', value=0.5),
+        Parameter('command_timeout', value=0.03)]))
+    node, states = _probe(ros, 'actuator_state', ActuatorState)
+    pub = node.create_publisher(TorqueCommand, 'tau_m_cmd', QOS)
+
+    def send():
+        msg = TorqueCommand()
+        msg.tau_m = 2.0
+        pub.publish(msg)
+
+    timer = node.create_timer(0.005, send)
+    assert ros.spin_until(lambda: any(m.saturated and m.tau_m == 0.5 for _, m in states))
+    assert all(abs(m.tau_m) <= 0.5 for _, m in states)
+    timer.cancel()
+    stopped = time.monotonic()
+    assert ros.spin_until(lambda: states and states[-1][1].command_timeout, timeout=5.0)
+    first_zero = next(t for t, m in states if t > stopped and m.command_timeout)
+    # Bound: timeout + one period + scheduling slack on a loaded 2-core machine.
+    assert first_zero - stopped < 0.03 + 0.002 + 0.2
+    ros.spin_for(0.05)
+    late = [m for t, m in states if t > first_zero]
+    assert late and all(m.tau_m == 0.0 and m.command_timeout for m in late)
+
+
+def test_controller_commands_zero_on_stale_input_and_recovers(ros):
+    """No actuator state: tau_m = 0 flagged stale; with fresh states the PD acts again."""
+    ros.add(ControllerNode(context=ros.context, parameter_overrides=[
+        Parameter('rate_hz', value=500.0), Parameter('mode', value='none')]))
+    node, out = _probe(ros, 'controller_state', ControllerState)
+    state_pub = node.create_publisher(ActuatorState, 'actuator_state', QOS)
+    ref_pub = node.create_publisher(TorqueReference, 'tau_ref', QOS)
+    assert ros.spin_until(lambda: len(out) >= 10)
+    assert all(m.stale_input and m.tau_m == 0.0 for _, m in out)
+
+    def feed():
+        ref = TorqueReference()
+        ref.tau_ref = 0.5
+        ref_pub.publish(ref)
+        state = ActuatorState()
+        state.tau_e = 0.1
+        state_pub.publish(state)
+
+    node.create_timer(0.002, feed)
+    assert ros.spin_until(lambda: any(not m.stale_input for _, m in out))
+    fresh = [m for _, m in out if not m.stale_input][-1]
+    # PD with feed-forward: u = tau_ref + P (tau_ref - tau_e) = 0.5 + 5 * 0.4 (+ D term)
+    assert fresh.tau_err == pytest.approx(0.4)
+    assert fresh.tau_m == pytest.approx(0.5 + 5.0 * 0.4, abs=1e-6)
+
+
+@pytest.mark.parametrize(('name', 'value', 'reason'), [
+    ('J_r', math.nan, 'Parameter J_r out of range Min: 0.0, Max: 1000000.0, value: nan'),
+    ('J_r', 0.1, 'Lemma 1'),
+    ('J_r', 0.0, 'J_r'),
+    ('omega_q', 0.0, 'omega_q'),
+    ('P', -1.0, 'out of range'),
+    ('mode', 'pid', "compensation 'pid' is not one of none, model, mrfob, dob"),
+    ('f_r', math.inf, 'value: inf'),
+    ('tau_max', 'high', 'Wrong parameter type'),
+])
+def test_controller_rejects_bad_values_and_keeps_previous(ros, name, value, reason):
+    """Each bad value is refused with a reason naming the rule; the previous value stays."""
+    node = ros.add(ControllerNode(context=ros.context))
+    before = node.get_parameter(name).value
+    result = node.set_parameters([Parameter(name, value=value)])[0]
+    assert not result.successful
+    assert reason in result.reason
+    assert node.get_parameter(name).value == before
+    assert node.core.params.J_r == pytest.approx(0.154)
+
+
+def test_allow_non_passive_accepts_with_warning(ros):
+    """With allow_non_passive the J_r < J_m setting is taken and reaches the core."""
+    node = ros.add(ControllerNode(context=ros.context))
+    assert node.set_parameters([Parameter('allow_non_passive', value=True)])[0].successful
+    assert node.set_parameters([Parameter('J_r', value=0.1)])[0].successful
+    assert node.core.params.J_r == 0.1
+    # Switching the override off again while J_r = 0.1 is itself refused.
+    result = node.set_parameters([Parameter('allow_non_passive', value=False)])[0]
+    assert not result.successful and 'Lemma 1' in result.reason
+
+
+def test_environment_validates_and_publishes_live_changes(ros):
+    """J_e = 0 and NaN k_e are refused; a valid k_e change shows in environment_state."""
+    env = ros.add(EnvironmentNode(context=ros.context, parameter_overrides=[
+        Parameter('rate_hz', value=500.0)]))
+    _, states = _probe(ros, 'environment_state', EnvironmentState)
+    result = env.set_parameters([Parameter('J_e', value=0.0)])[0]
+    assert not result.successful and 'J_e' in result.reason
+    result = env.set_parameters([Parameter('k_e', value=math.nan)])[0]
+    assert not result.successful and 'value: nan' in result.reason
+    result = env.set_parameters([Parameter('schedule_t', value=[1.0])])[0]
+    assert not result.successful and 'read-only' in result.reason
+    assert env.set_parameters([Parameter('k_e', value=400.0)])[0].successful
+    assert ros.spin_until(lambda: states and states[-1][1].k_e == 400.0)
+    msg = states[-1][1]
+    assert msg.j_e == 1.0 and msg.d_e == pytest.approx(2.0 * math.sqrt(400.0 * 1.0))
+
+
+def test_ros2_run_refuses_a_non_passive_start_in_one_line(tmp_path):
+    """Starting the controller with J_r < J_m exits 2 with one error line, no traceback."""
+    result = subprocess.run(
+        ['ros2', 'run', 'mrfob_control', 'controller', '--ros-args', '-p', 'J_r:=0.1'],
+        capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith('error: passivity: ')
+    assert 'Lemma 1' in lines[0] and 'Traceback' not in result.stderr
