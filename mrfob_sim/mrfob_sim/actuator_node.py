@@ -16,7 +16,9 @@ Timing (parameter ``timing``):
   then advances to t_(k+1) only once the controller's command stamped t_k and the
   environment's state stamped t_(k+1) have arrived. Waiting longer than ``lockstep_resend``
   re-sends the state (a lost message costs time, never a different result); no command
-  within ``lockstep_timeout`` (wall time) runs that period at zero torque, flagged.
+  within ``lockstep_timeout`` (wall time) runs that period at zero torque, flagged — once a
+  controller has been heard from; before its first command the run waits (start-up of the
+  other processes must not change the result).
   ``duration`` > 0 ends the run at that simulation time.
 """
 
@@ -132,6 +134,7 @@ class ActuatorNode(Node):
             self._env = {}  # step index -> (q, q_dot)
             self._cmd = {}  # step index -> commanded tau_m
             self._started = False
+            self._controller_seen = False
             self._waiting_since = time.monotonic()
             self._last_sent = 0.0
             self.create_timer(min(self.lockstep_resend, self.lockstep_timeout) / 2,
@@ -192,6 +195,7 @@ class ActuatorNode(Node):
     def _on_command(self, msg: TorqueCommand) -> None:
         if self.timing == 'lockstep':
             k = round(ns_from_stamp(msg.header.stamp) / self.period_ns)
+            self._controller_seen = True
             if k >= self.k:
                 self._cmd[k] = msg.tau_m
                 self._try_advance()
@@ -254,8 +258,8 @@ class ActuatorNode(Node):
             return
         now = time.monotonic()
         waited = now - self._waiting_since
-        if self.k not in self._cmd and waited > self.lockstep_timeout \
-                and self.k + 1 in self._env:
+        if self._controller_seen and self.k not in self._cmd \
+                and waited > self.lockstep_timeout and self.k + 1 in self._env:
             self.get_logger().warn(f'lockstep: no command for t = {self.k * self.period:.4f} s '
                                    f'within {self.lockstep_timeout} s; applying 0 N m')
             self._timed_out, self._saturated = True, False

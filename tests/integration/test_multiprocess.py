@@ -1,0 +1,97 @@
+"""The four nodes as separate `ros2 run` processes, configured by the installed presets.
+
+Lockstep across processes must give the same numbers as in one process and offline; the
+presets must say what the scenarios say.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import signal
+import subprocess
+import time
+
+from ament_index_python.packages import get_package_share_directory
+from mrfob_interfaces.msg import ControllerState
+from mrfob_sim.node_utils import ns_from_stamp, state_qos
+from mrfob_tools.offline.runner import simulate
+from mrfob_tools.offline.scenario import load_scenario
+from mrfob_tools.stack import node_parameters
+import numpy as np
+import pytest
+from rclpy.node import Node
+import yaml
+
+DURATION = 0.5  # s of simulation time
+SKIPPED = {'timing', 'duration', 'tau_max', 'use_sim_time'}  # set per run, not in presets
+
+
+def _preset(package, name):
+    path = os.path.join(get_package_share_directory(package), 'config', f'{name}.yaml')
+    with open(path, encoding='utf-8') as f:
+        return path, yaml.safe_load(f)
+
+
+@pytest.mark.parametrize(('preset', 'scenario', 'index'), [
+    ('validation', 'fig7', 3), ('simulation', 'fig4b', 0)])
+def test_presets_equal_their_scenarios(preset, scenario, index):
+    """Each installed preset holds exactly the node parameters its scenario implies."""
+    sc = load_scenario(scenario)
+    expected = node_parameters(sc, sc.controllers[index], timing='realtime')
+    for package, nodes in (('mrfob_sim', ('actuator', 'environment')),
+                           ('mrfob_control', ('controller', 'reference'))):
+        _, data = _preset(package, preset)
+        for node in nodes:
+            want = {k: v for k, v in expected[node].items() if k not in SKIPPED}
+            assert data[node]['ros__parameters'] == want, (package, node)
+
+
+def test_lockstep_across_processes_matches_offline(ros):
+    """ros2 run of all four nodes in lockstep reproduces the offline split run exactly."""
+    sim_preset, _ = _preset('mrfob_sim', 'validation')
+    ctl_preset, _ = _preset('mrfob_control', 'validation')
+    lockstep = ['-p', 'timing:=lockstep']
+    sim_time = ['-p', 'use_sim_time:=true']
+    commands = [
+        ['mrfob_control', 'controller', '--params-file', ctl_preset, *lockstep, *sim_time],
+        ['mrfob_control', 'reference', '--params-file', ctl_preset, *lockstep, *sim_time],
+        ['mrfob_sim', 'environment', '--params-file', sim_preset, *lockstep],
+        ['mrfob_sim', 'actuator', '--params-file', sim_preset, *lockstep,
+         '-p', f'duration:={DURATION}'],
+    ]
+    probe = ros.add(Node('multiprocess_probe', context=ros.context))
+    rows = {}
+    probe.create_subscription(
+        ControllerState, 'controller_state',
+        lambda m: rows.setdefault(ns_from_stamp(m.header.stamp), (m.tau_e, m.tau_m)),
+        state_qos('lockstep'))
+    processes = []
+    try:
+        for pkg, exe, *args in commands:
+            processes.append(subprocess.Popen(
+                ['ros2', 'run', pkg, exe, '--ros-args', *args],
+                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
+            time.sleep(0.2)
+        n_ticks = round(DURATION * 2000) + 1
+        final_ns = round(DURATION * 1e9)
+        assert ros.spin_until(lambda: final_ns in rows, timeout=120.0), (
+            f'{len(rows)} of {n_ticks} ticks received')
+    finally:
+        for p in processes:
+            p.send_signal(signal.SIGINT)
+        for p in processes:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    sc = load_scenario('fig7')
+    plant = dataclasses.replace(sc.plant, duration=DURATION, coupling='split_extrapolate')
+    offline = simulate(plant, sc.controllers[3].params, sc.reference)
+    ks = np.array(sorted(rows)) // 500_000
+    # The probe may join after the first ticks; every tick it did see must match exactly.
+    assert len(ks) >= n_ticks // 2 and ks[-1] == n_ticks - 1
+    got = np.array([rows[k * 500_000] for k in ks])
+    np.testing.assert_allclose(got[:, 0], offline.tau_e[ks], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got[:, 1], offline.tau_m[ks], rtol=0, atol=1e-12)
+    assert np.max(np.abs(offline.tau_m[ks])) < 50.0  # no node torque limit was reached
