@@ -1,0 +1,41 @@
+"""Bag tools without ROS: write serialized messages, read and recover bags, decode in bulk.
+
+Public API: :class:`BagWriter` (recording core), :func:`open_bag` / :func:`read_raw` (reading,
+with recovery of a bag whose recorder was killed), :func:`decode_messages` (numpy bulk
+decoding of fixed-layout CDR messages), :func:`mrfob_typestore`, and the errors.
+"""
+
+from __future__ import annotations
+
+from .decode import decode_messages, is_fixed_layout, stamp_ns
+from .errors import BagError, BagReadError, BagWriteError, DecodeError, NoDataError
+from .reader import Bag, open_bag, RawTopic, read_raw, TopicInfo
+from .synthetic import encode_messages, parameter_event, write_run_bag
+from .typestore import interface_msg_dir, mrfob_typestore
+from .writer import BagWriter, CHUNK_AGE, CHUNK_SIZE, FileInfo, STORAGES
+
+__all__ = [
+    'CHUNK_AGE',
+    'CHUNK_SIZE',
+    'STORAGES',
+    'Bag',
+    'BagError',
+    'BagReadError',
+    'BagWriteError',
+    'BagWriter',
+    'DecodeError',
+    'FileInfo',
+    'NoDataError',
+    'RawTopic',
+    'TopicInfo',
+    'decode_messages',
+    'encode_messages',
+    'interface_msg_dir',
+    'is_fixed_layout',
+    'mrfob_typestore',
+    'open_bag',
+    'parameter_event',
+    'read_raw',
+    'stamp_ns',
+    'write_run_bag',
+]

@@ -1,0 +1,303 @@
+"""``ros2 run mrfob_tools record [-o BAG] [TOPIC ...]``: record mrfob runs into a rosbag2 bag.
+
+Subscriptions are raw (``raw=True``): the serialized CDR bytes go to
+:class:`mrfob_tools.bag.BagWriter` untouched, with the message definitions stored (MCAP by
+default, ``--storage sqlite3`` on request). Timestamps are the reception time on the node's
+clock [ns] (simulation time with ``--ros-args -p use_sim_time:=true``); analysis uses the
+header stamps.
+
+Topics: with no TOPIC given, every topic of the mrfob contract present in the graph
+(actuator_state, sim_ground_truth, environment_state, tau_m_cmd, controller_state, tau_ref,
+resolved in the node's namespace), every topic whose type belongs to a ``--types-package``
+(default ``mrfob_interfaces``; catches namespaced nodes), ``/parameter_events``, and
+``/clock`` when a node publishes it (lockstep mode). The graph is re-examined every
+``--discovery-period`` seconds, so nodes started after the recorder are recorded too. With
+TOPIC arguments, exactly those topics are recorded, each as soon as it appears.
+
+QoS: best effort (keep last ``--depth``) for topics whose publishers are best effort, reliable
+otherwise (``/parameter_events``), volatile. SIGINT and SIGTERM close the bag cleanly (MCAP
+summary, ``metadata.yaml``); a SIGKILL loses the unfinished chunk only (see
+:mod:`mrfob_tools.bag.writer`). At exit the counters are printed: received (callbacks),
+written, dropped (received but not written), lost (reported by the middleware's message-lost
+event, where it supports it). Exit status: 0, 1 on a bag error, 2 on bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+import datetime
+import functools
+import importlib
+import signal
+import sys
+import time
+
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+
+from mrfob_tools.bag import BagWriter, mrfob_typestore, STORAGES
+from mrfob_tools.bag.errors import BagError
+
+__all__ = ['MRFOB_TOPICS', 'RecordNode', 'TopicCounters', 'main']
+
+MRFOB_TOPICS = ('actuator_state', 'sim_ground_truth', 'environment_state', 'tau_m_cmd',
+                'controller_state', 'tau_ref')
+PARAMETER_EVENTS = '/parameter_events'
+CLOCK = '/clock'
+
+
+@dataclass
+class TopicCounters:
+    """Per-topic message counters [1]."""
+
+    msgtype: str
+    received: int = 0
+    written: int = 0
+    dropped: int = 0
+    lost: int = 0
+
+
+def _message_class(type_name: str):
+    """Return the Python class of 'pkg/msg/Name' (rosidl_runtime_py is not on pip)."""
+    pkg, kind, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
+class RecordNode(Node):
+    """Subscribe raw to the chosen topics and write every message to ``writer``.
+
+    Parameters
+    ----------
+    writer : an open :class:`~mrfob_tools.bag.BagWriter`; closed by :meth:`close`.
+    topics : explicit topic names; None: discover the default set (module docstring).
+    type_packages : packages whose message types are recorded in discovery mode.
+    depth : subscription queue depth [messages]. discovery_period : graph re-examination [s].
+    """
+
+    def __init__(self, writer: BagWriter, *, topics: list[str] | None = None,
+                 type_packages: tuple[str, ...] = ('mrfob_interfaces',), depth: int = 1000,
+                 discovery_period: float = 0.5, node_name: str = 'mrfob_recorder',
+                 **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        self.writer = writer
+        self.depth = depth
+        self.type_packages = tuple(type_packages)
+        self.explicit = None if topics is None else [self.resolve_topic_name(t) for t in topics]
+        self.contract = {self.resolve_topic_name(t) for t in MRFOB_TOPICS}
+        self.counters: dict[str, TopicCounters] = {}
+        self._subs = {}
+        self._skipped: set[str] = set()
+        self._store = writer.typestore or mrfob_typestore()
+        self._sim_time = self.get_parameter('use_sim_time').value
+        self.t_start = time.monotonic()
+        self._closed = False
+        self.discover()
+        self._timer = self.create_timer(discovery_period, self._on_timer)
+
+    # ---------------------------------------------------------------------------------------
+    def _wanted(self, topic: str, type_name: str, publishers: int) -> bool:
+        if self.explicit is not None:
+            return topic in self.explicit
+        if topic in self.contract or topic == PARAMETER_EVENTS:
+            return True
+        if topic == CLOCK:
+            return publishers > 0  # a /clock publisher means lockstep (simulation time)
+        return type_name.split('/')[0] in self.type_packages
+
+    def discover(self) -> None:
+        """Subscribe to every wanted topic of the graph not subscribed yet."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subs or topic in self._skipped:
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not self._wanted(topic, types[0], len(infos)):
+                continue
+            if len(types) != 1:
+                self._skip(topic, f'{len(types)} types on one topic: {types}')
+                continue
+            self._subscribe(topic, types[0], infos)
+
+    def _skip(self, topic: str, why: str) -> None:
+        self._skipped.add(topic)
+        self.get_logger().warning(f'not recording {topic}: {why}')
+
+    def _subscribe(self, topic: str, type_name: str, infos) -> None:
+        if type_name not in self._store.fielddefs:
+            self._skip(topic, f'no message definition for {type_name}')
+            return
+        try:
+            cls = _message_class(type_name)
+        except (ImportError, AttributeError, ValueError) as exc:
+            self._skip(topic, f'cannot import {type_name}: {exc}')
+            return
+        reliable = bool(infos) and all(
+            i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=self.depth,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.VOLATILE)
+        conn = self.writer.add_connection(topic, type_name)
+        counters = self.counters[topic] = TopicCounters(type_name)
+        event_callbacks = None
+        try:
+            from rclpy.event_handler import SubscriptionEventCallbacks
+
+            def on_lost(info, c=counters):
+                c.lost += info.total_count_change
+
+            event_callbacks = SubscriptionEventCallbacks(message_lost=on_lost)
+        except ImportError:  # older rclpy: no loss counter
+            pass
+        callback = functools.partial(self._on_message, conn, counters)
+        self._subs[topic] = self.create_subscription(
+            cls, topic, callback, qos, raw=True, event_callbacks=event_callbacks)
+        self.get_logger().info(
+            f'recording {topic} [{type_name}] ({"reliable" if reliable else "best effort"})')
+
+    def _on_message(self, conn, counters: TopicCounters, data: bytes) -> None:
+        counters.received += 1
+        if self._closed:
+            counters.dropped += 1
+            return
+        stamp = self.get_clock().now().nanoseconds if self._sim_time else time.time_ns()
+        try:
+            self.writer.write(conn, stamp, data)
+        except (BagError, OSError, ValueError) as exc:
+            counters.dropped += 1
+            if counters.dropped == 1:
+                self.get_logger().error(f'cannot write {conn.topic}: {exc}')
+            return
+        counters.written += 1
+
+    def _on_timer(self) -> None:
+        if self._closed:
+            return
+        if self.explicit is None or len(self._subs) < len(self.explicit):
+            self.discover()
+        self.writer.flush()
+
+    # ---------------------------------------------------------------------------------------
+    def totals(self) -> TopicCounters:
+        """Return the counters summed over topics."""
+        total = TopicCounters('')
+        for c in self.counters.values():
+            total.received += c.received
+            total.written += c.written
+            total.dropped += c.dropped
+            total.lost += c.lost
+        return total
+
+    def close(self) -> None:
+        """Close the bag (summary and metadata.yaml); later messages count as dropped."""
+        if not self._closed:
+            self._closed = True
+            self.writer.close()
+
+    def summary(self) -> str:
+        """Return the counters as text: one line for the bag, one per topic."""
+        t = self.totals()
+        lines = [f'recorded {self.writer.path}: received {t.received}, written {t.written}, '
+                 f'dropped {t.dropped}, lost {t.lost} in {time.monotonic() - self.t_start:.1f} s']
+        for topic, c in sorted(self.counters.items()):
+            lines.append(f'  {topic} [{c.msgtype}]: received {c.received}, written {c.written},'
+                         f' dropped {c.dropped}, lost {c.lost}')
+        return '\n'.join(lines)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # noqa: D102 (argparse API)
+        self.exit(2, f'{self.prog}: error: {message}\n')
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog='record', description='Record mrfob topics into a rosbag2 bag.')
+    p.add_argument('topics', nargs='*', metavar='TOPIC',
+                   help='topics to record (default: discover the mrfob topics, '
+                        '/parameter_events and /clock in lockstep)')
+    p.add_argument('-o', '--output', default=None,
+                   help='bag directory to create (default: mrfob_YYYYmmdd_HHMMSS)')
+    p.add_argument('-s', '--storage', choices=STORAGES, default='mcap',
+                   help='storage format (default: mcap)')
+    p.add_argument('--overwrite', action='store_true',
+                   help='replace an existing bag directory at --output')
+    p.add_argument('--max-bag-duration', type=float, default=None, metavar='S',
+                   help='start a new storage file every S seconds of message time [s]')
+    p.add_argument('--max-bag-size', type=int, default=None, metavar='BYTES',
+                   help='start a new storage file when the current one reaches BYTES [bytes]')
+    p.add_argument('--types-package', action='append', default=None, metavar='PKG',
+                   help='in discovery mode, record topics whose type is in PKG '
+                        '(repeatable; default: mrfob_interfaces)')
+    p.add_argument('--depth', type=int, default=1000,
+                   help='subscription queue depth [messages] (default: 1000)')
+    p.add_argument('--duration', type=float, default=None, metavar='S',
+                   help='stop after S seconds of wall-clock time [s] (default: until Ctrl-C)')
+    p.add_argument('--executor', choices=('events', 'single'), default='events',
+                   help='rclpy executor: EventsExecutor driven by spin_once (default, '
+                        'faster) or SingleThreadedExecutor')
+    return p
+
+
+def main(args=None) -> int:
+    """Record until SIGINT/SIGTERM (or --duration); print the counters; return exit status."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.utilities import remove_ros_args
+
+    argv = sys.argv if args is None else args
+    opts = _parser().parse_args(remove_ros_args(argv)[1:])
+    output = opts.output or datetime.datetime.now().strftime('mrfob_%Y%m%d_%H%M%S')
+    try:
+        writer = BagWriter(output, storage=opts.storage, overwrite=opts.overwrite,
+                           split_duration=opts.max_bag_duration,
+                           split_size=opts.max_bag_size).open()
+    except BagError as exc:
+        print(f'record: error: {exc}', file=sys.stderr)
+        return 1
+    stop = []
+
+    def on_signal(signum, _frame):
+        stop.append(signum)
+
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    node = None
+    try:
+        node = RecordNode(writer, topics=opts.topics or None,
+                          type_packages=tuple(opts.types_package or ('mrfob_interfaces',)),
+                          depth=opts.depth)
+        if opts.executor == 'events':
+            from rclpy.experimental import EventsExecutor
+
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        print(f'recording to {writer.path} (Ctrl-C to stop)', flush=True)
+        deadline = None if opts.duration is None else time.monotonic() + opts.duration
+        # spin_once in a loop: EventsExecutor.spin() does not work in this rclpy build.
+        while not stop and rclpy.ok() and (deadline is None or time.monotonic() < deadline):
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        # A Ctrl-C reaches the whole process group and `ros2 run` forwards it once more:
+        # ignore further signals so that closing the bag finishes.
+        for s in previous:
+            signal.signal(s, signal.SIG_IGN)
+        if node is not None:
+            node.close()
+            print(node.summary(), flush=True)
+            node.destroy_node()
+        else:
+            writer.close()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

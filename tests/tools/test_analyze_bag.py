@@ -1,0 +1,252 @@
+"""analyze/compare on synthetic bags whose metrics are known in closed form."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+
+from mrfob_tools.analyze import analyze_bag, compare_bags, compare_main, main
+from mrfob_tools.bag import BagWriter, NoDataError, write_run_bag
+import numpy as np
+import pytest
+
+T = 5e-4  # controller period [s]
+J_M, K = 0.14, 58.0
+
+
+def _run(n: int = 8000):
+    t = np.arange(n) * T
+    return t, np.ones(n)
+
+
+def _first_order(t, tau_ref, tau, offset=0.0):
+    """tau_e of a first-order lag (time constant tau [s]) settling at tau_ref - offset."""
+    y = np.zeros_like(t)
+    level, y0, ts = tau_ref[0] - offset, 0.0, t[0]
+    for i in range(t.size):
+        if i and tau_ref[i] != tau_ref[i - 1]:
+            y0, ts, level = y[i - 1], t[i], tau_ref[i] - offset
+        y[i] = level + (y0 - level) * math.exp(-(t[i] - ts) / tau)
+    return y
+
+
+@pytest.fixture(scope='module')
+def run_bag(tmp_path_factory):
+    """Write a 4 s run with steps, an environment change and parameter changes.
+
+    Steps at 0 s (to 1 N m) and 2 s (to -1 N m), first-order response with a constant
+    0.02 N m offset, k_e 100 -> 1000 N m/rad at 1 s, J_r change at 2.5 s, P := 7 at 3 s;
+    theta_dot = 2 rad/s, tau_frc_hat = 0.5 N m, e_frc = 0.8 t J.
+    """
+    path = tmp_path_factory.mktemp('bags') / 'steps'
+    t, one = _run()
+    tau_ref = np.where(t < 2.0, 1.0, -1.0)
+    tau_e = _first_order(t, tau_ref, 0.02, offset=0.02)
+    ctrl = {'tau_ref': tau_ref, 'tau_e': tau_e, 'tau_err': tau_ref - tau_e,
+            'theta_dot': 2.0 * one, 'tau_frc_hat': 0.5 * one, 'mode': 'mrfob',
+            'j_r': np.where(t < 2.5, 1.1 * J_M, 0.9 * J_M), 'f_r': 0.0,
+            'omega_q': 2 * math.pi * 20, 'tick': np.arange(t.size)}
+    gt = {'tau_frc': 0.4 * one, 'e_frc': 0.8 * t}
+    env = {'j_e': 0.01, 'd_e': 1.0, 'k_e': np.where(t < 1.0, 100.0, 1000.0), 'q': 0.1 * t}
+    write_run_bag(path, t, ctrl, ground_truth=gt, environment=env,
+                  parameter_events=[(3.0, '/controller', {'P': 7.0})])
+    return path, t, tau_ref, tau_e
+
+
+def test_segments_start_at_environment_controller_and_parameter_changes(run_bag, tmp_path):
+    """Boundaries fall on the tick of each change (1, 2.5, 3 s), each with its reason."""
+    rep = analyze_bag(run_bag[0], tmp_path / 'out', progress=False)
+    assert [s.t0 for s in rep.segments] == pytest.approx([0.0, 1.0, 2.5, 3.0], abs=1e-9)
+    reasons = [s.reason for s in rep.segments]
+    assert reasons[1] == 'environment: k_e 100 -> 1000'
+    assert reasons[2].startswith('controller: J_r 0.154 -> 0.126')
+    assert reasons[3] == 'controller.P := 7'
+    assert rep.segments[3].params['P'] == 7.0 and 'P' not in rep.segments[2].params
+    assert [s.params['k_e'] for s in rep.segments] == [100.0, 1000.0, 1000.0, 1000.0]
+
+
+def test_step_metrics_of_a_first_order_response_match_the_closed_form(run_bag):
+    """Settling times within a tick of the closed form; SSE = offset; overshoot = offset/size."""
+    path, t, tau_ref, tau_e = run_bag
+    rep = analyze_bag(path, None, progress=False)
+    s0, s1 = rep.segments[0].metrics, rep.segments[1].metrics
+    tau, e = 0.02, 0.02
+    # segment 0: step 0 -> 1 N m at t = 0 (band 5 % of 1 N m around 1 N m)
+    assert s0['step_like'] and s0['steps'] == 1
+    assert s0['overshoot_pct'] == 0.0
+    assert s0['settling_time'] == pytest.approx(tau * math.log((1 - e) / (0.05 - e)), abs=T)
+    assert s0['steady_state_error'] == pytest.approx(e, abs=1e-12)
+    # segment 1 starts mid-step at 1 s: only the step 1 -> -1 N m at 2 s counts (size 2 N m)
+    assert s1['steps'] == 1
+    y0 = tau_e[np.searchsorted(t, 2.0) - 1]
+    size = abs(-1.0 - y0)
+    # tau_e - tau_ref = -e + (size + e) exp(-t / tau): the offset now points back to the start
+    expect = tau * math.log((size + e) / (0.05 * size + e))
+    assert s1['settling_time'] == pytest.approx(expect, abs=T)
+    assert s1['overshoot_pct'] == pytest.approx(100 * e / size, rel=1e-8)  # ends e beyond
+    # segments without a step inside: no step metrics, but the RMSE of tau_err
+    assert 'steps' not in rep.segments[3].metrics
+    i0, i1 = rep.segments[3].i0, rep.segments[3].i1
+    assert rep.segments[3].metrics['rmse_tau_err'] == pytest.approx(e, abs=1e-12)
+    assert i1 - i0 == 2000
+
+
+def test_energy_balance_per_segment_matches_the_closed_form(run_bag):
+    """E_MR-FOB = 1 W x time, E_frc = 0.8 W x time, min eps = -0.2 W x segment length."""
+    rep = analyze_bag(run_bag[0], None, progress=False)
+    for s in rep.segments:
+        span = (s.i1 - 1 - s.i0) * T
+        assert s.metrics['E_MRFOB'] == pytest.approx(1.0 * span, rel=1e-12)
+        assert s.metrics['E_frc'] == pytest.approx(0.8 * span, rel=1e-9)
+        assert s.metrics['min_eps_frc'] == pytest.approx(-0.2 * span, rel=1e-9)
+    assert rep.overall['min_eps_frc'] == pytest.approx(-0.2 * (8000 - 1) * T, rel=1e-9)
+
+
+def test_sine_error_gives_rmse_amplitude_over_sqrt2_per_segment(tmp_path):
+    """tau_err = A sin(2 pi 10 t) over whole periods gives RMSE = A / sqrt(2) in each segment."""
+    t, one = _run()
+    A = 0.3
+    err = A * np.sin(2 * np.pi * 10 * t)
+    ctrl = {'tau_ref': np.sin(2 * np.pi * t), 'tau_err': err, 'mode': 'none'}
+    ctrl['tau_e'] = ctrl['tau_ref'] - err
+    env = {'k_e': np.where(t < 1.0, 100.0, 2000.0)}
+    write_run_bag(tmp_path / 'sine', t, ctrl, environment=env)
+    rep = analyze_bag(tmp_path / 'sine', None, progress=False)
+    assert len(rep.segments) == 2
+    for s in rep.segments:
+        assert s.metrics['rmse_tau_err'] == pytest.approx(A / math.sqrt(2), rel=1e-12)
+        assert s.metrics['step_like'] is False
+        assert s.passivity is None  # mode none: no MR-FOB parameters to judge
+    assert rep.overall['rmse_tau_err'] == pytest.approx(A / math.sqrt(2), rel=1e-12)
+    assert any('no sim_ground_truth' in n for n in rep.notes)
+    assert 'E_frc' not in rep.overall
+
+
+def test_second_order_overshoot_matches_exp_formula(tmp_path):
+    """A damped step response (zeta = 0.3) has overshoot 100 exp(-zeta pi / sqrt(1 - zeta^2))."""
+    t, _ = _run(4000)
+    zeta, wn = 0.3, 60.0
+    wd = wn * math.sqrt(1 - zeta**2)
+    y = 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / math.sqrt(1 - zeta**2)
+                                      * np.sin(wd * t))
+    r = np.ones_like(t)
+    write_run_bag(tmp_path / 'so', t, {'tau_ref': r, 'tau_e': y, 'tau_err': r - y,
+                                        'mode': 'none'})
+    rep = analyze_bag(tmp_path / 'so', None, progress=False)
+    expected = 100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
+    assert rep.segments[0].metrics['overshoot_pct'] == pytest.approx(expected, rel=2e-3)
+
+
+def test_passivity_verdict_is_the_check_of_the_parameters_in_force(run_bag):
+    """Each MR-FOB segment's verdict equals check_mrfob_parameters on its J_r, f_r, omega_q."""
+    from mrfob_control.core.passivity import check_mrfob_parameters, PDController
+
+    rep = analyze_bag(run_bag[0], None, progress=False)
+    for s in rep.segments:
+        p = s.params
+        kw = {'pd': PDController(P=p['P'], D=p['D'])} if 'P' in p and 'D' in p else {}
+        direct = check_mrfob_parameters(J_M, K, p['J_r'], p['f_r'], p['omega_q'], **kw)
+        assert s.passivity['continuous']['passive'] == direct.passive
+    # J_r = 1.1 J_m before 2.5 s, 0.9 J_m after: the continuous verdicts differ
+    assert rep.segments[0].passivity['continuous']['passive'] is True
+    assert rep.segments[2].passivity['continuous']['passive'] is False
+
+
+def test_outputs_are_written_and_consistent(run_bag, tmp_path):
+    """JSON, Markdown, CSV (one row per tick) and PNG figures are written and agree."""
+    out = tmp_path / 'out'
+    rep = analyze_bag(run_bag[0], out, progress=False)
+    data = json.loads((out / 'metrics.json').read_text())
+    assert len(data['segments']) == 4 and data['ticks'] == 8000
+    assert data['segments'][0]['metrics']['rmse_tau_err'] == rep.segments[0].metrics[
+        'rmse_tau_err']
+    md = (out / 'metrics.md').read_text()
+    assert md.count('\n| ') == 1 + 4 + 1  # header, four segments, whole run
+    csv = np.genfromtxt(out / 'signals.csv', delimiter=',', names=True)
+    assert csv.shape == (8000,)
+    assert np.allclose(csv['tau_e'], run_bag[3], rtol=1e-9, atol=1e-12)
+    assert csv['segment'][[0, 2000, 5000, 6000]].tolist() == [0, 1, 2, 3]
+    for name in ('fig4.png', 'fig5.png', 'fig7.png'):
+        assert (out / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_compare_puts_runs_side_by_side(run_bag, tmp_path):
+    """Compare analyses each bag and writes one table with a row per run segment and Fig. 7."""
+    other = tmp_path / 'copy'
+    shutil.copytree(run_bag[0], other)
+    cmp = compare_bags([run_bag[0], other], tmp_path / 'cmp', labels=['a', 'b'],
+                       progress=False)
+    assert [r['run'] for r in cmp.rows] == ['a'] * 5 + ['b'] * 5
+    assert cmp.rows[0]['metrics'] == cmp.rows[5]['metrics']
+    assert (tmp_path / 'cmp' / 'a' / 'metrics.json').is_file()
+    assert (tmp_path / 'cmp' / 'fig7_compare.png').read_bytes()[:4] == b'\x89PNG'
+    assert compare_main([str(run_bag[0]), str(other), '--out', str(tmp_path / 'c2'),
+                         '--quiet', '--no-figures']) == 0
+
+
+def _no_mrfob_bag(path):
+    with BagWriter(path) as w:
+        c = w.add_connection('/clock', 'rosgraph_msgs/msg/Clock')
+        w.write(c, 1, b'\x00\x01\x00\x00' + bytes(8))
+    return path
+
+
+def _truncated(path, src):
+    shutil.copytree(src, path)
+    f = next(path.glob('*.mcap'))
+    with f.open('r+b') as fh:
+        fh.truncate(f.stat().st_size // 2)
+    return path
+
+
+@pytest.mark.parametrize(('make', 'match'), [
+    (lambda p, src: (p.write_text('x\n'), p)[1], 'is not a bag'),
+    (lambda p, src: (p.write_bytes(b''), p)[1], 'empty'),
+    (lambda p, src: (p.mkdir(), p)[1], 'is not a bag'),
+    (lambda p, src: _no_mrfob_bag(p), 'no mrfob topics'),
+    (lambda p, src: _truncated(p, src), 'truncated or damaged'),
+    (lambda p, src: p / 'nothing', 'no such bag'),
+])
+def test_bad_input_exits_1_with_one_line(run_bag, tmp_path, capsys, make, match):
+    """Each bad input makes analyze exit with status 1 and print a single error line."""
+    path = make(tmp_path / 'bad', run_bag[0])
+    assert main([str(path), '--out', str(tmp_path / 'o'), '--quiet']) == 1
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and err.startswith('analyze: error: ') and match in err
+
+
+def test_missing_metadata_is_recovered_and_truncated_bag_with_recover_works(run_bag, tmp_path):
+    """Without metadata.yaml the run is analysed with a note; --recover reads a cut prefix."""
+    bag = tmp_path / 'nometa'
+    shutil.copytree(run_bag[0], bag)
+    (bag / 'metadata.yaml').unlink()
+    rep = analyze_bag(bag, None, progress=False)
+    assert rep.run.t.size == 8000 and any('recovered' in n for n in rep.notes)
+    cut = _truncated(tmp_path / 'cut', run_bag[0])
+    assert main([str(cut), '--recover', '--out', str(tmp_path / 'o'), '--quiet',
+                 '--no-figures']) == 0
+    rep = analyze_bag(cut, None, recover=True, progress=False)
+    assert 0 < rep.run.t.size < 8000
+
+
+def test_missing_ground_truth_is_a_note_unless_energy_is_required(tmp_path, capsys):
+    """Without sim_ground_truth energy metrics are omitted; --energy turns it into an error."""
+    t, _ = _run(2000)
+    write_run_bag(tmp_path / 'ng', t, {'tau_ref': np.ones_like(t), 'mode': 'none'})
+    assert main([str(tmp_path / 'ng'), '--out', str(tmp_path / 'o'), '--quiet']) == 0
+    assert 'energy metrics (E_frc, E_MR-FOB, min eps_frc) omitted' in capsys.readouterr().out
+    with pytest.raises(NoDataError, match='energy metrics were requested'):
+        analyze_bag(tmp_path / 'ng', None, energy=True, progress=False)
+    assert main([str(tmp_path / 'ng'), '--energy', '--quiet']) == 1
+    assert capsys.readouterr().err.count('\n') == 1
+
+
+def test_progress_is_reported_on_stderr_for_long_bags(tmp_path, capsys):
+    """A bag of 150,000 messages prints at least one progress line ending at 100 %."""
+    t = np.arange(50_000) * T
+    write_run_bag(tmp_path / 'long', t, {'tau_ref': np.ones_like(t)},
+                  ground_truth={}, environment={})
+    analyze_bag(tmp_path / 'long', None)
+    err = capsys.readouterr().err
+    assert '100.0 % (150000/150000 messages)' in err
