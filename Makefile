@@ -16,15 +16,19 @@ test: setup
 	@scripts/in_env ruff check .
 	@scripts/in_env python -m pytest
 
-# The README's main command. Until the ROS experiment runner exists, it runs the offline
-# reproduction of the paper's simulations.
+# The README's main command: the paper's Fig. 7 protocol through the ROS nodes (lockstep),
+# one recorded bag per controller, analysed; report in reports/experiment.
 experiment: setup
-	@scripts/in_env ros2 run mrfob_tools reproduce --out reports/offline
+	@scripts/in_env ros2 run mrfob_tools experiment --out reports/experiment
 
-reproduce: experiment
+# The offline (no ROS) reproduction of the paper's simulations, Figs. 4, 5 and 7.
+reproduce: setup
+	@scripts/in_env ros2 run mrfob_tools reproduce --out reports/offline
 
 benchmark: setup
 	@scripts/in_env python benchmarks/bench_core.py
+	@scripts/in_env python benchmarks/bench_bag.py
+	@scripts/in_env python benchmarks/bench_nodes.py
 
 clean:
 	rm -rf build install log .venv

@@ -30,6 +30,7 @@ setup(
             'analyze = mrfob_tools.analyze:main',
             'compare = mrfob_tools.analyze:compare_main',
             'stack = mrfob_tools.stack:main',
+            'experiment = mrfob_tools.experiment:main',
         ],
     },
 )

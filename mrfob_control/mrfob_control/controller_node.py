@@ -147,6 +147,11 @@ class ControllerNode(Node):
             self._state_time = -math.inf
         self.create_timer(self.period, self._on_timer)
 
+    @property
+    def last_step(self) -> int:
+        """Lockstep: index k of the last computed tick (-1 before the first)."""
+        return self._done_k if self.timing == 'lockstep' else self.tick - 1
+
     # ---------------------------------------------------------------- parameters
     def _core_params(self, changes: dict) -> ControllerParams:
         v = {n: self.get_parameter(n).value for n in _CORE}

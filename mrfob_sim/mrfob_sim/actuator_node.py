@@ -35,6 +35,7 @@ from mrfob_sim.core.plant import ActuatorSim
 from mrfob_sim.node_utils import (
     declare_choice,
     declare_float,
+    declare_int,
     finite_or_reason,
     MODES,
     ns_from_stamp,
@@ -104,6 +105,13 @@ class ActuatorNode(Node):
         self.lockstep_timeout = declare_float(
             self, 'lockstep_timeout', 1.0, 'lockstep: run the period at zero torque when no '
             'command came within this wall time [s]', 1e-3, 60.0)
+        self.wait_for_subscribers = declare_int(
+            self, 'wait_for_subscribers', 0, 'lockstep: start only once actuator_state has '
+            'this many subscribers (e.g. controller, environment, recorder) [1]', 0, 1000,
+            read_only=True)
+        self.start_delay = declare_float(
+            self, 'start_delay', 0.0, 'lockstep: then wait this long before the first step, '
+            'so that late subscribers are matched (wall time) [s]', 0.0, 60.0, read_only=True)
         self.duration = declare_float(self, 'duration', 0.0, 'lockstep: stop at this '
                                       'simulation time; 0 = run until stopped [s]', 0.0, 1e7,
                                       read_only=True)
@@ -134,6 +142,7 @@ class ActuatorNode(Node):
             self._env = {}  # step index -> (q, q_dot)
             self._cmd = {}  # step index -> commanded tau_m
             self._started = False
+            self._ready_at = None
             self._controller_seen = False
             self._waiting_since = time.monotonic()
             self._last_sent = 0.0
@@ -208,9 +217,7 @@ class ActuatorNode(Node):
             k = round(ns_from_stamp(msg.header.stamp) / self.period_ns)
             if k >= self.k:
                 self._env[k] = (msg.q, msg.q_dot)
-                if not self._started and k == 0:
-                    self._started = True
-                    self._publish_state()
+                self._maybe_start()
                 self._try_advance()
             return
         self._q, self._q_dot = msg.q, msg.q_dot
@@ -234,6 +241,20 @@ class ActuatorNode(Node):
         self._clock_pub.publish(clock)
         self._last_sent = time.monotonic()
 
+    def _maybe_start(self) -> None:
+        """Start the run: environment state 0 in, enough subscribers, start delay over."""
+        if self._started or 0 not in self._env:
+            return
+        if self._state_pub.get_subscription_count() < self.wait_for_subscribers:
+            return
+        now = time.monotonic()
+        if self._ready_at is None:
+            self._ready_at = now
+        if now - self._ready_at < self.start_delay:
+            return
+        self._started = True
+        self._publish_state()
+
     def _try_advance(self) -> None:
         k = self.k
         if self.finished or not self._started or k + 1 not in self._env or k not in self._cmd:
@@ -254,7 +275,10 @@ class ActuatorNode(Node):
             self.finished = True
 
     def _watchdog(self) -> None:
-        if self.finished or not self._started:
+        if not self._started:
+            self._maybe_start()
+            return
+        if self.finished:
             return
         now = time.monotonic()
         waited = now - self._waiting_since

@@ -33,6 +33,7 @@ import signal
 import sys
 import time
 
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
@@ -99,7 +100,10 @@ class RecordNode(Node):
         self.t_start = time.monotonic()
         self._closed = False
         self.discover()
-        self._timer = self.create_timer(discovery_period, self._on_timer)
+        # Discovery runs on the steady clock: with use_sim_time, simulation time stands still
+        # until the run starts, and the run may wait for this recorder to subscribe.
+        self._timer = self.create_timer(discovery_period, self._on_timer,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # ---------------------------------------------------------------------------------------
     def _wanted(self, topic: str, type_name: str, publishers: int) -> bool:

@@ -143,10 +143,14 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
               coupling: str = 'split_extrapolate', context=None, collect: bool = True,
               extra_nodes: Callable[[object], Sequence] | None = None,
               progress: Callable[[float], None] | None = None,
-              timeout: float | None = None) -> LockstepResult | None:
+              timeout: float | None = None,
+              actuator_overrides: dict | None = None,
+              drain: float = 0.0) -> LockstepResult | None:
     """Build the four nodes (and a collecting probe), spin them until the run's end.
 
-    ``extra_nodes(context)`` may add nodes (e.g. a recorder) to the same executor. In lockstep
+    ``extra_nodes(context)`` may add nodes (e.g. a recorder) to the same executor;
+    ``actuator_overrides`` adds actuator parameters (e.g. ``wait_for_subscribers``); ``drain``
+    [s] keeps spinning after the end so that in-flight messages reach them. In lockstep
     the run ends when the actuator reaches ``duration``; in realtime after ``duration`` [s] of
     wall time. ``timeout`` [s] of wall time aborts a stalled run with RuntimeError.
     Returns the collected signals (None with ``collect=False``).
@@ -167,6 +171,7 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
         rclpy.init(context=context)
     params = node_parameters(scenario, spec, timing=timing, coupling=coupling,
                              duration=duration)
+    params['actuator'].update(actuator_overrides or {})
     run_duration = params['actuator']['duration']
 
     def overrides(name):
@@ -178,7 +183,8 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
         nodes = [n for n in [probe] if n is not None]
         nodes += list(extra_nodes(context)) if extra_nodes else []
         # Subscribers first, the actuator (which starts the run) last.
-        nodes += [ControllerNode(context=context, parameter_overrides=overrides('controller')),
+        controller = ControllerNode(context=context, parameter_overrides=overrides('controller'))
+        nodes += [controller,
                   ReferenceNode(context=context, parameter_overrides=overrides('reference')),
                   EnvironmentNode(context=context,
                                   parameter_overrides=overrides('environment'))]
@@ -186,6 +192,7 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
         nodes.append(actuator)
         start = time.monotonic()
         last_report = [start]
+        drain_until = []  # wall time until which in-flight messages are still delivered
 
         def done() -> bool:
             now = time.monotonic()
@@ -197,9 +204,15 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
                        f'{run_duration} s after {timeout} s wall time')
                 raise RuntimeError(msg)
             if timing == 'lockstep':
-                # The controller's last tick is published after the actuator finished.
-                return actuator.finished and (probe is None or len(probe.rows) > actuator.k)
-            return now - start >= run_duration
+                # The controller's last tick comes after the actuator finished; then spin a
+                # little longer so that other subscribers (a recorder) get the last messages.
+                finished = (actuator.finished and controller.last_step >= actuator.k
+                            and (probe is None or len(probe.rows) > actuator.k))
+            else:
+                finished = now - start >= run_duration
+            if finished and not drain_until:
+                drain_until.append(now + drain)
+            return finished and now >= drain_until[0]
 
         spin_nodes(nodes, until=done, timeout_sec=0.01, context=context)
         wall = time.monotonic() - start

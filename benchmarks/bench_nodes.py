@@ -1,0 +1,731 @@
+"""Speed of the ROS nodes at 2 kHz (issue 5, "Speed"): prints figures, never asserts.
+
+Run from the repository root (own ROS domain, the machine's load is not controlled):
+    export ROS_DOMAIN_ID=87 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+    scripts/in_env python benchmarks/bench_nodes.py [--quick] [--json PATH]
+
+Scenario: Fig. 7 (``mrfob_tools/config/scenarios/fig7.yaml``), controller 3 (PD + MR-FOB,
+f_r = f_m), control rate 2 kHz; node parameters from :func:`mrfob_tools.stack.node_parameters`.
+
+Lockstep (simulation time; real-time factor RTF = simulated time / wall time):
+
+- ``events run_stack``: :func:`mrfob_tools.stack.run_stack` (one process, one EventsExecutor
+  driven by ``spin_once``), with ``collect=False`` and ``collect=True``.
+- ``single`` / ``multi``: the same four nodes built here (``node_parameters`` as
+  ``Parameter`` overrides, one Context) on a SingleThreadedExecutor / MultiThreadedExecutor
+  (default thread count), driven by ``spin_once`` in a loop.
+- ``processes``: ``ros2 run`` of each node (EventsExecutor of ``run_node``), parameters passed
+  as ``-p name:=value``.
+
+In one process the wall time is taken from the actuator's first to its last state publication
+(a subclass of ActuatorNode that records ``time.perf_counter()`` in ``_publish_state``; for
+``run_stack`` the module attribute is swapped for the run), so node construction, discovery
+and start-up are excluded. For processes a best-effort ``/clock`` reader in this process
+records arrival times; RTF is the stamp advance over the arrival-time span (one more reader
+of ``/clock``: slightly pessimistic). A run stops at the simulated duration or at a wall-time
+cap; the RTF is then taken over the part that ran.
+
+Real time (wall-clock timers, best-effort depth-1 state topics):
+
+- ``events run_stack``: ``run_stack(timing='realtime', collect=False)`` plus a probe node
+  added with ``extra_nodes`` (same EventsExecutor).
+- ``single`` / ``multi``: the four nodes plus the probe built here on that executor.
+- ``processes``: the four nodes as ``ros2 run`` processes, the probe in this process.
+- ``ping-pong``: two bare rclpy processes (this script in hidden roles, EventsExecutor via
+  ``spin_once``): one publishes a stamped ``TorqueCommand`` from a 2 kHz wall timer, the other
+  echoes it (best effort, depth 1); one-way = round trip / 2. Run in the same invocation,
+  before the real-time set-ups (not at the same time, so that they do not load each other).
+  The ping side's timer doubles as a bare-timer reference: the fraction of 2 kHz periods a
+  lone rclpy wall timer (one node, nothing else in the process) actually ran.
+
+The probe subscribes ``actuator_state``, ``controller_state`` and ``tau_m_cmd`` (best effort,
+reader depth 100) and records each message with its receipt time (``time.time_ns()``, the
+same CLOCK_REALTIME the nodes stamp with). After a warm-up, over a window of the requested
+length measured on the controller_state stamps:
+
+- ticks: controller ticks run (``tick`` counter advance) / (2 kHz x window);
+  received: controller_state messages the probe got / the same expected number.
+- period p50/p99: differences of consecutive controller_state header stamps (the node's
+  clock) where ``tick`` advanced by one; |dev| p99 = p99 of |period - 0.5 ms|.
+- state-to-command latency: each controller_state is matched to the actuator_state it used
+  (exact equality of tau_e and theta_dot, the newest such state stamped before the tick);
+  the TorqueCommand of that tick has the same stamp. ``lat probe`` = receipt of the command
+  - receipt of the state, both at the probe (the two probe hops cancel to first order: this
+  is the figure compared with the bare one-way time, target <= 1.5x); ``lat stamp`` = command
+  receipt - state header stamp (adds the actuator's publish and one hop); ``wait`` =
+  controller tick stamp - state stamp (delivery plus the wait for the controller's own timer,
+  whose phase to the actuator's timer is arbitrary: up to one period). ``reused`` = ticks
+  that used a state an earlier tick had already used (no fresh state in between).
+
+Caveats: 2 cores, other people's jobs running (load not controlled, printed ``os.getloadavg``
+before each section); medians and [min, max] over ``--repeats`` runs. In-process probes run on
+the measured executor and add work to it. Python GC and numba dispatch are left as in the
+nodes. The matching of command to state relies on the values being copied exactly (they are:
+float64 fields passed through).
+"""
+
+from __future__ import annotations
+
+import argparse
+import bisect
+import json
+import math
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+RATE_HZ = 2000.0
+PERIOD_NS = 500_000
+SCENARIO, CONTROLLER = 'fig7', 3
+_NODES = (('mrfob_control', 'controller'), ('mrfob_control', 'reference'),
+          ('mrfob_sim', 'environment'), ('mrfob_sim', 'actuator'))  # actuator (starts) last
+
+
+# ------------------------------------------------------------------------- helpers
+def _load():
+    from mrfob_tools.offline.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIO)
+    return scenario, scenario.controllers[CONTROLLER]
+
+
+def _arg(value) -> str:
+    """One ``-p name:=value`` value in the YAML form rcl parses."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        text = repr(value)
+        return text if '.' in text else f'{value:.17e}'
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(_arg(v) for v in value) + ']'
+    return str(value)
+
+
+def _ros_args(params: dict) -> list[str]:
+    args = ['--ros-args']
+    for name, value in params.items():
+        args += ['-p', f'{name}:={_arg(value)}']
+    return args
+
+
+def _spawn(cmd: list[str], log: Path) -> subprocess.Popen:
+    with open(log, 'w') as fh:
+        return subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True,
+                                env={**os.environ, 'PYTHONUNBUFFERED': '1'})
+
+
+def _stop(procs: list[subprocess.Popen]) -> None:
+    """SIGINT each process group we started, then SIGKILL what is left after 5 s."""
+    for p in procs:
+        if p.poll() is None:
+            try:
+                os.killpg(p.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+    deadline = time.monotonic() + 5.0
+    for p in procs:
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pass
+        if p.poll() is None:
+            try:
+                os.killpg(p.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            p.wait()
+
+
+def _spawn_stack(params: dict, workdir: Path) -> list[subprocess.Popen]:
+    ros2 = shutil.which('ros2')
+    if ros2 is None:
+        msg = 'ros2 not on PATH: run through scripts/in_env'
+        raise RuntimeError(msg)
+    procs = []
+    try:
+        for package, name in _NODES:
+            if name == 'actuator':
+                time.sleep(0.5)  # let the others come up first (the actuator re-sends anyway)
+            procs.append(_spawn([ros2, 'run', package, name, *_ros_args(params[name])],
+                                workdir / f'{name}.log'))
+    except BaseException:
+        _stop(procs)
+        raise
+    return procs
+
+
+def _executor(kind: str, context):
+    from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
+
+    return {'events': EventsExecutor, 'single': SingleThreadedExecutor,
+            'multi': MultiThreadedExecutor}[kind](context=context)
+
+
+def _timed_actuator():
+    """ActuatorNode subclass recording the wall time of its first and last state publication."""
+    from mrfob_sim.actuator_node import ActuatorNode
+
+    class TimedActuator(ActuatorNode):
+        instances: list = []
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.t_first = self.t_last = None
+            self.k_first = self.k_last = 0
+            TimedActuator.instances.append(self)
+
+        def _publish_state(self):
+            super()._publish_state()
+            now = time.perf_counter()
+            if self.t_first is None:
+                self.t_first, self.k_first = now, self.k
+            self.t_last, self.k_last = now, self.k
+
+    return TimedActuator
+
+
+def _actuator_rtf(actuator) -> dict:
+    if actuator.t_first is None or actuator.k_last <= actuator.k_first:
+        return {'rtf': 0.0, 'sim_s': 0.0, 'wall_s': 0.0}
+    sim = (actuator.k_last - actuator.k_first) * actuator.period
+    wall = actuator.t_last - actuator.t_first
+    return {'rtf': sim / wall, 'sim_s': sim, 'wall_s': wall}
+
+
+def _build_nodes(params: dict, context, actuator_cls=None) -> list:
+    from rclpy.parameter import Parameter
+
+    from mrfob_control.controller_node import ControllerNode
+    from mrfob_control.reference_node import ReferenceNode
+    from mrfob_sim.actuator_node import ActuatorNode
+    from mrfob_sim.environment_node import EnvironmentNode
+
+    classes = {'controller': ControllerNode, 'reference': ReferenceNode,
+               'environment': EnvironmentNode, 'actuator': actuator_cls or ActuatorNode}
+    nodes = []
+    try:
+        for _, name in _NODES:
+            overrides = [Parameter(k, value=v) for k, v in params[name].items()]
+            nodes.append(classes[name](context=context, parameter_overrides=overrides))
+    except BaseException:
+        for node in nodes:
+            node.destroy_node()
+        raise
+    return nodes
+
+
+def _spin(executor, until, wall_limit: float) -> None:
+    end = time.monotonic() + wall_limit
+    while executor.context.ok() and not until() and time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.01)
+
+
+def _new_context():
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    return context
+
+
+def _close(nodes, executor, context) -> None:
+    import rclpy
+
+    for node in nodes:
+        if executor is not None:
+            executor.remove_node(node)
+        node.destroy_node()
+    if executor is not None:
+        executor.shutdown()
+    rclpy.try_shutdown(context=context)
+
+
+def _summary(values) -> dict:
+    v = [x for x in values if x is not None and math.isfinite(x)]
+    if not v:
+        return {'median': float('nan'), 'min': float('nan'), 'max': float('nan')}
+    return {'median': float(np.median(v)), 'min': float(min(v)), 'max': float(max(v))}
+
+
+# ------------------------------------------------------------------------- lockstep
+def lockstep_run_stack(sc, spec, seconds: float, collect: bool) -> dict:
+    import mrfob_sim.actuator_node as actuator_module
+    from mrfob_tools.stack import run_stack
+
+    timed = _timed_actuator()
+    original = actuator_module.ActuatorNode
+    actuator_module.ActuatorNode = timed
+    try:
+        result = run_stack(sc, spec, timing='lockstep', duration=seconds, collect=collect,
+                           timeout=10 * seconds + 30)
+    finally:
+        actuator_module.ActuatorNode = original
+    out = _actuator_rtf(timed.instances[-1])
+    if result is not None:
+        out['rtf_run_stack'] = result.real_time_factor  # its own figure (incl. start-up)
+        out['ticks'] = len(result.t)
+    return out
+
+
+def lockstep_inproc(sc, spec, seconds: float, kind: str, wall_limit: float) -> dict:
+    from mrfob_tools.stack import node_parameters
+
+    params = node_parameters(sc, spec, timing='lockstep', duration=seconds)
+    context = _new_context()
+    nodes, executor = [], None
+    try:
+        timed = _timed_actuator()
+        nodes = _build_nodes(params, context, timed)
+        executor = _executor(kind, context)
+        for node in nodes:
+            executor.add_node(node)
+        actuator = nodes[-1]
+        _spin(executor, lambda: actuator.finished, wall_limit)
+        out = _actuator_rtf(actuator)
+        out['finished'] = actuator.finished
+        return out
+    finally:
+        _close(nodes, executor, context)
+
+
+def lockstep_processes(sc, spec, seconds: float, wall_limit: float, workdir: Path) -> dict:
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    from mrfob_sim.node_utils import ns_from_stamp
+    from mrfob_tools.stack import node_parameters
+
+    params = node_parameters(sc, spec, timing='lockstep', duration=seconds)
+    context = _new_context()
+    node = Node('bench_clock_listener', context=context)
+    arrivals = []  # (stamp [ns], arrival [s])
+    node.create_subscription(
+        Clock, '/clock', lambda m: arrivals.append((ns_from_stamp(m.clock), time.perf_counter())),
+        QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
+    executor = _executor('events', context)
+    executor.add_node(node)
+    end_ns = round(seconds * 1e9) - PERIOD_NS // 2
+    procs = []
+    try:
+        procs = _spawn_stack(params, workdir)
+        _spin(executor, lambda: bool(arrivals), 60.0)  # start-up: not timed
+        _spin(executor, lambda: arrivals[-1][0] >= end_ns, wall_limit)
+    finally:
+        _stop(procs)
+        _close([node], executor, context)
+    if len(arrivals) < 2:
+        return {'rtf': 0.0, 'sim_s': 0.0, 'wall_s': 0.0, 'error': 'no /clock received'}
+    stamps = np.array([a[0] for a in arrivals])
+    times = np.array([a[1] for a in arrivals])
+    last = int(np.argmax(stamps))
+    sim = (stamps[last] - stamps[0]) * 1e-9
+    wall = times[last] - times[0]
+    return {'rtf': sim / wall if wall > 0 else 0.0, 'sim_s': float(sim), 'wall_s': float(wall),
+            'finished': bool(stamps[last] >= end_ns)}
+
+
+# ------------------------------------------------------------------------- real time
+def _make_probe(context):
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from mrfob_interfaces.msg import ActuatorState, ControllerState, TorqueCommand
+    from mrfob_sim.node_utils import ns_from_stamp
+
+    class Probe(Node):
+        def __init__(self):
+            super().__init__('bench_probe', context=context)
+            self.act, self.ctrl, self.cmd = [], [], []
+            qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
+            self.create_subscription(ActuatorState, 'actuator_state', self._on_act, qos)
+            self.create_subscription(ControllerState, 'controller_state', self._on_ctrl, qos)
+            self.create_subscription(TorqueCommand, 'tau_m_cmd', self._on_cmd, qos)
+
+        def _on_act(self, m):
+            self.act.append((ns_from_stamp(m.header.stamp), m.tau_e, m.theta_dot,
+                             time.time_ns()))
+
+        def _on_ctrl(self, m):
+            self.ctrl.append((ns_from_stamp(m.header.stamp), m.tick, m.tau_e, m.theta_dot,
+                              m.stale_input, time.time_ns()))
+
+        def _on_cmd(self, m):
+            self.cmd.append((ns_from_stamp(m.header.stamp), time.time_ns()))
+
+    return Probe()
+
+
+def _pcts(values, scale: float = 1e-6) -> dict:
+    if len(values) == 0:
+        return {'p50': float('nan'), 'p99': float('nan'), 'n': 0}
+    a = np.asarray(values, dtype=float) * scale
+    return {'p50': float(np.percentile(a, 50)), 'p99': float(np.percentile(a, 99)),
+            'n': int(a.size)}
+
+
+def realtime_metrics(probe, warmup: float, seconds: float) -> dict:
+    """Tick fraction, period and latency figures of a probe's records (see module docstring)."""
+    if len(probe.ctrl) < 2:
+        return {'error': 'no controller_state received'}
+    ctrl = sorted(probe.ctrl)
+    t0 = ctrl[0][0] + round(warmup * 1e9)
+    t1 = t0 + round(seconds * 1e9)
+    win = [r for r in ctrl if t0 <= r[0] < t1]
+    if len(win) < 2:
+        return {'error': 'window empty'}
+    expected = seconds * RATE_HZ
+    out = {'ticks_fraction': (win[-1][1] - win[0][1] + 1) / expected,
+           'received_fraction': len(win) / expected,
+           'stale_fraction': sum(r[4] for r in win) / len(win)}
+    periods = [b[0] - a[0] for a, b in zip(win, win[1:], strict=False) if b[1] == a[1] + 1]
+    out['period_ms'] = _pcts(periods)
+    out['period_dev_p99_ms'] = _pcts(np.abs(np.asarray(periods) - PERIOD_NS))['p99']
+    by_key = {}
+    for stamp, tau_e, theta_dot, recv in sorted(probe.act):
+        by_key.setdefault((tau_e, theta_dot), []).append((stamp, recv))
+    cmd = dict(probe.cmd)
+    lat_probe, lat_stamp, wait, used, reused, unmatched = [], [], [], set(), 0, 0
+    for stamp, _, tau_e, theta_dot, stale, _ in win:
+        if stale:
+            continue
+        states = by_key.get((tau_e, theta_dot))
+        i = bisect.bisect_right(states, (stamp, math.inf)) - 1 if states else -1
+        if i < 0 or stamp not in cmd:
+            unmatched += 1
+            continue
+        s_stamp, s_recv = states[i]
+        if s_stamp in used:
+            reused += 1
+            continue
+        used.add(s_stamp)
+        lat_probe.append(cmd[stamp] - s_recv)
+        lat_stamp.append(cmd[stamp] - s_stamp)
+        wait.append(stamp - s_stamp)
+    n = max(1, len(win))
+    out.update({'lat_probe_ms': _pcts(lat_probe), 'lat_stamp_ms': _pcts(lat_stamp),
+                'wait_ms': _pcts(wait), 'reused_fraction': reused / n,
+                'unmatched_fraction': unmatched / n})
+    return out
+
+
+def realtime_run_stack(sc, spec, warmup: float, seconds: float) -> dict:
+    from mrfob_tools.stack import run_stack
+
+    probes = []
+
+    def extra(context):
+        probes.append(_make_probe(context))
+        return probes
+
+    run_stack(sc, spec, timing='realtime', duration=warmup + seconds + 0.2, collect=False,
+              extra_nodes=extra)
+    return realtime_metrics(probes[0], warmup, seconds)
+
+
+def realtime_inproc(sc, spec, warmup: float, seconds: float, kind: str) -> dict:
+    from mrfob_tools.stack import node_parameters
+
+    params = node_parameters(sc, spec, timing='realtime')
+    context = _new_context()
+    nodes, executor = [], None
+    try:
+        probe = _make_probe(context)
+        nodes = [probe, *_build_nodes(params, context)]
+        executor = _executor(kind, context)
+        for node in nodes:
+            executor.add_node(node)
+        _spin(executor, lambda: False, warmup + seconds + 0.2)
+        return realtime_metrics(probe, warmup, seconds)
+    finally:
+        _close(nodes, executor, context)
+
+
+def realtime_processes(sc, spec, warmup: float, seconds: float, workdir: Path) -> dict:
+    from mrfob_tools.stack import node_parameters
+
+    params = node_parameters(sc, spec, timing='realtime')
+    context = _new_context()
+    probe = _make_probe(context)
+    executor = _executor('events', context)
+    executor.add_node(probe)
+    procs = []
+    try:
+        procs = _spawn_stack(params, workdir)
+        # Start-up (imports, discovery) until the controller has had states for a while.
+        _spin(executor, lambda: any(not r[4] for r in probe.ctrl[-5:]), 60.0)
+        probe.act.clear()
+        probe.ctrl.clear()
+        probe.cmd.clear()
+        _spin(executor, lambda: False, warmup + seconds + 0.2)
+    finally:
+        _stop(procs)
+        _close([probe], executor, context)
+    return realtime_metrics(probe, warmup, seconds)
+
+
+# ------------------------------------------------------------------------- ping-pong
+def _role_main(role: str, seconds: float) -> int:
+    """Hidden role of this script: ``ping`` (prints JSON) or ``pong`` (echoes until SIGINT)."""
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+
+    from mrfob_interfaces.msg import TorqueCommand
+    from mrfob_sim.node_utils import ns_from_stamp, stamp_from_ns, state_qos
+
+    rclpy.init()
+    node = Node(f'bench_{role}')
+    qos = state_qos('realtime')
+    executor = EventsExecutor()
+    executor.add_node(node)
+    try:
+        if role == 'pong':
+            pub = node.create_publisher(TorqueCommand, 'bench_pong', qos)
+            node.create_subscription(TorqueCommand, 'bench_ping', pub.publish, qos)
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.05)
+            return 0
+        pub = node.create_publisher(TorqueCommand, 'bench_ping', qos)
+        rtts, sent = [], [0]
+        node.create_subscription(
+            TorqueCommand, 'bench_pong',
+            lambda m: rtts.append(time.time_ns() - ns_from_stamp(m.header.stamp)), qos)
+        end = time.monotonic() + 60.0
+        while time.monotonic() < end and not (pub.get_subscription_count()
+                                              and node.count_publishers('bench_pong')):
+            executor.spin_once(timeout_sec=0.05)
+
+        def tick():
+            msg = TorqueCommand()
+            msg.header.stamp = stamp_from_ns(time.time_ns())
+            msg.tau_m = float(sent[0])
+            sent[0] += 1
+            pub.publish(msg)
+
+        timer = node.create_timer(1.0 / RATE_HZ, tick)
+        end = time.monotonic() + 0.5  # warm-up, discarded
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.01)
+        rtts.clear()
+        sent[0] = 0
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.01)
+        node.destroy_timer(timer)
+        end = time.monotonic() + 0.05  # late replies
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.01)
+        print(json.dumps({'sent': sent[0], 'rtt_ns': rtts}))
+        return 0
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def pingpong(seconds: float, workdir: Path) -> dict:
+    procs = []
+    try:
+        procs.append(_spawn([sys.executable, __file__, '--_role', 'pong'], workdir / 'pong.log'))
+        out = workdir / 'ping.json'
+        with open(out, 'w') as fh:
+            ping = subprocess.Popen([sys.executable, __file__, '--_role', 'ping', '--_seconds',
+                                     str(seconds)], stdout=fh, stderr=subprocess.DEVNULL,
+                                    start_new_session=True)  # killed in the finally below
+        procs.append(ping)
+        ping.wait(timeout=seconds + 90)
+        data = json.loads(out.read_text().strip().splitlines()[-1])
+    finally:
+        _stop(procs)
+    rtt = np.asarray(data['rtt_ns'], dtype=float)
+    return {'one_way_ms': _pcts(rtt / 2), 'rtt_ms': _pcts(rtt),
+            'delivered_fraction': rtt.size / max(1, data['sent']), 'sent': data['sent'],
+            'timer_fraction': data['sent'] / (seconds * RATE_HZ)}
+
+
+# ------------------------------------------------------------------------- driver
+def _fmt(s: dict, digits: int = 2) -> str:
+    return (f"{s['median']:.{digits}f} [{s['min']:.{digits}f}, {s['max']:.{digits}f}]"
+            if math.isfinite(s['median']) else 'n/a')
+
+
+def _load_line() -> str:
+    return 'load average (1/5/15 min): ' + ', '.join(f'{x:.2f}' for x in os.getloadavg())
+
+
+def run_lockstep(sc, spec, args, workdir: Path) -> dict:
+    setups = {
+        'events run_stack collect=False': lambda: lockstep_run_stack(
+            sc, spec, args.lockstep_seconds, False),
+        'events run_stack collect=True': lambda: lockstep_run_stack(
+            sc, spec, args.lockstep_seconds, True),
+        'single (1 process)': lambda: lockstep_inproc(
+            sc, spec, args.lockstep_seconds, 'single', args.wall_cap),
+        'multi (1 process)': lambda: lockstep_inproc(
+            sc, spec, args.lockstep_seconds, 'multi', min(args.wall_cap, 5.0)),
+        'processes (ros2 run, events)': lambda: lockstep_processes(
+            sc, spec, args.lockstep_seconds, args.wall_cap, workdir),
+    }
+    print(f'\nLockstep, {SCENARIO} controller {CONTROLLER}, 2 kHz, '
+          f'{args.lockstep_seconds:g} s simulated (cap {args.wall_cap:g} s wall), '
+          f'{args.repeats} repeat(s); {_load_line()}')
+    results = {name: [] for name in setups}
+    for _ in range(args.repeats):
+        for name, fn in setups.items():
+            try:
+                results[name].append(fn())
+            except Exception as exc:  # a failed set-up is reported, the others still run
+                results[name].append({'error': f'{type(exc).__name__}: {exc}'})
+    print(f"{'set-up':32s} {'RTF median [min, max]':24s} {'sim s':>6s} {'wall s':>7s}  >= 1.0")
+    summary = {}
+    for name, runs in results.items():
+        rtf = _summary([r.get('rtf') for r in runs])
+        sim = _summary([r.get('sim_s') for r in runs])
+        wall = _summary([r.get('wall_s') for r in runs])
+        summary[name] = {'rtf': rtf, 'runs': runs}
+        errors = '; '.join(r['error'] for r in runs if 'error' in r)
+        ok = 'yes' if rtf['median'] >= 1.0 else 'no'
+        print(f"{name:32s} {_fmt(rtf):24s} {sim['median']:6.2f} {wall['median']:7.2f}  {ok}"
+              + (f'  ({errors})' if errors else ''))
+    return summary
+
+
+def run_realtime(sc, spec, args, workdir: Path) -> dict:
+    w, n = args.warmup, args.realtime_seconds
+    setups = {
+        'ping-pong (2 processes, bare)': lambda: pingpong(n, workdir),
+        'events run_stack (1 process)': lambda: realtime_run_stack(sc, spec, w, n),
+        'single (1 process)': lambda: realtime_inproc(sc, spec, w, n, 'single'),
+        'multi (1 process)': lambda: realtime_inproc(sc, spec, w, n, 'multi'),
+        'processes (ros2 run, events)': lambda: realtime_processes(sc, spec, w, n, workdir),
+    }
+    print(f'\nReal time, 2 kHz wall-clock timers, window {n:g} s after {w:g} s warm-up, '
+          f'{args.repeats} repeat(s); {_load_line()}')
+    results = {name: [] for name in setups}
+    for _ in range(args.repeats):
+        for name, fn in setups.items():
+            try:
+                results[name].append(fn())
+            except Exception as exc:
+                results[name].append({'error': f'{type(exc).__name__}: {exc}'})
+    bare = results['ping-pong (2 processes, bare)']
+    bare50 = _summary([r.get('one_way_ms', {}).get('p50') for r in bare])['median']
+    bare99 = _summary([r.get('one_way_ms', {}).get('p99') for r in bare])['median']
+    print(f'bare ping-pong one-way (RTT/2) p50/p99 = {bare50:.3f}/{bare99:.3f} ms, delivered '
+          + _fmt(_summary([r.get('delivered_fraction') for r in bare]), 3)
+          + '; its bare 2 kHz timer ran '
+          + _fmt(_summary([100 * r['timer_fraction'] for r in bare if 'timer_fraction' in r]), 1)
+          + ' % of the periods (medians [min, max] over repeats)')
+    head = (f"{'set-up':30s} {'ticks %':>14s} {'recv %':>6s} {'period p50/p99':>15s} "
+            f"{'|dev|p99':>8s} {'lat probe p50/p99':>18s} {'lat stamp p50/p99':>18s} "
+            f"{'wait p50':>8s} {'reused':>6s} {'x bare p50/p99':>14s}")
+    print(head + '\n' + '-' * len(head))
+    summary = {'pingpong': {'one_way_p50_ms': bare50, 'one_way_p99_ms': bare99, 'runs': bare}}
+    for name, runs in results.items():
+        if name.startswith('ping-pong'):
+            continue
+        good = [r for r in runs if 'error' not in r]
+        errors = '; '.join(r['error'] for r in runs if 'error' in r)
+        if not good:
+            print(f'{name:30s} failed: {errors}')
+            summary[name] = {'runs': runs}
+            continue
+
+        def med(path, good=good):
+            vals = []
+            for r in good:
+                v = r
+                for key in path:
+                    v = v[key]
+                vals.append(v)
+            return _summary(vals)
+
+        ticks = med(['ticks_fraction'])
+        lp50, lp99 = med(['lat_probe_ms', 'p50'])['median'], med(['lat_probe_ms', 'p99'])[
+            'median']
+        s = {'ticks_fraction': ticks, 'received_fraction': med(['received_fraction']),
+             'period_p50_ms': med(['period_ms', 'p50']), 'period_p99_ms': med(['period_ms',
+                                                                                'p99']),
+             'period_dev_p99_ms': med(['period_dev_p99_ms']),
+             'lat_probe_p50_ms': med(['lat_probe_ms', 'p50']),
+             'lat_probe_p99_ms': med(['lat_probe_ms', 'p99']),
+             'lat_stamp_p50_ms': med(['lat_stamp_ms', 'p50']),
+             'lat_stamp_p99_ms': med(['lat_stamp_ms', 'p99']),
+             'wait_p50_ms': med(['wait_ms', 'p50']), 'reused_fraction': med(['reused_fraction']),
+             'ratio_to_bare_p50': lp50 / bare50, 'ratio_to_bare_p99': lp99 / bare99,
+             'runs': runs}
+        summary[name] = s
+        print(f"{name:30s} {100 * ticks['median']:5.1f} [{100 * ticks['min']:.0f}-"
+              f"{100 * ticks['max']:.0f}] {100 * s['received_fraction']['median']:6.1f} "
+              f"{s['period_p50_ms']['median']:7.3f}/{s['period_p99_ms']['median']:<7.3f} "
+              f"{s['period_dev_p99_ms']['median']:8.3f} "
+              f"{lp50:8.3f}/{lp99:<9.3f} "
+              f"{s['lat_stamp_p50_ms']['median']:8.3f}/{s['lat_stamp_p99_ms']['median']:<9.3f} "
+              f"{s['wait_p50_ms']['median']:8.3f} {100 * s['reused_fraction']['median']:5.1f}% "
+              f"{s['ratio_to_bare_p50']:6.2f}/{s['ratio_to_bare_p99']:<6.2f}"
+              + (f'  ({errors})' if errors else ''))
+    print('targets: ticks >= 99 %, lat probe <= 1.5 x bare one-way; times in ms, medians over '
+          'repeats (ticks: [min-max])')
+    return summary
+
+
+def main(argv=None) -> int:
+    """Parse the options, run the lockstep and real-time sections, print (and save) figures."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--quick', action='store_true', help='a few seconds per item')
+    parser.add_argument('--json', type=Path, help='also write the figures to this JSON file')
+    parser.add_argument('--repeats', type=int, help='runs per set-up (default 2; quick 1)')
+    parser.add_argument('--lockstep-seconds', type=float,
+                        help='simulated time per lockstep run [s] (default 4; quick 1)')
+    parser.add_argument('--wall-cap', type=float,
+                        help='wall-time cap of a lockstep run [s] (default 12; quick 5)')
+    parser.add_argument('--realtime-seconds', type=float,
+                        help='measured window of a real-time run [s] (default 4; quick 1.5)')
+    parser.add_argument('--warmup', type=float, default=0.5,
+                        help='real-time warm-up before the window [s]')
+    parser.add_argument('--section', choices=('all', 'lockstep', 'realtime'), default='all')
+    parser.add_argument('--_role', choices=('ping', 'pong'), help=argparse.SUPPRESS)
+    parser.add_argument('--_seconds', type=float, default=1.0, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args._role:
+        return _role_main(args._role, args._seconds)
+    quick = args.quick
+    args.repeats = args.repeats or (1 if quick else 2)
+    args.lockstep_seconds = args.lockstep_seconds or (1.0 if quick else 4.0)
+    args.wall_cap = args.wall_cap or (5.0 if quick else 12.0)
+    args.realtime_seconds = args.realtime_seconds or (1.5 if quick else 4.0)
+    print(f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '(unset)')}, "
+          f'{os.cpu_count()} CPUs, load not controlled')
+    sc, spec = _load()
+    t_start = time.monotonic()
+    figures = {'scenario': SCENARIO, 'controller': CONTROLLER, 'rate_hz': RATE_HZ,
+               'options': {k: (str(v) if isinstance(v, Path) else v)
+                           for k, v in vars(args).items() if not k.startswith('_')}}
+    with tempfile.TemporaryDirectory(prefix='bench_nodes_') as tmp:
+        workdir = Path(tmp)
+        if args.section in ('all', 'lockstep'):
+            figures['lockstep'] = run_lockstep(sc, spec, args, workdir)
+        if args.section in ('all', 'realtime'):
+            figures['realtime'] = run_realtime(sc, spec, args, workdir)
+    figures['total_wall_s'] = time.monotonic() - t_start
+    print(f"\ntotal {figures['total_wall_s']:.0f} s")
+    if args.json:
+        args.json.write_text(json.dumps(figures, indent=1, default=float))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,76 @@
+"""Record -> analyse round trip of the experiment runner on a short lockstep protocol."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from mrfob_tools.analyze import load_run
+from mrfob_tools.experiment import run_experiment
+from mrfob_tools.offline.runner import simulate
+from mrfob_tools.offline.scenario import load_scenario
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+DURATION = 0.5  # s per run
+
+
+@pytest.fixture(scope='module')
+def experiment(tmp_path_factory):
+    out = tmp_path_factory.mktemp('experiment')
+    report = run_experiment(out, duration=DURATION, log=lambda m: None)
+    return out, report
+
+
+def test_bags_hold_exactly_the_offline_run(experiment):
+    """Every bag's tau_err, tau_e, tau_m equal the offline split runner's, all ticks present."""
+    out, _ = experiment
+    sc = load_scenario('fig7')
+    plant = dataclasses.replace(sc.plant, duration=DURATION, coupling='split_extrapolate')
+    bags = sorted((out / 'bags').iterdir())
+    assert len(bags) == len(sc.controllers) == 4
+    for bag, spec in zip(bags, sc.controllers, strict=True):
+        run = load_run(bag)
+        offline = simulate(plant, spec.params, sc.reference)
+        assert len(run.t) == len(offline.t) == round(DURATION * 2000) + 1
+        for name in ('tau_err', 'tau_e', 'tau_m', 'tau_frc_hat'):
+            np.testing.assert_allclose(getattr(run, name), getattr(offline, name), rtol=0,
+                                       atol=1e-12, err_msg=f'{bag.name}: {name}')
+
+
+def test_report_table_matches_offline_rmse(experiment):
+    """report.md lists, per controller, the bag RMSE equal to the offline one (6 digits)."""
+    _, report = experiment
+    text = report.read_text()
+    rows = [ln for ln in text.splitlines() if ln.startswith('| PD')]
+    table = [r for r in rows if r.count('|') == 4]
+    assert len(table) == 4
+    for row in table:
+        _, label, bag, offline, _ = (c.strip() for c in row.split('|'))
+        assert float(bag) == pytest.approx(float(offline), rel=1e-5), label
+    assert (report.parent / 'comparison.png').stat().st_size > 10_000
+
+
+def test_bag_opens_with_anyreader_and_mcap_without_registration(experiment):
+    """The bag decodes with AnyReader and with the mcap reader, from its own schemas."""
+    out, _ = experiment
+    bag = sorted((out / 'bags').iterdir())[2]
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/controller_state']
+        assert conns
+        first = next(reader.messages(connections=conns))
+        msg = reader.deserialize(first[2], conns[0].msgtype)
+        assert msg.mode == 'mrfob'
+    mcap_file = next(bag.glob('*.mcap'))
+    with mcap_file.open('rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert summary is not None and summary.chunk_indexes
+        decoded = 0
+        for _, channel, _, msg in reader.iter_decoded_messages(topics=['/controller_state']):
+            assert channel.topic == '/controller_state'
+            assert msg.mode == 'mrfob' and msg.j_r == 0.154
+            decoded += 1
+        assert decoded == round(DURATION * 2000) + 1
