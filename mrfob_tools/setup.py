@@ -31,6 +31,7 @@ setup(
             'compare = mrfob_tools.analyze:compare_main',
             'stack = mrfob_tools.stack:main',
             'experiment = mrfob_tools.experiment:main',
+            'live_tuning = mrfob_tools.live_tuning:main',
         ],
     },
 )
