@@ -11,6 +11,8 @@ import fcntl
 import os
 import tempfile
 
+import pytest
+
 # Domain ids 1..100 keep the DDS ports inside the range valid on Linux (0..101).
 _DOMAIN_IDS = range(1, 101)
 _lock_file = None
@@ -48,3 +50,16 @@ def pytest_report_header(config) -> str:
     """Show the claimed domain in the test header, to tell runs apart."""
     return (f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID")} '
             f'ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")}')
+
+
+@pytest.fixture
+def ros():
+    """Real nodes in this process on one executor (see tests/ros_harness.py)."""
+    pytest.importorskip('rclpy', reason='needs rclpy and the built workspace (run: make test)')
+    from ros_harness import RosHarness  # tests/ is on sys.path as this conftest's folder
+
+    harness = RosHarness()
+    try:
+        yield harness
+    finally:
+        harness.close()

@@ -16,47 +16,11 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy', reason='recorder tests need rclpy (run: make test)')
 from mrfob_interfaces.msg import ControllerState, TorqueReference  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 
 pytestmark = pytest.mark.ros
 CS = 'mrfob_interfaces/msg/ControllerState'
-
-
-class _Harness:
-    def __init__(self):
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes = []
-
-    def add(self, node):
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def spin_until(self, cond, timeout=10.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end and not cond():
-            self.executor.spin_once(timeout_sec=0.01)
-        return cond()
-
-    def close(self):
-        for n in self.nodes:
-            self.executor.remove_node(n)
-            n.destroy_node()
-        self.executor.shutdown()
-        rclpy.try_shutdown(context=self.context)
-
-
-@pytest.fixture
-def ros():
-    h = _Harness()
-    try:
-        yield h
-    finally:
-        h.close()
 
 
 class _Publisher(Node):

@@ -1,0 +1,49 @@
+"""Launch-free harness: real nodes in this process on one executor, in an isolated context.
+
+Shared by every test folder through the ``ros`` fixture of ``tests/conftest.py``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+
+class RosHarness:
+    """One rclpy context and executor; nodes added here are spun by :meth:`spin_until`."""
+
+    def __init__(self) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.nodes = []
+
+    def add(self, node):
+        """Add ``node`` to the executor (destroyed by :meth:`close`); return it."""
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def spin_until(self, condition: Callable[[], bool], timeout: float = 10.0) -> bool:
+        """Spin until ``condition()`` is true or ``timeout`` [s] passes; return the condition."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            self.executor.spin_once(timeout_sec=0.01)
+        return condition()
+
+    def spin_for(self, duration: float) -> None:
+        """Spin for ``duration`` [s]."""
+        self.spin_until(lambda: False, timeout=duration)
+
+    def close(self) -> None:
+        """Destroy the nodes and shut the context down."""
+        for node in self.nodes:
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
