@@ -20,7 +20,9 @@ declared here) is rejected with the violated condition, unless ``allow_non_passi
 Timing (``timing``):
 
 - ``realtime``: wall-clock timer at ``rate_hz``; no actuator state for ``stale_periods``
-  periods gives zero torque and ``stale_input`` in the controller state.
+  periods gives zero torque and ``stale_input`` in the controller state; an actuator state
+  flagged ``environment_lost`` gives zero torque and ``environment_lost`` (observer held);
+  a state stamped earlier than the newest one received (delayed) is dropped.
 - ``lockstep``: ``use_sim_time`` on; the timer runs on simulation time (``/clock`` from the
   actuator node). The tick at t_k is computed once both the timer for t_k has fired and the
   actuator state stamped t_k (and, with ``wait_for_reference``, tau_ref stamped t_k) are in;
@@ -41,6 +43,7 @@ from mrfob_control.core.velocity import VelocityParams
 from mrfob_interfaces.msg import ActuatorState, ControllerState, TorqueCommand, TorqueReference
 from mrfob_sim.core.friction import StribeckFriction, TABLE_I
 from mrfob_sim.node_utils import (
+    add_named_validator,
     declare_choice,
     declare_float,
     declare_int,
@@ -131,7 +134,7 @@ class ControllerNode(Node):
         self._state_pub = self.create_publisher(ControllerState, 'controller_state', qos)
         self.create_subscription(ActuatorState, 'actuator_state', self._on_state, qos)
         self.create_subscription(TorqueReference, 'tau_ref', self._on_reference, qos)
-        self.add_on_set_parameters_callback(self._validate)
+        add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
         self.tick = 0
@@ -143,8 +146,10 @@ class ControllerNode(Node):
             self._due = {0}  # ticks whose timer fired (t = 0: before the first expiry)
             self._done_k = -1
             self._last_cmd = None
+            self._last_out = None
         else:
             self._state_time = -math.inf
+            self._state_stamp = -1  # newest actuator state stamp [ns] (delayed ones dropped)
         self.create_timer(self.period, self._on_timer)
 
     @property
@@ -236,10 +241,22 @@ class ControllerNode(Node):
             k = round(ns_from_stamp(msg.header.stamp) / self.period_ns)
             if k == self._done_k and self._last_cmd is not None:
                 self._cmd_pub.publish(self._last_cmd)  # the actuator re-sent: answer again
+                if msg.environment_lost and not self._last_out.environment_lost:
+                    # Issue 7: the actuator waits for a lost environment; say so once in
+                    # controller_state (same stamp and values, the flag set).
+                    self._last_out.environment_lost = True
+                    self._state_pub.publish(self._last_out)
+                    self.get_logger().warn('lockstep: the actuator reports environment_lost')
             elif k > self._done_k:
                 self._states[k] = msg
                 self._try_tick(k)
             return
+        # A delayed state (older stamp than the newest) must not replace a newer one: the
+        # jump back in tau_e would kick the D term (issue 7: no torque spike from a burst).
+        stamp = ns_from_stamp(msg.header.stamp)
+        if stamp < self._state_stamp:
+            return
+        self._state_stamp = stamp
         self._state = msg
         self._state_time = time.monotonic()
 
@@ -267,16 +284,24 @@ class ControllerNode(Node):
         self._due.discard(k)
         self._done_k = k
         self._last_cmd = self._compute(tau_ref, state, k * self.period_ns, stale=False)
+        self._last_out = self._last_state_msg
 
     def _compute(self, tau_ref: float, state: ActuatorState | None, stamp_ns: int,
                  stale: bool) -> TorqueCommand:
         out = ControllerState()
         out.header.stamp = stamp_from_ns(stamp_ns)
         params = self.core.params
+        lost = state is not None and state.environment_lost
+        out.environment_lost = lost
         if stale or not (math.isfinite(state.tau_e) and math.isfinite(state.theta)):
             tau_m = 0.0  # fail safe: never command from stale or broken data
             out.stale_input = True
             out.tau_e = float('nan') if state is None else state.tau_e
+        elif lost and self.timing == 'realtime':
+            # The actuator applies 0 N m while the environment is lost: command the same and
+            # hold the observer and PD states (as for stale input) so that it resumes cleanly.
+            tau_m = 0.0
+            out.tau_e = state.tau_e
         else:
             theta_dot = state.theta_dot if params.velocity == 'given' else None
             tau_m = self.core.update(tau_ref, state.tau_e, state.theta, theta_dot, self.period)
@@ -296,6 +321,7 @@ class ControllerNode(Node):
         cmd.tau_m = tau_m
         self._cmd_pub.publish(cmd)
         self._state_pub.publish(out)
+        self._last_state_msg = out
         return cmd
 
 

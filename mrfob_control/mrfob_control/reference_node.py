@@ -27,7 +27,14 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.node import Node
-from mrfob_sim.node_utils import declare_choice, MODES, ns_from_stamp, run_node, state_qos
+from mrfob_sim.node_utils import (
+    add_named_validator,
+    declare_choice,
+    MODES,
+    ns_from_stamp,
+    run_node,
+    state_qos,
+)
 from rosgraph_msgs.msg import Clock
 
 # name -> (description with unit, lower bound, upper bound); bounds are enforced by rclpy.
@@ -81,7 +88,7 @@ class ReferenceNode(Node):
             self.create_subscription(Clock, '/clock', self._on_clock, qos)
         else:
             self._start_timer()
-        self.add_on_set_parameters_callback(self._validate)
+        add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
     def _candidate(self, changes: dict) -> ReferenceProfile:
@@ -99,7 +106,9 @@ class ReferenceNode(Node):
         try:
             self._candidate(changes)
         except (TypeError, ValueError) as exc:
-            return SetParametersResult(successful=False, reason=f'invalid reference: {exc}')
+            names = ', '.join(p.name for p in parameters)  # issue 7: name the parameter
+            return SetParametersResult(successful=False,
+                                       reason=f'invalid reference: {names}: {exc}')
         return SetParametersResult(successful=True)
 
     def _apply(self, parameters) -> None:

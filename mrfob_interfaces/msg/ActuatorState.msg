@@ -11,3 +11,5 @@ float64 tau_m        # motor torque applied over the period that ended at this s
                      # clamping and command timeout [N m]
 bool command_timeout # that period ran with tau_m = 0 because no command came in time
 bool saturated       # that period's command was clamped to the torque limit tau_max
+bool environment_lost # no environment state arrived for too long (realtime: environment_timeout,
+                     # the period ran with tau_m = 0; lockstep: the step waits, state re-sent)

@@ -18,3 +18,4 @@ float64 omega_q      # MR-FOB low-pass cut-off omega_q in force [rad/s]
 bool stale_input     # true when no actuator state arrived for too long (tau_m forced to 0)
 bool saturated       # true when tau_m was clamped to the torque limit
 uint64 tick          # controller tick counter since start [1]
+bool environment_lost # the actuator state in use flags environment_lost (realtime: tau_m forced to 0)

@@ -11,14 +11,18 @@ zero torque when commands stop. It publishes ``actuator_state`` at every period 
 Timing (parameter ``timing``):
 
 - ``realtime``: a wall-clock timer at ``rate_hz``; a command older than ``command_timeout``
-  is replaced by zero torque (flagged ``command_timeout``).
+  is replaced by zero torque (flagged ``command_timeout``); once the environment has been
+  heard from, an environment state older than ``environment_timeout`` also gives zero torque
+  (flagged ``environment_lost``). Commands and environment states stamped earlier than the
+  newest one received (delayed) are dropped.
 - ``lockstep``: the node owns ``/clock``. It publishes the state at t_k and ``/clock`` = t_k,
   then advances to t_(k+1) only once the controller's command stamped t_k and the
   environment's state stamped t_(k+1) have arrived. Waiting longer than ``lockstep_resend``
   re-sends the state (a lost message costs time, never a different result); no command
   within ``lockstep_timeout`` (wall time) runs that period at zero torque, flagged — once a
   controller has been heard from; before its first command the run waits (start-up of the
-  other processes must not change the result).
+  other processes must not change the result). No environment state t_(k+1) within
+  ``lockstep_timeout`` flags ``environment_lost`` on the re-sent states (time stands still).
   ``duration`` > 0 ends the run at that simulation time.
 """
 
@@ -33,6 +37,7 @@ from mrfob_sim.core.friction import FRICTION_MODELS, friction_from_preset, TABLE
 from mrfob_sim.core.integrator import COUPLINGS, DEFAULT_DT
 from mrfob_sim.core.plant import ActuatorSim
 from mrfob_sim.node_utils import (
+    add_named_validator,
     declare_choice,
     declare_float,
     declare_int,
@@ -99,6 +104,12 @@ class ActuatorNode(Node):
         self.command_timeout = declare_float(
             self, 'command_timeout', 0.01, 'realtime: zero torque when the newest command is '
             'older than this [s]', 1e-4, 10.0)
+        # Issue 7: a lost environment node must be flagged and fail safe (not stepped against
+        # a frozen q); realtime only, lockstep waits for the environment state anyway.
+        self.environment_timeout = declare_float(
+            self, 'environment_timeout', 0.05, 'realtime: once an environment state was '
+            'received, zero torque and environment_lost when the newest one is older than '
+            'this [s]', 1e-4, 10.0)
         self.lockstep_resend = declare_float(
             self, 'lockstep_resend', 0.05, 'lockstep: re-send the state after waiting this long '
             '(wall time) [s]', 1e-3, 10.0)
@@ -129,7 +140,7 @@ class ActuatorNode(Node):
         self.create_subscription(TorqueCommand, 'tau_m_cmd', self._on_command, qos)
         self.create_subscription(EnvironmentState, 'environment_state', self._on_environment,
                                  qos)
-        self.add_on_set_parameters_callback(self._validate)
+        add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
         self.k = 0  # index of the current sample t_k = k T
@@ -137,6 +148,7 @@ class ActuatorNode(Node):
         self._applied = 0.0  # torque applied over the last period [N m]
         self._timed_out = False
         self._saturated = False
+        self._env_lost = False
         if self.timing == 'lockstep':
             self._clock_pub = self.create_publisher(Clock, '/clock', qos)
             self._env = {}  # step index -> (q, q_dot)
@@ -152,6 +164,9 @@ class ActuatorNode(Node):
             self._q = self._q_dot = 0.0
             self._cmd_value = 0.0
             self._cmd_time = -math.inf
+            self._cmd_stamp = -1  # newest command stamp [ns]: older ones arrive late, dropped
+            self._env_time = None  # monotonic time of the newest environment state [s]
+            self._env_stamp = -1
             self.create_timer(self.period, self._tick_realtime)
 
     # ---------------------------------------------------------------- parameters
@@ -164,7 +179,8 @@ class ActuatorNode(Node):
 
     def _apply(self, parameters) -> None:
         for p in parameters:
-            if p.name in ('tau_max', 'command_timeout', 'lockstep_resend', 'lockstep_timeout'):
+            if p.name in ('tau_max', 'command_timeout', 'environment_timeout',
+                          'lockstep_resend', 'lockstep_timeout'):
                 setattr(self, p.name, p.value)
 
     # ---------------------------------------------------------------- shared stepping
@@ -198,6 +214,7 @@ class ActuatorNode(Node):
         msg.tau_m = float(self._applied)
         msg.command_timeout = self._timed_out
         msg.saturated = self._saturated
+        msg.environment_lost = self._env_lost
         return msg
 
     # ---------------------------------------------------------------- realtime
@@ -209,6 +226,12 @@ class ActuatorNode(Node):
                 self._cmd[k] = msg.tau_m
                 self._try_advance()
             return
+        # A delayed command (stamp older than the newest one) must not replace a newer one:
+        # a burst of late messages would otherwise replay old torques (issue 7).
+        stamp = ns_from_stamp(msg.header.stamp)
+        if stamp < self._cmd_stamp:
+            return
+        self._cmd_stamp = stamp
         self._cmd_value = msg.tau_m
         self._cmd_time = time.monotonic()
 
@@ -220,13 +243,26 @@ class ActuatorNode(Node):
                 self._maybe_start()
                 self._try_advance()
             return
+        stamp = ns_from_stamp(msg.header.stamp)
+        if stamp < self._env_stamp:  # delayed: keep the newer environment state
+            return
+        self._env_stamp = stamp
         self._q, self._q_dot = msg.q, msg.q_dot
+        self._env_time = time.monotonic()
 
     def _tick_realtime(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
-        self._timed_out = time.monotonic() - self._cmd_time > self.command_timeout
-        tau = 0.0 if self._timed_out else self._clamp(self._cmd_value)
-        if self._timed_out:
+        now = time.monotonic()
+        self._timed_out = now - self._cmd_time > self.command_timeout
+        # Environment lost (once heard from): zero torque, flagged; q, q_dot stay frozen.
+        self._env_lost = (self._env_time is not None
+                          and now - self._env_time > self.environment_timeout)
+        if self._env_lost:
+            self.get_logger().warn('no environment state for more than '
+                                   f'{self.environment_timeout} s; applying 0 N m',
+                                   throttle_duration_sec=1.0)
+        tau = 0.0 if self._timed_out or self._env_lost else self._clamp(self._cmd_value)
+        if self._timed_out or self._env_lost:
             self._saturated = False
         self._advance(tau, self._q, self._q_dot, now_ns - self.period_ns)
         self.k += 1
@@ -259,7 +295,7 @@ class ActuatorNode(Node):
         k = self.k
         if self.finished or not self._started or k + 1 not in self._env or k not in self._cmd:
             return
-        self._timed_out = False
+        self._timed_out = self._env_lost = False
         self._step_lockstep(self._clamp(self._cmd[k]))
 
     def _step_lockstep(self, tau: float) -> None:
@@ -286,9 +322,18 @@ class ActuatorNode(Node):
                 and waited > self.lockstep_timeout and self.k + 1 in self._env:
             self.get_logger().warn(f'lockstep: no command for t = {self.k * self.period:.4f} s '
                                    f'within {self.lockstep_timeout} s; applying 0 N m')
-            self._timed_out, self._saturated = True, False
+            self._timed_out, self._saturated, self._env_lost = True, False, False
             self._step_lockstep(0.0)
         elif now - self._last_sent > self.lockstep_resend:
+            # No environment state t_(k+1) within lockstep_timeout: flag it on the re-sent
+            # state (issue 7); simulation time stands still until the environment answers.
+            if self.k + 1 not in self._env and waited > self.lockstep_timeout:
+                if not self._env_lost:
+                    self.get_logger().warn(
+                        f'lockstep: no environment state for t = '
+                        f'{(self.k + 1) * self.period:.4f} s within {self.lockstep_timeout} s;'
+                        ' waiting (environment_lost)')
+                self._env_lost = True
             self._publish_state()
 
 

@@ -26,6 +26,7 @@ from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
 from mrfob_sim.core.integrator import COUPLINGS, DEFAULT_DT
 from mrfob_sim.core.plant import EnvironmentSim
 from mrfob_sim.node_utils import (
+    add_named_validator,
     declare_choice,
     declare_float,
     finite_or_reason,
@@ -86,6 +87,7 @@ class EnvironmentNode(Node):
         self.sim = EnvironmentSim(k, self._schedule(), coupling=coupling, h=h)
         self._theta = 0.0
         self._theta_dot = 0.0
+        self._theta_stamp = -1  # realtime: newest actuator state stamp [ns]
         self._k = 0  # lockstep: index of the next actuator state expected
         self._last = self._state_msg(0)
 
@@ -98,7 +100,7 @@ class EnvironmentNode(Node):
             self._announce = self.create_timer(0.05, lambda: self._pub.publish(self._last))
         else:
             self.create_timer(self.period, self._tick_realtime)
-        self.add_on_set_parameters_callback(self._validate)
+        add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
     # ---------------------------------------------------------------- parameters
@@ -176,6 +178,11 @@ class EnvironmentNode(Node):
 
     def _on_actuator(self, msg: ActuatorState) -> None:
         if self.timing != 'lockstep':
+            # A delayed state (older stamp than the newest) must not replace a newer one.
+            stamp = ns_from_stamp(msg.header.stamp)
+            if stamp < self._theta_stamp:
+                return
+            self._theta_stamp = stamp
             self._theta, self._theta_dot = msg.theta, msg.theta_dot
             return
         k = round(ns_from_stamp(msg.header.stamp) / self.period_ns)

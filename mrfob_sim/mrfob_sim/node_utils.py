@@ -30,6 +30,7 @@ __all__ = [
     'declare_float',
     'declare_int',
     'finite_or_reason',
+    'add_named_validator',
     'ns_from_stamp',
     'run_node',
     'spin_nodes',
@@ -84,6 +85,26 @@ def finite_or_reason(name: str, value) -> str | None:
             if isinstance(v, float) and not math.isfinite(v):
                 return f'{name} contains {v}, not a finite number'
     return None
+
+
+def _named(result, names: Sequence[str]):
+    if not result.successful and not any(n in result.reason for n in names):
+        result.reason = f'{", ".join(names)}: {result.reason}'
+    return result
+
+
+def add_named_validator(node: Node, validate: Callable) -> None:
+    """Register ``validate`` as the on-set callback; its rejection reasons name the parameter.
+
+    Issue 7: a rejected parameter's reason names the parameter and the rule; a core
+    dataclass may name its field rather than the parameter (``compensation`` for ``mode``),
+    so the names of the parameters being set are prefixed where the reason lacks them.
+    rclpy's own checks before this callback (range, read-only) name the parameter already,
+    except the type check ("Wrong parameter type, expected 'Type.DOUBLE' got 'Type.STRING'"),
+    whose text tests/cli pins as ros2cli prints it; it is left as rclpy words it.
+    """
+    node.add_on_set_parameters_callback(
+        lambda parameters: _named(validate(parameters), [p.name for p in parameters]))
 
 
 def state_qos(mode: str) -> QoSProfile:

@@ -49,7 +49,8 @@ import time
 import numpy as np
 
 from mrfob_tools import metrics as m
-from mrfob_tools.bag import BagError, decode_messages, NoDataError, open_bag, read_raw, stamp_ns
+from mrfob_tools.bag import BagError, decode_messages, DecodeError, NoDataError, open_bag, \
+    read_raw, stamp_ns
 
 __all__ = [
     'CompareReport',
@@ -240,6 +241,15 @@ def _align(t_ref: np.ndarray, t_src: np.ndarray, values: np.ndarray, tol: float)
     return out
 
 
+def _decode(data: list, msgtype: str, bag, topic: str, path: Path) -> dict:
+    """decode_messages, with the topic and the bag named in the error (damaged payloads)."""
+    try:
+        return decode_messages(data, msgtype, bag.typestore)
+    except DecodeError as exc:
+        msg = f'{topic} in {path}: {exc}'
+        raise DecodeError(msg) from None
+
+
 def load_run(path: Path | str, *, recover: bool = False, label: str | None = None,
              progress: Callable[[int, int], None] | None = None) -> Run:
     """Read a bag and return its signals aligned at the controller ticks.
@@ -270,7 +280,7 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
     if not raw[cs_topic].data:
         msg = f'{cs_topic} in {path} holds no messages'
         raise NoDataError(msg)
-    cs = decode_messages(raw[cs_topic].data, _CS, bag.typestore)
+    cs = _decode(raw[cs_topic].data, _CS, bag, cs_topic, path)
     ts = stamp_ns(cs)
     if ts.size > 1 and not np.all(np.diff(ts) > 0):
         order = np.argsort(ts, kind='stable')
@@ -291,7 +301,7 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
 
     has_truth = bool(gt_topic and raw[gt_topic].data)
     if has_truth:
-        gt = decode_messages(raw[gt_topic].data, _GT, bag.typestore)
+        gt = _decode(raw[gt_topic].data, _GT, bag, gt_topic, path)
         tg = stamp_ns(gt)
         order = np.argsort(tg, kind='stable')
         tg = tg[order]
@@ -308,7 +318,7 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
 
     has_env = bool(env_topic and raw[env_topic].data)
     if has_env:
-        env = decode_messages(raw[env_topic].data, _ENV, bag.typestore)
+        env = _decode(raw[env_topic].data, _ENV, bag, env_topic, path)
         te = stamp_ns(env)
         order = np.argsort(te, kind='stable')
         te = te[order]
@@ -631,17 +641,34 @@ def analyze_bag(path: Path | str, out_dir: Path | str | None = None, *, recover:
                      'the bag)')
     rep = Report(path, run.label, run, segs, overall, notes)
     if out_dir is not None:
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        rep.files['metrics.json'] = out / 'metrics.json'
-        rep.files['metrics.json'].write_text(json.dumps(rep.to_dict(), indent=2,
-                                                        default=_json_default) + '\n')
-        rep.files['metrics.md'] = out / 'metrics.md'
-        rep.files['metrics.md'].write_text(rep.markdown())
-        rep.files['signals.csv'] = _write_csv(run, segs, out / 'signals.csv')
-        if figures:
-            rep.files.update(_figures(rep, out))
+        _write_outputs(rep, Path(out_dir), figures)
     return rep
+
+
+def _write_outputs(rep: Report, out: Path, figures: bool) -> None:
+    """Write the outputs into a temporary sibling folder, then move them into ``out``.
+
+    Issue 7: nothing is written half-way; a failure while writing (disk full, a figure error)
+    leaves ``out`` as it was and removes the temporary folder.
+    """
+    import shutil
+    import tempfile
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f'.{out.name}.', suffix='.partial', dir=out.parent))
+    try:
+        files = {'metrics.json': tmp / 'metrics.json', 'metrics.md': tmp / 'metrics.md'}
+        files['metrics.json'].write_text(json.dumps(rep.to_dict(), indent=2,
+                                                    default=_json_default) + '\n')
+        files['metrics.md'].write_text(rep.markdown())
+        files['signals.csv'] = _write_csv(rep.run, rep.segments, tmp / 'signals.csv')
+        if figures:
+            files.update(_figures(rep, tmp))
+        out.mkdir(exist_ok=True)
+        for key, f in files.items():
+            rep.files[key] = f.replace(out / f.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _json_default(o):
@@ -781,6 +808,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BagError as exc:
         print(f'analyze: error: {exc}', file=sys.stderr)
         return 1
+    except OSError as exc:  # e.g. --out is a file or not writable: one line, no traceback
+        print(f'analyze: error: cannot write {out}: {exc.strerror or exc}', file=sys.stderr)
+        return 1
     print(rep.markdown())
     print(f'written to {out}')
     return 0
@@ -800,6 +830,9 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
         cmp = compare_bags(opts.bags, out, labels=opts.labels, **_kwargs(opts))
     except BagError as exc:
         print(f'compare: error: {exc}', file=sys.stderr)
+        return 1
+    except OSError as exc:  # e.g. --out is a file or not writable: one line, no traceback
+        print(f'compare: error: cannot write {out}: {exc.strerror or exc}', file=sys.stderr)
         return 1
     print(cmp.markdown())
     print(f'written to {out}')

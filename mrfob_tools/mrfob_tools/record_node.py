@@ -121,6 +121,10 @@ class RecordNode(Node):
             if topic in self._subs or topic in self._skipped:
                 continue
             infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                # Known only from its subscribers so far: wait for a publisher, whose QoS
+                # decides ours (a reliable reader never matches a best-effort writer).
+                continue
             if not self._wanted(topic, types[0], len(infos)):
                 continue
             if len(types) != 1:

@@ -123,13 +123,20 @@ def _make_probe(node_cls, context):
         def __init__(self):
             super().__init__('stack_probe', context=context)
             self.rows = []
+            self.seen = set()
             self.energy = {}
             qos = state_qos('lockstep')
             self.create_subscription(ControllerState, 'controller_state', self._on_state, qos)
             self.create_subscription(SimGroundTruth, 'sim_ground_truth', self._on_truth, qos)
 
         def _on_state(self, m):
-            self.rows.append((ns_from_stamp(m.header.stamp), m.tau_ref, m.tau_e, m.tau_err,
+            stamp = ns_from_stamp(m.header.stamp)
+            # A repeated stamp (the controller re-publishes its last state flagged
+            # environment_lost while the actuator waits) is not a new tick.
+            if stamp in self.seen:
+                return
+            self.seen.add(stamp)
+            self.rows.append((stamp, m.tau_ref, m.tau_e, m.tau_err,
                               m.tau_m, m.u, m.tau_frc_hat, m.theta_dot, m.j_r, m.f_r,
                               m.omega_q))
 

@@ -1,0 +1,163 @@
+"""Helpers of the fault suite: in-process nodes on one executor, `ros2 run` processes, CPU hogs.
+
+Every wait is a condition with a timeout (never a sleep for correctness): the machine has two
+cores and other test runs and benchmarks share them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+rclpy = pytest.importorskip('rclpy', reason='fault tests need rclpy (run: make test)')
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+class RosHarness:
+    """One rclpy context and executor; nodes added here are spun by :meth:`spin_until`."""
+
+    def __init__(self) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.nodes = []
+
+    def add(self, node):
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def remove(self, node) -> None:
+        """Stop a node mid-run: off the executor and destroyed (its topics go away)."""
+        self.executor.remove_node(node)
+        self.nodes.remove(node)
+        node.destroy_node()
+
+    def spin_until(self, condition: Callable[[], bool], timeout: float = 10.0) -> bool:
+        """Spin until ``condition()`` is true or ``timeout`` [s] passes; return the condition."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            self.executor.spin_once(timeout_sec=0.005)
+        return condition()
+
+    def spin_for(self, duration: float) -> None:
+        self.spin_until(lambda: False, timeout=duration)
+
+    def probe(self, topic: str, msg_type, qos, name: str | None = None) -> list:
+        """Subscribe ``topic``; return the list that fills with (monotonic time [s], message)."""
+        node = self.add(Node(name or f'probe_{topic.strip("/").replace("/", "_")}',
+                             context=self.context))
+        received = []
+        node.create_subscription(msg_type, topic,
+                                 lambda m: received.append((time.monotonic(), m)), qos)
+        return received
+
+    def close(self) -> None:
+        for node in list(self.nodes):
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
+
+
+def ros2() -> str:
+    """Path of `ros2` (the stand-in on pip installs); fail if the environment is not sourced."""
+    exe = shutil.which('ros2')
+    if exe is None:
+        pytest.fail('no `ros2` on PATH (run through scripts/in_env)', pytrace=False)
+    return exe
+
+
+class Processes:
+    """`ros2 run` processes, each in its own session so that a signal reaches its child too."""
+
+    def __init__(self, log_dir) -> None:
+        self.log_dir = log_dir
+        self.procs: dict[str, subprocess.Popen] = {}
+
+    def start(self, name: str, package: str, executable: str, *args: str,
+              **kwargs) -> subprocess.Popen:
+        out = open(self.log_dir / f'{name}.log', 'w')  # noqa: SIM115 (closed with the process)
+        proc = subprocess.Popen([ros2(), 'run', package, executable, *args], stdout=out,
+                                stderr=subprocess.STDOUT, start_new_session=True,
+                                env={**os.environ, 'PYTHONUNBUFFERED': '1'}, **kwargs)
+        proc.log_file = out
+        self.procs[name] = proc
+        return proc
+
+    def log(self, name: str) -> str:
+        return (self.log_dir / f'{name}.log').read_text(errors='replace')
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> float:
+        """Send ``sig`` to the process group of ``name``; return the monotonic time [s]."""
+        proc = self.procs[name]
+        t = time.monotonic()
+        os.killpg(proc.pid, sig)
+        return t
+
+    def wait(self, name: str, timeout: float = 20.0) -> int:
+        proc = self.procs[name]
+        try:
+            rc = proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            rc = proc.wait(timeout=10)
+        proc.log_file.close()
+        return rc
+
+    def stop_all(self) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+        for name, proc in self.procs.items():
+            if not proc.log_file.closed:
+                self.wait(name, timeout=15.0)
+
+
+_HOG = 'import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n'
+
+
+class CpuHogs:
+    """``n`` busy-loop processes, each bounded to ``seconds`` by itself and killed on exit."""
+
+    def __init__(self, n: int = 2, seconds: float = 60.0) -> None:
+        self.n, self.seconds = n, seconds
+        self.procs: list[subprocess.Popen] = []
+
+    def __enter__(self) -> CpuHogs:
+        code = _HOG.format(seconds=self.seconds)
+        self.procs = [subprocess.Popen([sys.executable, '-S', '-c', code],
+                                       env={'PATH': os.environ.get('PATH', '')})
+                      for _ in range(self.n)]
+        return self
+
+    def cpu_seconds(self) -> list[float]:
+        """CPU time [s] each hog has used so far (from /proc), to show that they ran."""
+        out = []
+        tick = os.sysconf('SC_CLK_TCK')
+        for p in self.procs:
+            try:
+                with open(f'/proc/{p.pid}/stat') as f:
+                    fields = f.read().rsplit(')', 1)[1].split()
+                out.append((int(fields[11]) + int(fields[12])) / tick)
+            except (FileNotFoundError, ProcessLookupError):
+                out.append(float('nan'))
+        return out
+
+    def __exit__(self, *exc) -> None:
+        for p in self.procs:
+            p.kill()
+        for p in self.procs:
+            p.wait(timeout=10)

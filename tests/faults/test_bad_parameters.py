@@ -1,0 +1,228 @@
+"""Bad values for every settable parameter of every node: rejected, named, nothing changes.
+
+The parameters are enumerated from each running node (``list_parameters`` and
+``describe_parameter``), so a parameter added later is tried too, and a parameter the physics
+table below does not know fails the test instead of going untested. For each one the suite
+tries NaN, +-inf, a wrong type, absurd magnitudes, and negative and zero values where the
+physics forbids them (doubles), out-of-range and wrong-type integers, unknown choices
+(strings), wrong types (bools); read-only parameters are tried with a valid-looking value.
+Every try must be refused with a reason that names the parameter, the values in force must
+not change, and the node's topic must keep coming.
+"""
+
+from __future__ import annotations
+
+import math
+
+from mrfob_control.controller_node import ControllerNode
+from mrfob_control.reference_node import ReferenceNode
+from mrfob_interfaces.msg import ActuatorState, ControllerState, EnvironmentState, \
+    TorqueReference
+from mrfob_sim.actuator_node import ActuatorNode
+from mrfob_sim.environment_node import EnvironmentNode
+from mrfob_sim.node_utils import state_qos
+from mrfob_tools.bag import BagWriter
+from mrfob_tools.record_node import RecordNode
+import pytest
+from rcl_interfaces.msg import ParameterEvent, ParameterType
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import QoSProfile
+
+QOS = state_qos('realtime')
+
+# Physics of the settable doubles: 'positive' (zero and negatives forbidden), 'nonneg'
+# (negatives forbidden), 'signed' (any sign). Every settable double of every node must be here.
+PHYSICS = {
+    'actuator': {'tau_max': 'positive', 'command_timeout': 'positive',
+                 'environment_timeout': 'positive', 'lockstep_resend': 'positive',
+                 'lockstep_timeout': 'positive'},
+    'environment': {'J_e': 'positive', 'k_e': 'nonneg', 'd_e': 'nonneg', 'zeta': 'nonneg'},
+    'controller': {'J_r': 'positive', 'f_r': 'nonneg', 'omega_q': 'positive', 'P': 'nonneg',
+                   'D': 'nonneg', 'omega_d': 'positive', 'omega_v': 'positive',
+                   'tau_max': 'positive', 'model.f_m': 'nonneg', 'model.f_c': 'nonneg',
+                   'model.f_s': 'nonneg', 'model.v_s': 'positive',
+                   'model.v_eps': 'nonneg'},  # 0 selects the ideal sgn (eq. 21)
+    'reference': {'offset': 'signed', 'amplitude': 'signed', 'frequency': 'nonneg',
+                  'frequency_end': 'nonneg', 't_end': 'nonneg', 't_step': 'nonneg',
+                  'rate_hz': 'positive'},
+    'mrfob_recorder': {},
+}
+# Settable integers: lower bound (values below are forbidden).
+INTEGERS = {'controller': {'stale_periods': 1}}
+# Node-specific bad values beyond the generic ones: (parameter, value, word the reason needs).
+SPECIAL = {
+    'controller': [('J_r', 0.1, 'Lemma 1'),  # J_r < J_m = 0.14 breaks passivity
+                   ('J_r', 0.139, 'Lemma 1'),
+                   ('mode', 'pid', 'not one of'), ('mode', 'MRFOB', 'not one of'),
+                   ('velocity', 'guess', 'velocity')],
+    'environment': [('damping', 'critical', 'not one of')],
+    'reference': [('profile', 'sawtooth', 'sawtooth')],
+}
+GENERIC_STRINGS = ('bogus', '', "'; rm -rf / #")
+
+
+def _nodes(ros, tmp_path):
+    """Build the five nodes in realtime mode (slow rates: about parameters, not timing)."""
+    rate = [Parameter('rate_hz', value=200.0)]
+    writer = BagWriter(tmp_path / 'bag').open()
+    return {
+        'actuator': (ros.add(ActuatorNode(context=ros.context, parameter_overrides=rate)),
+                     'actuator_state', ActuatorState),
+        'environment': (ros.add(EnvironmentNode(context=ros.context,
+                                                parameter_overrides=rate)),
+                        'environment_state', EnvironmentState),
+        'controller': (ros.add(ControllerNode(context=ros.context, parameter_overrides=rate)),
+                       'controller_state', ControllerState),
+        'reference': (ros.add(ReferenceNode(context=ros.context,
+                                            parameter_overrides=[Parameter('rate_hz',
+                                                                           value=100.0)])),
+                      'tau_ref', TorqueReference),
+        'mrfob_recorder': (ros.add(RecordNode(writer, context=ros.context,
+                                              discovery_period=0.2)),
+                           '/parameter_events', ParameterEvent),
+    }
+
+
+def _bad_values(node_name: str, name: str, descriptor, current):
+    """Yield (value, word the reason must contain besides the name) for one parameter."""
+    if descriptor.read_only:
+        # Even the value it has is refused: read-only means not settable at all.
+        yield (current if current is not None else 1.0), 'read-only'
+        return
+    kind = descriptor.type
+    if kind == ParameterType.PARAMETER_DOUBLE:
+        physics = PHYSICS[node_name].get(name)
+        assert physics is not None, f'{node_name}.{name}: settable double missing in PHYSICS'
+        for v in (math.nan, math.inf, -math.inf, 1e300, -1e300):
+            yield v, ''
+        yield 'fast', 'type'
+        yield True, 'type'
+        yield [1.0], 'type'
+        if physics in ('positive', 'nonneg'):
+            yield -1.0, ''
+            yield -1e-12, ''
+        if physics == 'positive':
+            yield 0.0, ''
+    elif kind == ParameterType.PARAMETER_INTEGER:
+        lower = INTEGERS.get(node_name, {}).get(name)
+        assert lower is not None, f'{node_name}.{name}: settable integer missing in INTEGERS'
+        yield lower - 1, ''
+        yield -2**40, ''
+        yield 2**62, ''
+        yield 2.5, 'type'
+        yield 'four', 'type'
+    elif kind == ParameterType.PARAMETER_STRING:
+        for v in GENERIC_STRINGS:
+            yield v, ''
+        yield 1.0, 'type'
+    elif kind == ParameterType.PARAMETER_BOOL:
+        yield 'yes', 'type'
+        yield 1, 'type'
+        yield 0.0, 'type'
+    else:  # arrays and anything else: no settable one exists today
+        pytest.fail(f'{node_name}.{name}: settable parameter of type {kind} has no bad values')
+
+
+def _snapshot(node):
+    values = {n: node._parameters[n].value for n in node._parameters}  # unset ones: None
+    in_force = {'actuator': lambda: (node.tau_max, node.command_timeout,
+                                     getattr(node, 'environment_timeout', None),
+                                     node.lockstep_resend, node.lockstep_timeout),
+                'environment': lambda: node.sim.active(node.period),
+                'controller': lambda: (node.core.params, node.stale_periods),
+                'reference': lambda: node._profile,
+                'mrfob_recorder': lambda: None}[node.get_name()]()
+    return repr(values), repr(in_force)
+
+
+@pytest.fixture(scope='module')
+def tally():
+    counts = {}
+    yield counts
+    tried = sum(t for t, _ in counts.values())
+    rejected = sum(r for _, r in counts.values())
+    print(f'\nbad parameters, all nodes: tried {tried}, rejected {rejected}')
+
+
+def test_every_bad_parameter_of_every_node_is_rejected_and_named(ros, tmp_path, tally):
+    """Every bad value is refused naming its parameter; nothing in force changes; topics go on."""
+    nodes = _nodes(ros, tmp_path)
+    received = {key: ros.probe(topic, cls, QOS if topic != '/parameter_events'
+                               else QoSProfile(depth=100), name=f'probe_{key}')
+                for key, (_, topic, cls) in nodes.items()}
+    failures = []
+    for key, (node, _, _) in nodes.items():
+        tried = rejected = unnamed = 0
+        names = sorted(node._parameters)
+        assert names == sorted(p for p in node.list_parameters([], 0).names)
+        for name in names:
+            descriptor = node.describe_parameter(name)
+            current = node._parameters[name].value
+            tries = list(_bad_values(key, name, descriptor, current))
+            tries += [(v, w) for n, v, w in SPECIAL.get(key, []) if n == name]
+            for value, word in tries:
+                before = _snapshot(node)
+                tried += 1
+                result = node.set_parameters([Parameter(name, value=value)])[0]
+                after = _snapshot(node)
+                # rclpy's type check does not name the parameter (its text is pinned by
+                # tests/cli as ros2cli prints it); the name is the one in the request.
+                named = name in result.reason or result.reason.startswith(
+                    'Wrong parameter type, expected ')
+                ok = (not result.successful and named
+                      and word.lower() in result.reason.lower() and before == after)
+                unnamed += not result.successful and name not in result.reason
+                rejected += not result.successful
+                if not ok:
+                    failures.append(f'{key}.{name} = {value!r}: successful='
+                                    f'{result.successful}, reason={result.reason!r}, '
+                                    f'unchanged={before == after}')
+        tally[key] = (tried, rejected)
+        print(f'{key}: {len(names)} parameters, {tried} bad values tried, {rejected} rejected '
+              f'({rejected - unnamed} naming the parameter, {unnamed} with rclpy'
+              "'s type reason)")
+    assert not failures, '\n'.join(failures)
+    assert all(t == r for t, r in tally.values())
+    # Node topics keep coming after all the rejected sets (the recorder: a set that works is
+    # published on /parameter_events, which it records).
+    counts = {k: len(v) for k, v in received.items()}
+    assert nodes['controller'][0].set_parameters([Parameter('P', value=4.0)])[0].successful
+    assert ros.spin_until(lambda: all(len(received[k]) >= counts[k] + 3 for k in counts
+                                      if k != 'mrfob_recorder'), timeout=20.0)
+    assert ros.spin_until(
+        lambda: nodes['mrfob_recorder'][0].counters.get('/parameter_events')
+        and nodes['mrfob_recorder'][0].counters['/parameter_events'].written >= 1, 20.0)
+    assert sum(t for t, _ in tally.values()) >= 250
+
+
+def test_bad_values_over_the_parameter_service_are_refused_with_the_name(ros):
+    """Over the parameter service bad values are refused with the name; J_r stays in force."""
+    ctl = ros.add(ControllerNode(context=ros.context,
+                                 parameter_overrides=[Parameter('rate_hz', value=200.0)]))
+    states = ros.probe('controller_state', ControllerState, QOS)
+    client_node = ros.add(rclpy_node(ros, 'param_client'))
+    client = AsyncParameterClient(client_node, 'controller')
+    assert ros.spin_until(lambda: client.services_are_ready(), timeout=20.0)
+    bad = [Parameter('J_r', value=math.nan), Parameter('J_r', value=0.05),
+           Parameter('omega_q', value='fast'), Parameter('mode', value='pid'),
+           Parameter('J_m', value=0.3)]
+    results = []
+    for p in bad:
+        future = client.set_parameters([p])
+        assert ros.spin_until(future.done, timeout=20.0)
+        results.append(future.result().results[0])
+    print(f'parameter service: tried {len(bad)}, rejected '
+          f'{sum(not r.successful for r in results)}')
+    for p, r in zip(bad, results, strict=True):
+        assert not r.successful, p.name
+        assert p.name in r.reason or r.reason.startswith('Wrong parameter type'), r.reason
+    assert ctl.core.params.J_r == pytest.approx(0.154)
+    n = len(states)
+    assert ros.spin_until(lambda: len(states) >= n + 5, timeout=20.0)
+    assert all(m.j_r == pytest.approx(0.154) for _, m in states)
+
+
+def rclpy_node(ros, name):
+    from rclpy.node import Node
+    return Node(name, context=ros.context)
