@@ -37,7 +37,7 @@ import time
 
 from mrfob_control.core.compensation import COMPENSATIONS, ControllerParams, ForceController, \
     VELOCITY_SOURCES
-from mrfob_control.core.passivity import Case, check_mrfob_parameters, ControlOpen, NoFriction
+from mrfob_control.core.passivity import check_mrfob_parameters, sampled_guard_cases
 from mrfob_control.core.pd import PDParams
 from mrfob_control.core.velocity import VelocityParams
 from mrfob_interfaces.msg import ActuatorState, ControllerState, TorqueCommand, TorqueReference
@@ -185,13 +185,11 @@ class ControllerNode(Node):
             self.get_logger().warn(f'allow_non_passive: accepting a non-passive MR-FOB '
                                    f'setting; {reason}')
             return None
-        # Sampled-data check of Lemma 1's case at this controller's period (the PD-closed and
-        # control-port cases fail by O(T^2)/O(T) for every J_r, see docs/passivity.md, so
-        # they would only add noise): a warning, since the paper's guarantee is continuous.
+        # Sampled-data check at this controller's period: a warning only, since the paper's
+        # guarantee is continuous-time.
         sampled = check_mrfob_parameters(
             self.J_m, self.k_spring, params.J_r, params.f_r, params.omega_q,
-            sample_period=self.period,
-            cases=[Case('environment', control=ControlOpen(), friction=NoFriction())])
+            sample_period=self.period, cases=sampled_guard_cases())
         if not sampled.passive:
             self.get_logger().warn(f'passive in continuous time, but not at {1 / self.period:g}'
                                    f' Hz sampled-data: {sampled.reason}')

@@ -114,8 +114,15 @@ class ActuatorNode(Node):
             self, 'lockstep_resend', 0.05, 'lockstep: re-send the state after waiting this long '
             '(wall time) [s]', 1e-3, 10.0)
         self.lockstep_timeout = declare_float(
-            self, 'lockstep_timeout', 1.0, 'lockstep: run the period at zero torque when no '
-            'command came within this wall time [s]', 1e-3, 60.0)
+            self, 'lockstep_timeout', 5.0, 'lockstep: run the period at zero torque when no '
+            'command came within this wall time [s]; simulation time stands still meanwhile, '
+            'so a long wait costs no physics, while a short one can fire on a merely slow, '
+            'overloaded executor and make the run differ', 1e-3, 60.0)
+        self.publish_ground_truth = self.declare_parameter(
+            'publish_ground_truth', True, ParameterDescriptor(
+                type=ParameterType.PARAMETER_BOOL, read_only=True,
+                description='publish sim_ground_truth (true friction torque and energy) for '
+                'every period; false saves about a tenth of a lockstep step')).value
         self.wait_for_subscribers = declare_int(
             self, 'wait_for_subscribers', 0, 'lockstep: start only once actuator_state has '
             'this many subscribers (e.g. controller, environment, recorder) [1]', 0, 1000,
@@ -195,13 +202,14 @@ class ActuatorNode(Node):
     def _advance(self, tau: float, q: float, q_dot: float, stamp_ns: int) -> None:
         """Apply tau over one period from t_k (partner state q, q_dot at t_k); publish truth."""
         x = self.sim.x
-        tau_e = self.params.k * (x[0] - q)
-        truth = SimGroundTruth()
-        truth.header.stamp = stamp_from_ns(stamp_ns)
-        truth.tau_frc = float(self.friction.torque(x[1], x[4], tau - tau_e))
-        truth.z = float(x[4])
-        truth.e_frc = float(x[5])
-        self._truth_pub.publish(truth)
+        if self.publish_ground_truth:
+            tau_e = self.params.k * (x[0] - q)
+            truth = SimGroundTruth()
+            truth.header.stamp = stamp_from_ns(stamp_ns)
+            truth.tau_frc = float(self.friction.torque(x[1], x[4], tau - tau_e))
+            truth.z = float(x[4])
+            truth.e_frc = float(x[5])
+            self._truth_pub.publish(truth)
         self.sim.step(tau, q, q_dot, self.period)
         self._applied = tau
 

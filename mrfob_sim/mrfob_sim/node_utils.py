@@ -161,7 +161,8 @@ def run_node(factory: Callable[[], Node], args=None) -> None:
     node = None
     try:
         node = factory()
-        spin_nodes([node])
+        # A lockstep actuator with a duration ends the run: its process then exits (status 0).
+        spin_nodes([node], until=lambda: getattr(node, 'finished', False))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as exc:

@@ -477,8 +477,11 @@ def _passivity(params: dict, period: float, J_m: float, k: float, cache: dict) -
     result = {'available': True, 'J_m': J_m, 'k': k}
     for name, T in (('continuous', None), ('sampled', period)):
         try:
+            sampled = bool(T and math.isfinite(T))
+            # Sampled: the same case as the controller's guard (the others fail for every J_r).
             rep = check(J_m, k, params['J_r'], params['f_r'], params['omega_q'],
-                        sample_period=T if T and math.isfinite(T) else None, **kwargs)
+                        sample_period=T if sampled else None,
+                        **({'cases': pas.sampled_guard_cases()} if sampled else kwargs))
             result[name] = {'passive': bool(rep.passive), 'reason': rep.reason}
         except ValueError as exc:
             result[name] = {'passive': None, 'reason': f'invalid parameters: {exc}'}

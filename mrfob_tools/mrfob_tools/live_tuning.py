@@ -46,14 +46,15 @@ def _share(package: str) -> Path:
 
 
 def _stop(processes: list[subprocess.Popen]) -> None:
+    # Each process leads its own group, so the signal reaches the node, not only `ros2 run`.
     for p in processes:
         if p.poll() is None:
-            p.send_signal(signal.SIGINT)
+            os.killpg(p.pid, signal.SIGINT)
     for p in processes:
         try:
             p.wait(timeout=15)
         except subprocess.TimeoutExpired:
-            p.kill()
+            os.killpg(p.pid, signal.SIGKILL)
             p.wait()
 
 
@@ -78,11 +79,13 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> Path:
     logs = open(out / 'nodes.log', 'w', encoding='utf-8')  # noqa: SIM115 (closed below)
     try:
         processes.append(subprocess.Popen(['ros2', 'run', 'mrfob_tools', 'record', '-o',
-                                           str(bag)], stdout=logs, stderr=logs))
+                                           str(bag)], stdout=logs, stderr=logs,
+                                          start_new_session=True))
         time.sleep(1.0)
         for pkg, exe, *args in nodes:
             processes.append(subprocess.Popen(['ros2', 'run', pkg, exe, '--ros-args', *args],
-                                              stdout=logs, stderr=logs))
+                                              stdout=logs, stderr=logs,
+                                              start_new_session=True))
         start = time.monotonic()
         log(f'running {len(nodes)} nodes in real time for {duration:g} s, recording {bag}')
         for at, name, value in CHANGES:

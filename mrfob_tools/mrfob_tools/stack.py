@@ -84,8 +84,8 @@ def node_parameters(scenario, spec, *, timing: str = 'lockstep',
                  'offset': ref.offset, 'amplitude': ref.amplitude, 'frequency': ref.frequency,
                  'frequency_end': ref.frequency_end, 't_end': ref.t_end, 't_step': ref.t_step}
     if timing == 'lockstep':
-        for params in (controller, reference):
-            params['use_sim_time'] = True
+        # The reference answers /clock messages itself and never reads its own clock.
+        controller['use_sim_time'] = True
     return {'actuator': actuator, 'environment': environment, 'controller': controller,
             'reference': reference}
 
@@ -111,13 +111,16 @@ class LockstepResult:
     @property
     def real_time_factor(self) -> float:
         """Simulated time per wall-clock time [-]."""
-        return float(self.t[-1] - self.t[0]) / self.wall_time if self.wall_time > 0 else 0.0
+        if self.t.size < 2 or self.wall_time <= 0:
+            return 0.0
+        return float(self.t[-1] - self.t[0]) / self.wall_time
 
 
-def _make_probe(node_cls, context):
+def _make_probe(node_cls, context, timing: str):
     """Build a node that collects controller_state and sim_ground_truth into lists."""
     from mrfob_interfaces.msg import ControllerState, SimGroundTruth
     from mrfob_sim.node_utils import ns_from_stamp, state_qos
+    from rclpy.qos import ReliabilityPolicy
 
     class Probe(node_cls):
         def __init__(self):
@@ -125,7 +128,10 @@ def _make_probe(node_cls, context):
             self.rows = []
             self.seen = set()
             self.energy = {}
+            # Realtime publishers are best effort: a reliable reader would never match them.
             qos = state_qos('lockstep')
+            if timing != 'lockstep':
+                qos.reliability = ReliabilityPolicy.BEST_EFFORT
             self.create_subscription(ControllerState, 'controller_state', self._on_state, qos)
             self.create_subscription(SimGroundTruth, 'sim_ground_truth', self._on_truth, qos)
 
@@ -186,7 +192,7 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
 
     nodes = []
     try:
-        probe = _make_probe(Node, context) if collect else None
+        probe = _make_probe(Node, context, timing) if collect else None
         nodes = [n for n in [probe] if n is not None]
         nodes += list(extra_nodes(context)) if extra_nodes else []
         # Subscribers first, the actuator (which starts the run) last.

@@ -69,9 +69,10 @@ def test_lockstep_across_processes_matches_offline(ros):
     processes = []
     try:
         for pkg, exe, *args in commands:
+            # Own process group: a kill reaches the node itself, not only `ros2 run`.
             processes.append(subprocess.Popen(
                 ['ros2', 'run', pkg, exe, '--ros-args', *args],
-                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
             time.sleep(0.2)
         n_ticks = round(DURATION * 2000) + 1
         final_ns = round(DURATION * 1e9)
@@ -79,12 +80,14 @@ def test_lockstep_across_processes_matches_offline(ros):
             f'{len(rows)} of {n_ticks} ticks received')
     finally:
         for p in processes:
-            p.send_signal(signal.SIGINT)
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGINT)
         for p in processes:
             try:
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
-                p.kill()
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
     sc = load_scenario('fig7')
     plant = dataclasses.replace(sc.plant, duration=DURATION, coupling='split_extrapolate')
     offline = simulate(plant, sc.controllers[3].params, sc.reference)

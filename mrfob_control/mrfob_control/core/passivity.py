@@ -1040,6 +1040,17 @@ class Report:
         return '\n'.join(lines)
 
 
+def sampled_guard_cases() -> tuple[Case, ...]:
+    """Return the cases a runtime guard checks at the controller's sample period.
+
+    Only Lemma 1's environment-port case (control port open, no friction) discriminates
+    between parameter sets once sampled: the PD-closed environment port and the control port
+    fail by O(T^2) and O(T) for every J_r (docs/passivity.md), so checking them would only
+    report "not passive" for every setting.
+    """
+    return (Case('environment', control=ControlOpen(), friction=NoFriction()),)
+
+
 def check_mrfob_parameters(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
                            f_m: float = 0.0, sample_period: float | None = None,
                            delay: bool = False, pd: PDController | None = None,
