@@ -10,6 +10,7 @@ import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 
 
 class RosHarness:
@@ -27,13 +28,28 @@ class RosHarness:
         self.executor.add_node(node)
         return node
 
+    def remove(self, node) -> None:
+        """Stop a node mid-run: off the executor and destroyed (its topics go away)."""
+        self.executor.remove_node(node)
+        self.nodes.remove(node)
+        node.destroy_node()
+
+    def probe(self, topic: str, msg_type, qos, name: str | None = None) -> list:
+        """Subscribe ``topic``; return the list that fills with (monotonic time [s], message)."""
+        node = self.add(Node(name or f'probe_{topic.strip("/").replace("/", "_")}',
+                             context=self.context))
+        received = []
+        node.create_subscription(msg_type, topic,
+                                 lambda m: received.append((time.monotonic(), m)), qos)
+        return received
+
     def spin_until(self, condition: Callable[[], bool], timeout: float = 10.0) -> bool:
         """Spin until ``condition()`` is true or ``timeout`` [s] passes; return the condition."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if condition():
                 return True
-            self.executor.spin_once(timeout_sec=0.01)
+            self.executor.spin_once(timeout_sec=0.005)
         return condition()
 
     def spin_for(self, duration: float) -> None:
@@ -42,7 +58,7 @@ class RosHarness:
 
     def close(self) -> None:
         """Destroy the nodes and shut the context down."""
-        for node in self.nodes:
+        for node in list(self.nodes):
             self.executor.remove_node(node)
             node.destroy_node()
         self.executor.shutdown()

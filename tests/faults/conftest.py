@@ -2,17 +2,10 @@
 
 from __future__ import annotations
 
-from fault_helpers import Processes, RosHarness
+from fault_helpers import Processes
 import pytest
 
-
-@pytest.fixture
-def ros():
-    harness = RosHarness()
-    try:
-        yield harness
-    finally:
-        harness.close()
+# The ``ros`` fixture (in-process nodes) comes from tests/conftest.py.
 
 
 @pytest.fixture

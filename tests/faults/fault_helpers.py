@@ -6,7 +6,6 @@ cores and other test runs and benchmarks share them.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 import os
 import shutil
 import signal
@@ -17,57 +16,6 @@ import time
 import pytest
 
 rclpy = pytest.importorskip('rclpy', reason='fault tests need rclpy (run: make test)')
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-
-class RosHarness:
-    """One rclpy context and executor; nodes added here are spun by :meth:`spin_until`."""
-
-    def __init__(self) -> None:
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes = []
-
-    def add(self, node):
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def remove(self, node) -> None:
-        """Stop a node mid-run: off the executor and destroyed (its topics go away)."""
-        self.executor.remove_node(node)
-        self.nodes.remove(node)
-        node.destroy_node()
-
-    def spin_until(self, condition: Callable[[], bool], timeout: float = 10.0) -> bool:
-        """Spin until ``condition()`` is true or ``timeout`` [s] passes; return the condition."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if condition():
-                return True
-            self.executor.spin_once(timeout_sec=0.005)
-        return condition()
-
-    def spin_for(self, duration: float) -> None:
-        self.spin_until(lambda: False, timeout=duration)
-
-    def probe(self, topic: str, msg_type, qos, name: str | None = None) -> list:
-        """Subscribe ``topic``; return the list that fills with (monotonic time [s], message)."""
-        node = self.add(Node(name or f'probe_{topic.strip("/").replace("/", "_")}',
-                             context=self.context))
-        received = []
-        node.create_subscription(msg_type, topic,
-                                 lambda m: received.append((time.monotonic(), m)), qos)
-        return received
-
-    def close(self) -> None:
-        for node in list(self.nodes):
-            self.executor.remove_node(node)
-            node.destroy_node()
-        self.executor.shutdown()
-        rclpy.try_shutdown(context=self.context)
-
 
 def ros2() -> str:
     """Path of `ros2` (the stand-in on pip installs); fail if the environment is not sourced."""

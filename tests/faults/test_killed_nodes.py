@@ -18,11 +18,16 @@ from mrfob_interfaces.msg import ActuatorState, ControllerState
 from mrfob_sim.node_utils import state_qos
 from mrfob_tools.bag import decode_messages, open_bag, read_raw
 import pytest
-from fault_helpers import Processes, ros2, RosHarness
+from fault_helpers import Processes, ros2
+from ros_harness import RosHarness
 
 RATE = 500.0  # Hz
 COMMAND_TIMEOUT = 0.05  # s: best effort across processes loses some messages
 ENV_TIMEOUT = 0.1  # s
+# After a peer is SIGKILLed, Fast DDS's shared-memory transport can block the survivors'
+# next sends to it for its port health check (1 s by default): measured 1005 ms in about a
+# third of the runs on this machine, otherwise 50-175 ms. The bounds below allow for it.
+DDS_DEAD_PEER_STALL = 1.0  # s
 QOS = state_qos('realtime')
 AS = 'mrfob_interfaces/msg/ActuatorState'
 
@@ -62,16 +67,20 @@ def killed_run(tmp_path_factory):
         for name, flag in (('environment', 'environment_lost'),
                            ('controller', 'command_timeout')):
             t_kill = obs[f't_{name}'] = procs.kill(name)
+            # Keep spinning while the process is reaped: the probes timestamp on reception,
+            # so a blocking wait here would add its own duration to the measured delay.
+            ros.spin_until(lambda n=name: procs.procs[n].poll() is not None, timeout=20.0)
             obs[f'rc_{name}'] = procs.wait(name)
             ok = ros.spin_until(lambda f=flag, t0=t_kill: any(
                 t > t0 and getattr(m, f) for t, m in act), timeout=10.0)
             obs[f'flag_{name}'] = next((t for t, m in act if t > t_kill
                                         and getattr(m, flag)), None) if ok else None
-            ros.spin_for(0.6)
+            ros.spin_for(0.6 + DDS_DEAD_PEER_STALL)
         obs['t_recorder'] = procs.kill('recorder')
         obs['wall_recorder_ns'] = time.time_ns()
+        ros.spin_until(lambda: procs.procs['recorder'].poll() is not None, timeout=20.0)
         obs['rc_recorder'] = procs.wait('recorder')
-        ros.spin_for(0.5)
+        ros.spin_for(0.5 + DDS_DEAD_PEER_STALL)
         obs['t_end'] = time.monotonic()
         yield obs
     finally:
@@ -87,8 +96,8 @@ def test_environment_killed_survivors_flag_it_and_stay_bounded(killed_run):
     delay_ms = (r['flag_environment'] - t0) * 1e3
     print(f'\nenvironment SIGKILL: actuator flags environment_lost after {delay_ms:.0f} ms '
           f'(environment_timeout {ENV_TIMEOUT * 1e3:g} ms)')
-    assert delay_ms < ENV_TIMEOUT * 1e3 + 500.0
-    settled = r['flag_environment'] + 0.1
+    assert delay_ms < (ENV_TIMEOUT + DDS_DEAD_PEER_STALL) * 1e3 + 500.0
+    settled = r['flag_environment'] + 0.1 + DDS_DEAD_PEER_STALL  # survivors may stall first
     act = _window(r['act'], settled, t1)
     ctl = _window(r['ctl'], settled, t1)
     span = t1 - settled
@@ -106,9 +115,10 @@ def test_controller_killed_actuator_applies_zero_torque_and_keeps_running(killed
     delay_ms = (r['flag_controller'] - t0) * 1e3
     print(f'\ncontroller SIGKILL: actuator at 0 N m, command_timeout, after {delay_ms:.0f} ms '
           f'(command_timeout {COMMAND_TIMEOUT * 1e3:g} ms)')
-    assert delay_ms < COMMAND_TIMEOUT * 1e3 + 500.0
-    act = _window(r['act'], r['flag_controller'] + 0.01, t1)
-    assert len(act) > 0.2 * RATE * (t1 - r['flag_controller'])
+    assert delay_ms < (COMMAND_TIMEOUT + DDS_DEAD_PEER_STALL) * 1e3 + 500.0
+    t_settled = r['flag_controller'] + 0.01 + DDS_DEAD_PEER_STALL
+    act = _window(r['act'], t_settled, t1)
+    assert len(act) > 0.2 * RATE * (t1 - t_settled)
     assert all(m.command_timeout and m.tau_m == 0.0 for m in act)
     assert not _window(r['ctl'], t0 + 0.1, t1)  # the controller is gone
 
