@@ -58,8 +58,10 @@ def _record_run(scenario, spec, bag: Path, duration: float | None, log) -> None:
 
     try:
         run_stack(scenario, spec, extra_nodes=extra, collect=False, duration=duration,
+                  # lockstep_timeout: an exact run must never take a zero-torque step because
+                  # the machine was slow (simulation time waits meanwhile, no physics lost).
                   actuator_overrides={'wait_for_subscribers': _SUBSCRIBERS,
-                                      'start_delay': 0.5},
+                                      'start_delay': 0.5, 'lockstep_timeout': 60.0},
                   progress=lambda t: log(f'    t = {t:5.1f} s'), timeout=600.0, drain=0.3)
     finally:
         for recorder in recorders:

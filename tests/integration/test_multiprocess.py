@@ -57,8 +57,11 @@ def test_lockstep_across_processes_matches_offline(ros):
         ['mrfob_control', 'controller', '--params-file', ctl_preset, *lockstep, *sim_time],
         ['mrfob_control', 'reference', '--params-file', ctl_preset, *lockstep, *sim_time],
         ['mrfob_sim', 'environment', '--params-file', sim_preset, *lockstep],
+        # A long lockstep_timeout: this test is about exactness, and DDS can stall a process
+        # for about a second per dead peer left by earlier tests (the fault suite tests the
+        # timeout itself).
         ['mrfob_sim', 'actuator', '--params-file', sim_preset, *lockstep,
-         '-p', f'duration:={DURATION}'],
+         '-p', f'duration:={DURATION}', '-p', 'lockstep_timeout:=30.0'],
     ]
     probe = ros.add(Node('multiprocess_probe', context=ros.context))
     rows = {}
