@@ -13,14 +13,12 @@ import math
 import time
 
 from fault_helpers import CpuHogs
-from mrfob_control.core.reference import ReferenceProfile
 from mrfob_interfaces.msg import ActuatorState, ControllerState
-from mrfob_sim.core.environment import EnvironmentSchedule
 from mrfob_sim.node_utils import ns_from_stamp, state_qos
-from mrfob_tools.offline.scenario import load_scenario
 from mrfob_tools.stack import run_stack
 import numpy as np
 import pytest
+from short_scenarios import compressed_fig7
 from rclpy.node import Node
 
 TAU_MAX = 1.0  # N m: low, so that the limit is reached by the square wave's steps
@@ -28,12 +26,7 @@ TAU_MAX = 1.0  # N m: low, so that the limit is reached by the square wave's ste
 
 @pytest.fixture(scope='module')
 def scenario():
-    sc = load_scenario('fig7')
-    env = sc.plant.environment
-    plant = dataclasses.replace(sc.plant, duration=0.3, coupling='split_extrapolate',
-                                environment=EnvironmentSchedule((0.0, 0.15), env.params))
-    reference = ReferenceProfile(kind='square', offset=0.6, amplitude=0.5, frequency=5.0)
-    return dataclasses.replace(sc, plant=plant, reference=reference)
+    return compressed_fig7(0.3, switch_at=0.15, frequency=5.0, amplitude=0.5)
 
 
 def test_lockstep_under_two_cpu_hogs_is_bit_identical_to_idle(scenario):

@@ -13,23 +13,20 @@ Bounds (printed with -s, asserted):
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 
 from mrfob_control.controller_node import ControllerNode
-from mrfob_control.core.reference import ReferenceProfile
 from mrfob_control.reference_node import ReferenceNode
 from mrfob_interfaces.msg import ActuatorState, ControllerState, EnvironmentState, \
     TorqueCommand, TorqueReference
 from mrfob_sim.actuator_node import ActuatorNode
-from mrfob_sim.core.environment import EnvironmentSchedule
 from mrfob_sim.environment_node import EnvironmentNode
 from mrfob_sim.node_utils import ns_from_stamp, stamp_from_ns, state_qos
-from mrfob_tools.offline.scenario import load_scenario
 from mrfob_tools.stack import node_parameters, run_stack
 import numpy as np
 import pytest
+from short_scenarios import compressed_fig7
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -42,12 +39,7 @@ LOCKSTEP_TIMEOUT = 0.05  # s (wall)
 @pytest.fixture(scope='module')
 def scenario():
     """Fig. 7 compressed: square wave at 2 Hz, soft environment switching to stiff at 0.2 s."""
-    sc = load_scenario('fig7')
-    env = sc.plant.environment
-    plant = dataclasses.replace(sc.plant, duration=0.4, coupling='split_extrapolate',
-                                environment=EnvironmentSchedule((0.0, 0.2), env.params))
-    reference = ReferenceProfile(kind='square', offset=0.6, amplitude=0.2, frequency=2.0)
-    return dataclasses.replace(sc, plant=plant, reference=reference)
+    return compressed_fig7(0.4, switch_at=0.2, frequency=2.0)
 
 
 def _params(scenario, timing, **actuator):

@@ -6,17 +6,15 @@ switching to stiff at 1 s) so that every test stays within seconds.
 
 from __future__ import annotations
 
-import dataclasses
 
 from mrfob_control.core.compensation import ForceController
-from mrfob_control.core.reference import evaluate, ReferenceProfile
-from mrfob_sim.core.environment import EnvironmentSchedule
+from mrfob_control.core.reference import evaluate
 from mrfob_sim.core.plant import ActuatorSim, EnvironmentSim
 from mrfob_tools.offline.runner import simulate
-from mrfob_tools.offline.scenario import load_scenario
 from mrfob_tools.stack import run_stack
 import numpy as np
 import pytest
+from short_scenarios import compressed_fig7
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -26,13 +24,7 @@ DURATION = 2.0  # s
 
 @pytest.fixture(scope='module')
 def scenario():
-    sc = load_scenario('fig7')
-    env = sc.plant.environment
-    plant = dataclasses.replace(
-        sc.plant, duration=DURATION, coupling='split_extrapolate',
-        environment=EnvironmentSchedule((0.0, 1.0), env.params))
-    reference = ReferenceProfile(kind='square', offset=0.6, amplitude=0.2, frequency=1.0)
-    return dataclasses.replace(sc, plant=plant, reference=reference)
+    return compressed_fig7(DURATION, switch_at=1.0, frequency=1.0)
 
 
 @pytest.fixture(scope='module')
