@@ -83,6 +83,7 @@ import numpy as np
 
 RATE_HZ = 2000.0
 PERIOD_NS = 500_000
+FIFO_PRIORITY = 50  # the pinned set-ups' SCHED_FIFO priority (mrfob_sim.scheduling)
 SCENARIO, CONTROLLER = 'fig7', 3
 _NODES = (('mrfob_control', 'controller'), ('mrfob_control', 'reference'),
           ('mrfob_sim', 'environment'), ('mrfob_sim', 'actuator'))  # actuator (starts) last
@@ -354,7 +355,7 @@ def _make_probe(context):
 
         def _on_act(self, m):
             self.act.append((ns_from_stamp(m.header.stamp), m.tau_e, m.theta_dot,
-                             time.time_ns()))
+                             time.time_ns(), m.loop_latency))
 
         def _on_ctrl(self, m):
             self.ctrl.append((ns_from_stamp(m.header.stamp), m.tick, m.tau_e, m.theta_dot,
@@ -392,8 +393,14 @@ def realtime_metrics(probe, warmup: float, seconds: float) -> dict:
     out['period_ms'] = _pcts(periods)
     out['period_dev_p99_ms'] = _pcts(np.abs(np.asarray(periods) - PERIOD_NS))['p99']
     by_key = {}
-    for stamp, tau_e, theta_dot, recv in sorted(probe.act):
+    for stamp, tau_e, theta_dot, recv, _ in sorted(probe.act):
         by_key.setdefault((tau_e, theta_dot), []).append((stamp, recv))
+    # In-band loop latency (the actuator's own measurement, see ActuatorState.loop_latency):
+    # independent of when this probe is scheduled.
+    loop = [lat * 1e9 for stamp, _, _, _, lat in probe.act
+            if t0 <= stamp < t1 and math.isfinite(lat)]
+    out['loop_ms'] = _pcts(loop)
+    out['loop_fraction'] = len(loop) / max(1, sum(t0 <= a[0] < t1 for a in probe.act))
     cmd = dict(probe.cmd)
     lat_probe, lat_stamp, wait, used, reused, unmatched = [], [], [], set(), 0, 0
     for stamp, _, tau_e, theta_dot, stale, _ in win:
@@ -451,10 +458,13 @@ def realtime_inproc(sc, spec, warmup: float, seconds: float, kind: str) -> dict:
         _close(nodes, executor, context)
 
 
-def realtime_processes(sc, spec, warmup: float, seconds: float, workdir: Path) -> dict:
+def realtime_processes(sc, spec, warmup: float, seconds: float, workdir: Path,
+                       extra: dict | None = None) -> dict:
     from mrfob_tools.stack import node_parameters
 
     params = node_parameters(sc, spec, timing='realtime')
+    for name, values in (extra or {}).items():
+        params[name].update(values)
     context = _new_context()
     probe = _make_probe(context)
     executor = _executor('events', context)
@@ -475,7 +485,7 @@ def realtime_processes(sc, spec, warmup: float, seconds: float, workdir: Path) -
 
 
 # ------------------------------------------------------------------------- ping-pong
-def _role_main(role: str, seconds: float) -> int:
+def _role_main(role: str, seconds: float, sched: tuple[int, int] | None = None) -> int:
     """Hidden role of this script: ``ping`` (prints JSON) or ``pong`` (echoes until SIGINT)."""
     import rclpy
     from rclpy.experimental import EventsExecutor
@@ -484,6 +494,10 @@ def _role_main(role: str, seconds: float) -> int:
     from mrfob_interfaces.msg import TorqueCommand
     from mrfob_sim.node_utils import ns_from_stamp, stamp_from_ns, state_qos
 
+    if sched:
+        from mrfob_sim.scheduling import set_process_scheduling
+
+        set_process_scheduling(sched[0], [sched[1]])
     rclpy.init()
     node = Node(f'bench_{role}')
     qos = state_qos('realtime')
@@ -536,14 +550,18 @@ def _role_main(role: str, seconds: float) -> int:
         rclpy.try_shutdown()
 
 
-def pingpong(seconds: float, workdir: Path) -> dict:
+def pingpong(seconds: float, workdir: Path, fifo: bool = False) -> dict:
+    """Bare ping-pong; ``fifo``: as the pinned stack (ping on CPU 0, pong on CPU 1, FIFO)."""
     procs = []
+    sched = (lambda cpu: ['--_sched', f'{FIFO_PRIORITY},{cpu}']) if fifo else (lambda cpu: [])
     try:
-        procs.append(_spawn([sys.executable, __file__, '--_role', 'pong'], workdir / 'pong.log'))
+        procs.append(_spawn([sys.executable, __file__, '--_role', 'pong', *sched(1)],
+                            workdir / 'pong.log'))
         out = workdir / 'ping.json'
         with open(out, 'w') as fh:
             ping = subprocess.Popen([sys.executable, __file__, '--_role', 'ping', '--_seconds',
-                                     str(seconds)], stdout=fh, stderr=subprocess.DEVNULL,
+                                     str(seconds), *sched(0)], stdout=fh,
+                                    stderr=subprocess.DEVNULL,
                                     start_new_session=True)  # killed in the finally below
         procs.append(ping)
         ping.wait(timeout=seconds + 90)
@@ -603,44 +621,113 @@ def run_lockstep(sc, spec, args, workdir: Path) -> dict:
     return summary
 
 
+def _pinned(trigger: str) -> dict:
+    """Return overrides: controller alone on CPU 1, simulation and reference on CPU 0, FIFO."""
+    sim = {'sched_priority': FIFO_PRIORITY, 'cpu_affinity': '0'}
+    return {'controller': {'sched_priority': FIFO_PRIORITY, 'cpu_affinity': '1',
+                           'trigger': trigger},
+            'actuator': sim, 'environment': sim, 'reference': sim}
+
+
+def _cyclic_main(seconds: float, priority: int) -> int:
+    """Hidden role ``cyclic``: a bare Python 2 kHz absolute-deadline loop (no ROS); prints JSON.
+
+    The most a Python thread on this machine can do at 2 kHz: a period counts as missed when
+    the loop wakes more than one period late (what rcl's timer does: it skips such periods).
+    """
+    if priority:
+        from mrfob_sim.scheduling import set_process_scheduling
+
+        set_process_scheduling(priority, None)
+    start = time.monotonic_ns()
+    deadline, end, ran = start + PERIOD_NS, start + round(seconds * 1e9), 0
+    while deadline < end:
+        now = time.monotonic_ns()
+        if deadline > now:
+            time.sleep((deadline - now) * 1e-9)
+        now = time.monotonic_ns()
+        ran += 1
+        late = (now - deadline) // PERIOD_NS
+        deadline += (max(0, late) + 1) * PERIOD_NS
+    print(json.dumps({'fraction': ran / (seconds * RATE_HZ)}))
+    return 0
+
+
+def cyclic(seconds: float, fifo: bool) -> dict:
+    args = [sys.executable, __file__, '--_role', 'cyclic', '--_seconds', str(seconds)]
+    if fifo:
+        args += ['--_sched', str(FIFO_PRIORITY)]
+    out = subprocess.run(args, capture_output=True, text=True, timeout=seconds + 60, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def run_realtime(sc, spec, args, workdir: Path) -> dict:
     w, n = args.warmup, args.realtime_seconds
+    fifo = f'FIFO {FIFO_PRIORITY}, pinned'
+    bare_setups = {
+        'default': lambda: pingpong(n, workdir),
+        fifo: lambda: pingpong(n, workdir, fifo=True),
+    }
+    # (set-up, its bare reference, run)
     setups = {
-        'ping-pong (2 processes, bare)': lambda: pingpong(n, workdir),
-        'events run_stack (1 process)': lambda: realtime_run_stack(sc, spec, w, n),
-        'single (1 process)': lambda: realtime_inproc(sc, spec, w, n, 'single'),
-        'multi (1 process)': lambda: realtime_inproc(sc, spec, w, n, 'multi'),
-        'processes (ros2 run, events)': lambda: realtime_processes(sc, spec, w, n, workdir),
+        'events run_stack (1 process)': ('default', lambda: realtime_run_stack(sc, spec, w, n)),
+        'single (1 process)': ('default', lambda: realtime_inproc(sc, spec, w, n, 'single')),
+        'multi (1 process)': ('default', lambda: realtime_inproc(sc, spec, w, n, 'multi')),
+        'processes, trigger=timer': ('default', lambda: realtime_processes(
+            sc, spec, w, n, workdir, {'controller': {'trigger': 'timer'}})),
+        'processes, trigger=state': ('default', lambda: realtime_processes(
+            sc, spec, w, n, workdir, {'controller': {'trigger': 'state'}})),
+        f'{fifo}, trigger=timer': (fifo, lambda: realtime_processes(
+            sc, spec, w, n, workdir, _pinned('timer'))),
+        f'{fifo}, trigger=state': (fifo, lambda: realtime_processes(
+            sc, spec, w, n, workdir, _pinned('state'))),
     }
     print(f'\nReal time, 2 kHz wall-clock timers, window {n:g} s after {w:g} s warm-up, '
           f'{args.repeats} repeat(s); {_load_line()}')
+    ceiling = {'default': [], fifo: []}
+    bare = {name: [] for name in bare_setups}
     results = {name: [] for name in setups}
     for _ in range(args.repeats):
-        for name, fn in setups.items():
+        for name in ceiling:
+            try:
+                ceiling[name].append(cyclic(n, fifo=name != 'default')['fraction'])
+            except (subprocess.SubprocessError, ValueError, KeyError) as exc:
+                print(f'cyclic loop ({name}) failed: {exc}')
+        for name, fn in bare_setups.items():
+            try:
+                bare[name].append(fn())
+            except Exception as exc:
+                bare[name].append({'error': f'{type(exc).__name__}: {exc}'})
+        for name, (_, fn) in setups.items():
             try:
                 results[name].append(fn())
             except Exception as exc:
                 results[name].append({'error': f'{type(exc).__name__}: {exc}'})
-    bare = results['ping-pong (2 processes, bare)']
-    bare50 = _summary([r.get('one_way_ms', {}).get('p50') for r in bare])['median']
-    bare99 = _summary([r.get('one_way_ms', {}).get('p99') for r in bare])['median']
-    print(f'bare ping-pong one-way (RTT/2) p50/p99 = {bare50:.3f}/{bare99:.3f} ms, delivered '
-          + _fmt(_summary([r.get('delivered_fraction') for r in bare]), 3)
-          + '; its bare 2 kHz timer ran '
-          + _fmt(_summary([100 * r['timer_fraction'] for r in bare if 'timer_fraction' in r]), 1)
-          + ' % of the periods (medians [min, max] over repeats)')
-    head = (f"{'set-up':30s} {'ticks %':>14s} {'recv %':>6s} {'period p50/p99':>15s} "
-            f"{'|dev|p99':>8s} {'lat probe p50/p99':>18s} {'lat stamp p50/p99':>18s} "
-            f"{'wait p50':>8s} {'reused':>6s} {'x bare p50/p99':>14s}")
+    summary = {'ceiling': {}, 'pingpong': {}}
+    for name, fractions in ceiling.items():
+        summary['ceiling'][name] = _summary(fractions)
+        print(f'platform ceiling ({name}): a bare Python 2 kHz sleep loop, no ROS, ran '
+              + _fmt(_summary([100 * f for f in fractions]), 1) + ' % of the periods')
+    for name, runs in bare.items():
+        rtt50 = _summary([r.get('rtt_ms', {}).get('p50') for r in runs])['median']
+        rtt99 = _summary([r.get('rtt_ms', {}).get('p99') for r in runs])['median']
+        summary['pingpong'][name] = {'rtt_p50_ms': rtt50, 'rtt_p99_ms': rtt99, 'runs': runs}
+        errors = '; '.join(r['error'] for r in runs if 'error' in r)
+        print(f'bare ping-pong ({name}): RTT p50/p99 = {rtt50:.3f}/{rtt99:.3f} ms, delivered '
+              + _fmt(_summary([r.get('delivered_fraction') for r in runs]), 3)
+              + '; its lone 2 kHz rclpy timer ran '
+              + _fmt(_summary([100 * r['timer_fraction'] for r in runs
+                               if 'timer_fraction' in r]), 1) + ' % of the periods'
+              + (f'  ({errors})' if errors else ''))
+    head = (f"{'set-up':34s} {'ticks %':>14s} {'recv %':>6s} {'period p50/p99':>15s} "
+            f"{'|dev|p99':>8s} {'loop p50/p99':>15s} {'x RTT p50/p99':>13s} "
+            f"{'lat probe p50/p99':>17s} {'wait p50':>8s} {'reused':>6s}")
     print(head + '\n' + '-' * len(head))
-    summary = {'pingpong': {'one_way_p50_ms': bare50, 'one_way_p99_ms': bare99, 'runs': bare}}
     for name, runs in results.items():
-        if name.startswith('ping-pong'):
-            continue
         good = [r for r in runs if 'error' not in r]
         errors = '; '.join(r['error'] for r in runs if 'error' in r)
         if not good:
-            print(f'{name:30s} failed: {errors}')
+            print(f'{name:34s} failed: {errors}')
             summary[name] = {'runs': runs}
             continue
 
@@ -653,32 +740,31 @@ def run_realtime(sc, spec, args, workdir: Path) -> dict:
                 vals.append(v)
             return _summary(vals)
 
+        ref = summary['pingpong'][setups[name][0]]
         ticks = med(['ticks_fraction'])
-        lp50, lp99 = med(['lat_probe_ms', 'p50'])['median'], med(['lat_probe_ms', 'p99'])[
-            'median']
         s = {'ticks_fraction': ticks, 'received_fraction': med(['received_fraction']),
-             'period_p50_ms': med(['period_ms', 'p50']), 'period_p99_ms': med(['period_ms',
-                                                                                'p99']),
+             'period_p50_ms': med(['period_ms', 'p50']),
+             'period_p99_ms': med(['period_ms', 'p99']),
              'period_dev_p99_ms': med(['period_dev_p99_ms']),
+             'loop_p50_ms': med(['loop_ms', 'p50']), 'loop_p99_ms': med(['loop_ms', 'p99']),
              'lat_probe_p50_ms': med(['lat_probe_ms', 'p50']),
              'lat_probe_p99_ms': med(['lat_probe_ms', 'p99']),
-             'lat_stamp_p50_ms': med(['lat_stamp_ms', 'p50']),
-             'lat_stamp_p99_ms': med(['lat_stamp_ms', 'p99']),
              'wait_p50_ms': med(['wait_ms', 'p50']), 'reused_fraction': med(['reused_fraction']),
-             'ratio_to_bare_p50': lp50 / bare50, 'ratio_to_bare_p99': lp99 / bare99,
-             'runs': runs}
+             'bare': setups[name][0], 'runs': runs}
+        s['ratio_to_rtt_p50'] = s['loop_p50_ms']['median'] / ref['rtt_p50_ms']
+        s['ratio_to_rtt_p99'] = s['loop_p99_ms']['median'] / ref['rtt_p99_ms']
         summary[name] = s
-        print(f"{name:30s} {100 * ticks['median']:5.1f} [{100 * ticks['min']:.0f}-"
+        print(f"{name:34s} {100 * ticks['median']:5.1f} [{100 * ticks['min']:.0f}-"
               f"{100 * ticks['max']:.0f}] {100 * s['received_fraction']['median']:6.1f} "
               f"{s['period_p50_ms']['median']:7.3f}/{s['period_p99_ms']['median']:<7.3f} "
               f"{s['period_dev_p99_ms']['median']:8.3f} "
-              f"{lp50:8.3f}/{lp99:<9.3f} "
-              f"{s['lat_stamp_p50_ms']['median']:8.3f}/{s['lat_stamp_p99_ms']['median']:<9.3f} "
-              f"{s['wait_p50_ms']['median']:8.3f} {100 * s['reused_fraction']['median']:5.1f}% "
-              f"{s['ratio_to_bare_p50']:6.2f}/{s['ratio_to_bare_p99']:<6.2f}"
+              f"{s['loop_p50_ms']['median']:7.3f}/{s['loop_p99_ms']['median']:<7.3f} "
+              f"{s['ratio_to_rtt_p50']:6.2f}/{s['ratio_to_rtt_p99']:<6.2f} "
+              f"{s['lat_probe_p50_ms']['median']:8.3f}/{s['lat_probe_p99_ms']['median']:<8.3f} "
+              f"{s['wait_p50_ms']['median']:8.3f} {100 * s['reused_fraction']['median']:5.1f}%"
               + (f'  ({errors})' if errors else ''))
-    print('targets: ticks >= 99 %, lat probe <= 1.5 x bare one-way; times in ms, medians over '
-          'repeats (ticks: [min-max])')
+    print('targets: ticks >= 99 %, loop latency <= 1.5 x the bare RTT of the same scheduling '
+          '(two hops each); times in ms, medians over repeats (ticks: [min-max])')
     return summary
 
 
@@ -697,11 +783,15 @@ def main(argv=None) -> int:
     parser.add_argument('--warmup', type=float, default=0.5,
                         help='real-time warm-up before the window [s]')
     parser.add_argument('--section', choices=('all', 'lockstep', 'realtime'), default='all')
-    parser.add_argument('--_role', choices=('ping', 'pong'), help=argparse.SUPPRESS)
+    parser.add_argument('--_role', choices=('ping', 'pong', 'cyclic'), help=argparse.SUPPRESS)
     parser.add_argument('--_seconds', type=float, default=1.0, help=argparse.SUPPRESS)
+    parser.add_argument('--_sched', help=argparse.SUPPRESS)  # "priority,cpu"
     args = parser.parse_args(argv)
+    if args._role == 'cyclic':
+        return _cyclic_main(args._seconds, int(args._sched or 0))
     if args._role:
-        return _role_main(args._role, args._seconds)
+        sched = tuple(int(x) for x in args._sched.split(',')) if args._sched else None
+        return _role_main(args._role, args._seconds, sched)
     quick = args.quick
     args.repeats = args.repeats or (1 if quick else 2)
     args.lockstep_seconds = args.lockstep_seconds or (1.0 if quick else 4.0)

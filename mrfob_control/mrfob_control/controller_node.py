@@ -19,7 +19,9 @@ declared here) is rejected with the violated condition, unless ``allow_non_passi
 
 Timing (``timing``):
 
-- ``realtime``: wall-clock timer at ``rate_hz``; no actuator state for ``stale_periods``
+- ``realtime``: wall-clock timer at ``rate_hz`` (``trigger = timer``), or a tick on each new
+  actuator state with the timer as watchdog (``trigger = state``: no wait for the timer's
+  phase, see docs/realtime.md); no actuator state for ``stale_periods``
   periods gives zero torque and ``stale_input`` in the controller state; an actuator state
   flagged ``environment_lost`` gives zero torque and ``environment_lost`` (observer held);
   a state stamped earlier than the newest one received (delayed) is dropped.
@@ -44,6 +46,7 @@ from mrfob_interfaces.msg import ActuatorState, ControllerState, TorqueCommand, 
 from mrfob_sim.core.friction import StribeckFriction, TABLE_I
 from mrfob_sim.node_utils import (
     add_named_validator,
+    declare_scheduling,
     declare_choice,
     declare_float,
     declare_int,
@@ -118,6 +121,12 @@ class ControllerNode(Node):
         self.stale_periods = declare_int(self, 'stale_periods', 4, 'realtime: zero torque when '
                                          'the newest actuator state is older than this many '
                                          'periods [1]', 1, 100000)
+        self.trigger = declare_choice(
+            self, 'trigger', 'timer', ('timer', 'state'),
+            'realtime: timer = tick on the rate_hz timer with the newest actuator state (the '
+            "paper's sampled controller; the state waits up to one period for the timer); "
+            'state = tick on each new actuator state (no wait; the timer then only flags '
+            'stale input); lockstep ignores it', read_only=True)
         self.wait_for_reference = self.declare_parameter(
             'wait_for_reference', True, ParameterDescriptor(
                 type=ParameterType.PARAMETER_BOOL, read_only=True,
@@ -134,6 +143,7 @@ class ControllerNode(Node):
         self._state_pub = self.create_publisher(ControllerState, 'controller_state', qos)
         self.create_subscription(ActuatorState, 'actuator_state', self._on_state, qos)
         self.create_subscription(TorqueReference, 'tau_ref', self._on_reference, qos)
+        declare_scheduling(self)  # before the validator: not a parameter it checks
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
@@ -257,6 +267,8 @@ class ControllerNode(Node):
         self._state_stamp = stamp
         self._state = msg
         self._state_time = time.monotonic()
+        if self.trigger == 'state':
+            self._compute(self._tau_ref, msg, self.get_clock().now().nanoseconds, stale=False)
 
     def _on_timer(self) -> None:
         if self.timing == 'lockstep':
@@ -265,10 +277,11 @@ class ControllerNode(Node):
                 self._due.add(k)
                 self._try_tick(k)
             return
-        now_ns = self.get_clock().now().nanoseconds
         stale = (self._state is None
                  or time.monotonic() - self._state_time > self.stale_periods * self.period)
-        self._compute(self._tau_ref, self._state, now_ns, stale)
+        if self.trigger == 'state' and not stale:
+            return  # the states drive the ticks; the timer only watches for their absence
+        self._compute(self._tau_ref, self._state, self.get_clock().now().nanoseconds, stale)
 
     # ---------------------------------------------------------------- ticking
     def _try_tick(self, k: int) -> None:
@@ -317,6 +330,8 @@ class ControllerNode(Node):
         cmd = TorqueCommand()
         cmd.header.stamp = out.header.stamp
         cmd.tau_m = tau_m
+        if not out.stale_input:
+            cmd.state_stamp = state.header.stamp  # lets the actuator time the loop
         self._cmd_pub.publish(cmd)
         self._state_pub.publish(out)
         self._last_state_msg = out

@@ -29,6 +29,7 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from mrfob_sim.node_utils import (
     add_named_validator,
+    declare_scheduling,
     declare_choice,
     MODES,
     ns_from_stamp,
@@ -88,6 +89,7 @@ class ReferenceNode(Node):
             self.create_subscription(Clock, '/clock', self._on_clock, qos)
         else:
             self._start_timer()
+        declare_scheduling(self)  # before the validator: not a parameter it checks
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
 

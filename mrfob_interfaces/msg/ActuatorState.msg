@@ -13,3 +13,8 @@ bool command_timeout # that period ran with tau_m = 0 because no command came in
 bool saturated       # that period's command was clamped to the torque limit tau_max
 bool environment_lost # no environment state arrived for too long (realtime: environment_timeout,
                      # the period ran with tau_m = 0; lockstep: the step waits, state re-sent)
+float64 loop_latency # realtime: time from the stamp of the state the newest command of the
+                     # period was computed from to that command's arrival here (one full
+                     # state -> controller -> command loop) [s]; NaN if no command with a
+                     # state_stamp came in the period, and always NaN in lockstep (wall time
+                     # there would make runs differ)

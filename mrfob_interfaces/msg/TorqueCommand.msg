@@ -3,3 +3,5 @@
 std_msgs/Header header
 
 float64 tau_m        # commanded motor torque tau_m [N m]
+builtin_interfaces/Time state_stamp  # header stamp of the actuator_state this command was
+                                    # computed from; zero when none was (stale input)

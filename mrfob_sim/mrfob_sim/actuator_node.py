@@ -38,6 +38,7 @@ from mrfob_sim.core.integrator import COUPLINGS, DEFAULT_DT
 from mrfob_sim.core.plant import ActuatorSim
 from mrfob_sim.node_utils import (
     add_named_validator,
+    declare_scheduling,
     declare_choice,
     declare_float,
     declare_int,
@@ -50,10 +51,9 @@ from mrfob_sim.node_utils import (
 )
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
-# Friction overrides: name -> unit. Unset ones come from the preset (Table I column).
+# Friction overrides: name -> unit. NaN ones come from the preset (Table I column).
 _FRICTION_OVERRIDES = {
     'f_m': 'viscous friction f_m [N m s/rad]',
     'f_c': 'Coulomb friction f_c [N m]',
@@ -91,12 +91,14 @@ class ActuatorNode(Node):
                                 read_only=True)
         overrides = {}
         for name, unit in _FRICTION_OVERRIDES.items():
-            p = self.declare_parameter(
-                'friction.' + name, Parameter.Type.DOUBLE,
+            # NaN, not an unset parameter: one unset parameter makes rclpy's get_parameters
+            # service answer nothing for the whole request (ros2 param dump fails).
+            value = self.declare_parameter(
+                'friction.' + name, math.nan,
                 ParameterDescriptor(type=ParameterType.PARAMETER_DOUBLE, read_only=True,
-                                    description=unit + '; unset: from friction_preset'))
-            if p.value is not None:
-                overrides[name] = p.value
+                                    description=unit + '; NaN: from friction_preset')).value
+            if not math.isnan(value):
+                overrides[name] = value
         coupling = declare_choice(self, 'coupling', 'split_extrapolate',
                                   [c for c in COUPLINGS if c != 'monolithic'],
                                   'how the spring torque is formed from the partner value '
@@ -147,6 +149,7 @@ class ActuatorNode(Node):
         self.create_subscription(TorqueCommand, 'tau_m_cmd', self._on_command, qos)
         self.create_subscription(EnvironmentState, 'environment_state', self._on_environment,
                                  qos)
+        declare_scheduling(self)  # before the validator: not a parameter it checks
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
@@ -174,6 +177,7 @@ class ActuatorNode(Node):
             self._cmd_stamp = -1  # newest command stamp [ns]: older ones arrive late, dropped
             self._env_time = None  # monotonic time of the newest environment state [s]
             self._env_stamp = -1
+            self._loop_latency = math.nan  # of the newest command this period [s]
             self.create_timer(self.period, self._tick_realtime)
 
     # ---------------------------------------------------------------- parameters
@@ -223,6 +227,7 @@ class ActuatorNode(Node):
         msg.command_timeout = self._timed_out
         msg.saturated = self._saturated
         msg.environment_lost = self._env_lost
+        msg.loop_latency = math.nan
         return msg
 
     # ---------------------------------------------------------------- realtime
@@ -242,6 +247,9 @@ class ActuatorNode(Node):
         self._cmd_stamp = stamp
         self._cmd_value = msg.tau_m
         self._cmd_time = time.monotonic()
+        source = ns_from_stamp(msg.state_stamp)
+        if source:
+            self._loop_latency = (self.get_clock().now().nanoseconds - source) * 1e-9
 
     def _on_environment(self, msg: EnvironmentState) -> None:
         if self.timing == 'lockstep':
@@ -274,7 +282,9 @@ class ActuatorNode(Node):
             self._saturated = False
         self._advance(tau, self._q, self._q_dot, now_ns - self.period_ns)
         self.k += 1
-        self._state_pub.publish(self._state_msg(now_ns, self._q))
+        state = self._state_msg(now_ns, self._q)
+        state.loop_latency, self._loop_latency = self._loop_latency, math.nan
+        self._state_pub.publish(state)
 
     # ---------------------------------------------------------------- lockstep
     def _publish_state(self) -> None:

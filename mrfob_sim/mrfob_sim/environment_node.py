@@ -27,6 +27,7 @@ from mrfob_sim.core.integrator import COUPLINGS, DEFAULT_DT
 from mrfob_sim.core.plant import EnvironmentSim
 from mrfob_sim.node_utils import (
     add_named_validator,
+    declare_scheduling,
     declare_choice,
     declare_float,
     finite_or_reason,
@@ -100,6 +101,7 @@ class EnvironmentNode(Node):
             self._announce = self.create_timer(0.05, lambda: self._pub.publish(self._last))
         else:
             self.create_timer(self.period, self._tick_realtime)
+        declare_scheduling(self)  # before the validator: not a parameter it checks
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
 

@@ -20,9 +20,17 @@ from rcl_interfaces.msg import (
     ParameterType,
 )
 import rclpy
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from mrfob_sim.scheduling import (
+    MAX_PRIORITY,
+    parse_cpu_list,
+    SchedulingError,
+    set_process_scheduling,
+)
 
 __all__ = [
     'MODES',
@@ -31,6 +39,7 @@ __all__ = [
     'declare_int',
     'finite_or_reason',
     'add_named_validator',
+    'declare_scheduling',
     'ns_from_stamp',
     'run_node',
     'spin_nodes',
@@ -107,6 +116,36 @@ def add_named_validator(node: Node, validate: Callable) -> None:
         lambda parameters: _named(validate(parameters), [p.name for p in parameters]))
 
 
+def declare_scheduling(node: Node) -> None:
+    """Declare ``sched_priority`` and ``cpu_affinity`` and apply them to the node's process.
+
+    Both are read-only (start-up settings) and process-wide (mrfob_sim.scheduling): with
+    several nodes in one process, the last one built decides. An invalid request raises
+    ValueError (the node does not start); one the OS refuses (no permission for SCHED_FIFO)
+    is logged as a warning and the node runs with the default scheduling, as ros2_control's
+    controller manager does.
+    """
+    priority = declare_int(node, 'sched_priority', 0, 'SCHED_FIFO priority of this '
+                           'process (all its threads) [1..99]; 0 = leave the default '
+                           'scheduler; needs root or CAP_SYS_NICE', 0, MAX_PRIORITY,
+                           read_only=True)
+    # A string in taskset's list form: rclpy cannot declare an empty integer array, and an
+    # unset parameter breaks the node's get_parameters service (ros2 param dump).
+    cpus = node.declare_parameter('cpu_affinity', '', ParameterDescriptor(
+        type=ParameterType.PARAMETER_STRING, read_only=True,
+        additional_constraints="CPU list: numbers, ',' and '-' (as taskset -c)",
+        description="CPUs this process (all its threads) may run on, as taskset -c takes "
+        "them ('1', '0,2-3'); '' = any")).value
+    if not priority and not cpus:
+        return
+    try:
+        done = set_process_scheduling(priority, parse_cpu_list(cpus) if cpus else None)
+    except SchedulingError as exc:
+        node.get_logger().warn(f'sched_priority/cpu_affinity not applied: {exc}')
+        return
+    node.get_logger().info(f'scheduling: {done}')
+
+
 def state_qos(mode: str) -> QoSProfile:
     """QoS of the high-rate state topics.
 
@@ -165,8 +204,9 @@ def run_node(factory: Callable[[], Node], args=None) -> None:
         spin_nodes([node], until=lambda: getattr(node, 'finished', False))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:
-        # Invalid configuration (parameters, presets): one line naming it, no traceback.
+    except (ValueError, InvalidParameterValueException) as exc:
+        # Invalid configuration (parameters, presets, a start value out of its range): one
+        # line naming it, no traceback.
         print(f'error: {exc}', file=sys.stderr)
         raise SystemExit(2) from None
     finally:

@@ -70,7 +70,7 @@ def _mrfob_without_controller_state(path):
             m = msg(header=store.types['std_msgs/msg/Header'](
                 stamp=store.types['builtin_interfaces/msg/Time'](sec=0, nanosec=i), frame_id=''),
                 theta=0.0, theta_dot=0.0, tau_e=0.0, tau_m=0.0, command_timeout=False,
-                saturated=False, environment_lost=False)
+                saturated=False, environment_lost=False, loop_latency=float('nan'))
             w.write(c, i, store.serialize_cdr(m, 'mrfob_interfaces/msg/ActuatorState'))
     shutil.rmtree(bag2)
     del raw

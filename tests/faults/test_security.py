@@ -155,10 +155,15 @@ def test_no_node_takes_a_free_form_string_parameter(factory):
         assert strings
         for n in strings:
             d = node.describe_parameter(n)
-            assert d.additional_constraints.startswith('one of: '), n
+            # A choice, or cpu_affinity: a CPU list parsed into integers (hostile text below).
+            assert d.additional_constraints.startswith(('one of: ', 'CPU list: ')), n
             if not d.read_only:
                 r = node.set_parameters([Parameter(n, value='/etc/passwd')])[0]
                 assert not r.successful and n in r.reason
         node.destroy_node()
+        with pytest.raises(ValueError, match='cpu_affinity = .* is not a CPU list'):
+            getattr(importlib.import_module(module), cls)(
+                context=context, parameter_overrides=[
+                    Parameter('cpu_affinity', value='$(touch /tmp/mrfob_pwned)')])
     finally:
         rclpy.try_shutdown(context=context)
