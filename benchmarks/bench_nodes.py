@@ -30,13 +30,20 @@ Real time (wall-clock timers, best-effort depth-1 state topics):
 - ``events run_stack``: ``run_stack(timing='realtime', collect=False)`` plus a probe node
   added with ``extra_nodes`` (same EventsExecutor).
 - ``single`` / ``multi``: the four nodes plus the probe built here on that executor.
-- ``processes``: the four nodes as ``ros2 run`` processes, the probe in this process.
+- ``processes, trigger=timer|state``: the four nodes as ``ros2 run`` processes, the probe in
+  this process; the controller's ``trigger`` as named.
+- ``FIFO 50, pinned, trigger=...``: the same with ``sched_priority:=50`` on every node, the
+  controller alone on CPU 1 and the other three on CPU 0 (``_pinned``).
+- platform ceiling: a bare Python 2 kHz absolute-deadline sleep loop (no ROS), default and
+  SCHED_FIFO; the C equivalent is ``benchmarks/cyclic.c`` (docs/realtime.md).
 - ``ping-pong``: two bare rclpy processes (this script in hidden roles, EventsExecutor via
   ``spin_once``): one publishes a stamped ``TorqueCommand`` from a 2 kHz wall timer, the other
   echoes it (best effort, depth 1); one-way = round trip / 2. Run in the same invocation,
   before the real-time set-ups (not at the same time, so that they do not load each other).
   The ping side's timer doubles as a bare-timer reference: the fraction of 2 kHz periods a
-  lone rclpy wall timer (one node, nothing else in the process) actually ran.
+  lone rclpy wall timer (one node, nothing else in the process) actually ran. Run twice:
+  default scheduling, and SCHED_FIFO with ping on CPU 0 and pong on CPU 1 (the reference of
+  the pinned set-ups).
 
 The probe subscribes ``actuator_state``, ``controller_state`` and ``tau_m_cmd`` (best effort,
 reader depth 100) and records each message with its receipt time (``time.time_ns()``, the
@@ -47,11 +54,14 @@ length measured on the controller_state stamps:
   received: controller_state messages the probe got / the same expected number.
 - period p50/p99: differences of consecutive controller_state header stamps (the node's
   clock) where ``tick`` advanced by one; |dev| p99 = p99 of |period - 0.5 ms|.
-- state-to-command latency: each controller_state is matched to the actuator_state it used
+- loop latency (the figure compared with the bare round trip, target <= 1.5x): the
+  actuator's in-band ``ActuatorState.loop_latency`` (command arrival - stamp of the state it
+  was computed from), independent of when the probe runs.
+- probe-side latency: each controller_state is matched to the actuator_state it used
   (exact equality of tau_e and theta_dot, the newest such state stamped before the tick);
   the TorqueCommand of that tick has the same stamp. ``lat probe`` = receipt of the command
-  - receipt of the state, both at the probe (the two probe hops cancel to first order: this
-  is the figure compared with the bare one-way time, target <= 1.5x); ``lat stamp`` = command
+  - receipt of the state, both at the probe (the two probe hops cancel to first order; wrong
+  when the FIFO nodes starve the probe); ``lat stamp`` = command
   receipt - state header stamp (adds the actuator's publish and one hop); ``wait`` =
   controller tick stamp - state stamp (delivery plus the wait for the controller's own timer,
   whose phase to the actuator's timer is arbitrary: up to one period). ``reused`` = ticks

@@ -129,13 +129,19 @@ def declare_scheduling(node: Node) -> None:
                            'process (all its threads) [1..99]; 0 = leave the default '
                            'scheduler; needs root or CAP_SYS_NICE', 0, MAX_PRIORITY,
                            read_only=True)
-    # A string in taskset's list form: rclpy cannot declare an empty integer array, and an
-    # unset parameter breaks the node's get_parameters service (ros2 param dump).
+    # Default '' (any CPU): rclpy cannot declare an empty integer array, and an unset
+    # parameter breaks the node's get_parameters service (ros2 param dump). Dynamic typing so
+    # that `-p cpu_affinity:=1` (YAML integer) and `:=[0, 1]` work as well as `:="'0,2-3'"`.
     cpus = node.declare_parameter('cpu_affinity', '', ParameterDescriptor(
-        type=ParameterType.PARAMETER_STRING, read_only=True,
+        type=ParameterType.PARAMETER_STRING, read_only=True, dynamic_typing=True,
         additional_constraints="CPU list: numbers, ',' and '-' (as taskset -c)",
         description="CPUs this process (all its threads) may run on, as taskset -c takes "
         "them ('1', '0,2-3'); '' = any")).value
+    if isinstance(cpus, (int, list, tuple)) or hasattr(cpus, 'tolist'):
+        cpus = ','.join(str(c) for c in ([cpus] if isinstance(cpus, int) else list(cpus)))
+    if not isinstance(cpus, str):
+        msg = f'cpu_affinity = {cpus!r} is not a CPU list such as 1, [0, 1] or "0,2-3"'
+        raise ValueError(msg)
     if not priority and not cpus:
         return
     try:
