@@ -66,22 +66,21 @@ def set_process_scheduling(priority: int = 0, cpus: Iterable[int] | None = None)
             msg = (f'cpu_affinity = {sorted(cpu_set)} is not a non-empty subset of the CPUs '
                    f'this process may use {sorted(available)}')
             raise ValueError(msg)
-    done = []
     threads = _threads()
     try:
-        if priority:
-            for tid in threads:
-                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(int(priority)))
-            done.append(f'SCHED_FIFO priority {priority}')
-        if cpu_set is not None:
-            for tid in threads:
-                os.sched_setaffinity(tid, cpu_set)
-            done.append(f'CPUs {sorted(cpu_set)}')
+        for tid in threads:
+            try:
+                if priority:
+                    os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(int(priority)))
+                if cpu_set is not None:
+                    os.sched_setaffinity(tid, cpu_set)
+            except ProcessLookupError:
+                continue  # that thread ended meanwhile; the others still get the setting
     except PermissionError as exc:
         msg = (f'not permitted to set {"SCHED_FIFO" if priority else "the CPU affinity"} '
                f'({exc.strerror}); run as root, grant CAP_SYS_NICE, or raise the rtprio limit '
                '(ulimit -r / limits.conf)')
         raise SchedulingError(msg) from exc
-    except ProcessLookupError:
-        pass  # a thread ended meanwhile: nothing to set
+    done = ([f'SCHED_FIFO priority {priority}'] if priority else []) + (
+        [f'CPUs {sorted(cpu_set)}'] if cpu_set is not None else [])
     return (', '.join(done) + f' on {len(threads)} thread(s)') if done else 'unchanged'

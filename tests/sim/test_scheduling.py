@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -69,7 +70,7 @@ def test_nothing_requested_changes_nothing():
 def test_invalid_requests_are_refused_with_the_name(priority, cpus, words):
     from mrfob_sim.scheduling import set_process_scheduling
 
-    with pytest.raises(ValueError, match=words.replace('[', r'\[').replace(']', r'\]')):
+    with pytest.raises(ValueError, match=re.escape(words)):
         set_process_scheduling(priority, cpus)
 
 
