@@ -23,7 +23,9 @@ Timing (parameter ``timing``):
   controller has been heard from; before its first command the run waits (start-up of the
   other processes must not change the result). No environment state t_(k+1) within
   ``lockstep_timeout`` flags ``environment_lost`` on the re-sent states (time stands still).
-  ``duration`` > 0 ends the run at that simulation time.
+  ``duration`` > 0 ends the run at that simulation time: the node re-sends the last state
+  until the controller has answered it (or ``lockstep_timeout`` passes), so that the last
+  tick is never lost with the exiting process, then the process exits.
 """
 
 from __future__ import annotations
@@ -154,7 +156,8 @@ class ActuatorNode(Node):
         self.add_post_set_parameters_callback(self._apply)
 
         self.k = 0  # index of the current sample t_k = k T
-        self.finished = False
+        self.finished = False  # the run is over: the process may exit
+        self._at_end = False  # t_k = duration published; waiting for its command
         self._applied = 0.0  # torque applied over the last period [N m]
         self._timed_out = False
         self._saturated = False
@@ -311,7 +314,11 @@ class ActuatorNode(Node):
 
     def _try_advance(self) -> None:
         k = self.k
-        if self.finished or not self._started or k + 1 not in self._env or k not in self._cmd:
+        if self._at_end:
+            # The controller answered the last state: it has it, and its last tick is out.
+            self.finished = self.finished or k in self._cmd
+            return
+        if not self._started or k + 1 not in self._env or k not in self._cmd:
             return
         self._timed_out = self._env_lost = False
         self._step_lockstep(self._clamp(self._cmd[k]))
@@ -326,7 +333,7 @@ class ActuatorNode(Node):
         self._waiting_since = time.monotonic()
         self._publish_state()
         if self.duration > 0.0 and self.k * self.period >= self.duration - 1e-9 * self.period:
-            self.finished = True
+            self._at_end = True
 
     def _watchdog(self) -> None:
         if not self._started:
@@ -336,6 +343,17 @@ class ActuatorNode(Node):
             return
         now = time.monotonic()
         waited = now - self._waiting_since
+        if self._at_end:
+            # Exiting right after the last publish can lose that message (the writer goes
+            # away before delivery) and with it the controller's last tick: re-send it.
+            if waited > self.lockstep_timeout:
+                self.get_logger().warn(
+                    f'lockstep: no command for the last state t = {self.k * self.period:.4f} s '
+                    f'within {self.lockstep_timeout} s; ending the run anyway')
+                self.finished = True
+            elif now - self._last_sent > self.lockstep_resend:
+                self._publish_state()
+            return
         if self._controller_seen and self.k not in self._cmd \
                 and waited > self.lockstep_timeout and self.k + 1 in self._env:
             self.get_logger().warn(f'lockstep: no command for t = {self.k * self.period:.4f} s '

@@ -136,6 +136,68 @@ def test_lockstep_environment_lost_is_flagged_and_time_stands_still(ros, scenari
                for m in lost)
 
 
+class _ScriptedPeer(Node):
+    """Environment and controller stand-in: answers every state, the last one only late.
+
+    It publishes q = 0 for t_(k+1) and 0 N m for t_k on each state t_k, except that the command
+    for ``final`` is sent only after ``final`` has arrived ``answer_final_after`` times
+    (0 = never): the lost-last-message case.
+    """
+
+    def __init__(self, context, period_ns, final, answer_final_after):
+        super().__init__('scripted_peer', context=context)
+        self.period_ns, self.final, self.answer_after = period_ns, final, answer_final_after
+        self.final_seen = 0
+        self._env = self.create_publisher(EnvironmentState, 'environment_state', LOCKSTEP)
+        self._cmd = self.create_publisher(TorqueCommand, 'tau_m_cmd', LOCKSTEP)
+        self.create_subscription(ActuatorState, 'actuator_state', self._on_state, LOCKSTEP)
+        # State t_0 until the actuator has matched and started (volatile QoS).
+        self._start = self.create_timer(0.02, lambda: self._send_env(0))
+
+    def _send_env(self, k):
+        msg = EnvironmentState()
+        msg.header.stamp = stamp_from_ns(k * self.period_ns)
+        self._env.publish(msg)
+
+    def _on_state(self, state):
+        self._start.cancel()
+        k = round(ns_from_stamp(state.header.stamp) / self.period_ns)
+        self._send_env(k + 1)
+        if k == self.final:
+            self.final_seen += 1
+            if self.final_seen != self.answer_after:
+                return
+        cmd = TorqueCommand()
+        cmd.header.stamp = state.header.stamp
+        self._cmd.publish(cmd)
+
+
+@pytest.mark.parametrize('answer_final_after', [3, 0])
+def test_lockstep_last_state_is_resent_until_answered(ros, scenario, answer_final_after):
+    """With a duration, the run ends only once the last state is answered (or timed out).
+
+    Exiting right after publishing the last state could lose it, and with it the controller's
+    last tick (seen once in CI: 1000 of 1001 ticks).
+    """
+    params = _params(scenario, 'lockstep', lockstep_timeout=0.3, lockstep_resend=0.02)
+    params['actuator']['duration'] = 0.002  # 4 periods at 2 kHz
+    period_ns = round(1e9 / params['actuator']['rate_hz'])
+    final = round(0.002e9 / period_ns)
+    peer = ros.add(_ScriptedPeer(ros.context, period_ns, final, answer_final_after))
+    act = _make(ros, ActuatorNode, params['actuator'])
+    assert ros.spin_until(lambda: act.k == final, timeout=10.0)
+    t_end = time.monotonic()
+    assert ros.spin_until(lambda: act.finished, timeout=10.0)
+    waited = time.monotonic() - t_end
+    assert act.k == final  # no step beyond the duration
+    if answer_final_after:
+        assert peer.final_seen == answer_final_after  # re-sent until answered, then no more
+        assert waited < 0.3
+    else:
+        assert peer.final_seen >= 0.3 / 0.02 // 2  # re-sent every lockstep_resend or so
+        assert 0.3 <= waited < 1.5  # then ended after lockstep_timeout
+
+
 # ------------------------------------------------------------------------------------------
 # realtime
 # ------------------------------------------------------------------------------------------
