@@ -7,7 +7,8 @@ and spin the same way.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+import contextlib
 import math
 import signal
 import sys
@@ -24,6 +25,7 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from mrfob_sim.scheduling import (
     MAX_PRIORITY,
@@ -200,14 +202,39 @@ def spin_nodes(nodes: Sequence[Node], until: Callable[[], bool] | None = None,
         executor.shutdown()
 
 
+@contextlib.contextmanager
+def stop_signals(args=None) -> Iterator[list[int]]:
+    """``rclpy.init`` with SIGINT/SIGTERM only recorded; yields the list they are appended to.
+
+    rclpy's own handlers raise KeyboardInterrupt wherever the main thread is, which is mostly
+    inside a callback: the EventsExecutor then logs "[FATAL] Exception in 'timers' callback"
+    with a half-finished publish on every other Ctrl-C. Recording the signal lets the spin loop
+    end between callbacks instead. On exit further signals are ignored: Ctrl-C reaches the
+    whole process group and `ros2 run` forwards it once more, and clean-up must finish.
+    """
+    received: list[int] = []
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: received.append(signum))
+    try:
+        yield received
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+
+
 def run_node(factory: Callable[[], Node], args=None) -> None:
     """Run a node as a ``main``: init, spin until Ctrl-C or shutdown, clean up quietly."""
-    rclpy.init(args=args)
+    with stop_signals(args) as stop:
+        _run_node(factory, stop)
+
+
+def _run_node(factory: Callable[[], Node], stop: list[int]) -> None:
     node = None
     try:
         node = factory()
         # A lockstep actuator with a duration ends the run: its process then exits (status 0).
-        spin_nodes([node], until=lambda: getattr(node, 'finished', False))
+        spin_nodes([node], until=lambda: bool(stop) or getattr(node, 'finished', False))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, InvalidParameterValueException) as exc:
@@ -216,9 +243,6 @@ def run_node(factory: Callable[[], Node], args=None) -> None:
         print(f'error: {exc}', file=sys.stderr)
         raise SystemExit(2) from None
     finally:
-        # A Ctrl-C reaches the whole process group, and `ros2 run` forwards it once more:
-        # ignore the second one so that clean-up finishes quietly.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

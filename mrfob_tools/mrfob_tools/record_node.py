@@ -29,7 +29,6 @@ from dataclasses import dataclass
 import datetime
 import functools
 import importlib
-import signal
 import sys
 import time
 
@@ -254,8 +253,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(args=None) -> int:
     """Record until SIGINT/SIGTERM (or --duration); print the counters; return exit status."""
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
+    from mrfob_sim.node_utils import stop_signals
     from rclpy.utilities import remove_ros_args
 
     argv = sys.argv if args is None else args
@@ -268,13 +266,14 @@ def main(args=None) -> int:
     except BagError as exc:
         print(f'record: error: {exc}', file=sys.stderr)
         return 1
-    stop = []
+    with stop_signals(argv) as stop:
+        _record(writer, opts, stop)
+    return 0
 
-    def on_signal(signum, _frame):
-        stop.append(signum)
 
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+def _record(writer: BagWriter, opts, stop: list[int]) -> None:
+    import rclpy
+
     node = None
     try:
         node = RecordNode(writer, topics=opts.topics or None,
@@ -293,10 +292,6 @@ def main(args=None) -> int:
         while not stop and rclpy.ok() and (deadline is None or time.monotonic() < deadline):
             executor.spin_once(timeout_sec=0.05)
     finally:
-        # A Ctrl-C reaches the whole process group and `ros2 run` forwards it once more:
-        # ignore further signals so that closing the bag finishes.
-        for s in previous:
-            signal.signal(s, signal.SIG_IGN)
         if node is not None:
             node.close()
             print(node.summary(), flush=True)
@@ -304,7 +299,6 @@ def main(args=None) -> int:
         else:
             writer.close()
         rclpy.try_shutdown()
-    return 0
 
 
 if __name__ == '__main__':
