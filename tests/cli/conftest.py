@@ -109,8 +109,9 @@ def reference_node(ros2_exe: str, cli_env: dict[str, str]) -> Iterator[subproces
                           '--timeout', '5')
         return result.returncode == 0
 
-    if not wait_until(ready, timeout=30.0):
-        stop(process, signal.SIGKILL)
-        pytest.fail('reference node did not answer `ros2 param get` within 30 s')
-    yield process
-    stop(process)
+    try:
+        if not wait_until(ready, timeout=30.0):
+            pytest.fail('reference node did not answer `ros2 param get` within 30 s')
+        yield process
+    finally:  # also when a ros2 call timed out: no node left behind on the domain
+        stop(process)

@@ -5,6 +5,7 @@ Expected texts are ros2cli 0.32 (Jazzy) messages, and rclpy's own rejection reas
 
 from __future__ import annotations
 
+import os
 import signal
 
 import pytest
@@ -179,6 +180,29 @@ def test_run_forwards_signal_to_child(ros2_exe, cli_env, sig, word, status):
     assert out.endswith(f'[ros2run]: Process exited with failure {status}\n')
 
 
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signal_mid_callback_stops_a_2khz_node_without_errors(ros2_exe, cli_env, sig):
+    """Ctrl-C (the whole process group) on a 2 kHz actuator: exit 0, nothing on stderr.
+
+    At 2 kHz the signal mostly lands inside a timer callback; with rclpy's own handlers it
+    raised there and printed "[FATAL] Exception in 'timers' callback" 4 times in 6.
+    """
+    def running(process) -> bool:
+        return process.poll() is not None or run_ros2(
+            ros2_exe, cli_env, 'param', 'get', 'actuator', 'rate_hz', '--timeout', '5',
+        ).stdout == 'Double value is: 2000.0\n'
+
+    for _ in range(3):
+        process = start_ros2(ros2_exe, cli_env, 'run', 'mrfob_sim', 'actuator', '--ros-args',
+                             '-p', 'rate_hz:=2000.0', '-p', 'publish_ground_truth:=true')
+        assert wait_until(lambda p=process: running(p), timeout=30.0)
+        assert process.poll() is None
+        os.killpg(process.pid, sig)  # as a terminal's Ctrl-C: ros2 run and the node both
+        rc, out, err = stop(process, sig)
+        assert rc == 0, err
+        assert err == '', err
+
+
 def test_sigint_to_ros2_run_stops_reference_cleanly(ros2_exe, cli_env):
     """SIGINT sent to `ros2 run` alone (kill -INT) is forwarded and reference exits with 0."""
     process = start_ros2(ros2_exe, cli_env, 'run', REFERENCE_PACKAGE, 'reference')
@@ -192,3 +216,66 @@ def test_sigint_to_ros2_run_stops_reference_cleanly(ros2_exe, cli_env):
     assert rc == 0, err
     assert out == '[ros2run]: Received signal:  Interrupt\n'
     assert 'Traceback' not in err
+
+
+def _lossy_parameter_server(ros, lost: int):
+    """Start a node whose parameter services never answer the first ``lost`` get requests.
+
+    Return the node and the list of get requests it received. An unanswered request is an
+    async callback awaiting a future that never completes: no response is ever sent, as when
+    a server drops the response to a client whose response reader it has not matched yet.
+    """
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+    from rcl_interfaces.srv import (DescribeParameters, GetParameters, GetParameterTypes,
+                                    ListParameters, SetParameters, SetParametersAtomically)
+    from rclpy.callback_groups import ReentrantCallbackGroup
+    from rclpy.node import Node
+    from rclpy.task import Future
+
+    node = ros.add(Node('lossy_params', context=ros.context, start_parameter_services=False))
+    requests = []
+
+    async def get(request, response):
+        requests.append(list(request.names))
+        if len(requests) <= lost:
+            await Future()  # never done: this request is never answered
+        response.values = [ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                          double_value=2.5)]
+        return response
+
+    for srv_type, name in ((DescribeParameters, 'describe_parameters'),
+                           (GetParameterTypes, 'get_parameter_types'),
+                           (ListParameters, 'list_parameters'),
+                           (SetParameters, 'set_parameters'),
+                           (SetParametersAtomically, 'set_parameters_atomically')):
+        node.create_service(srv_type, f'lossy_params/{name}', lambda _req, resp: resp)
+    # Reentrant: an unanswered request must not hold back the next ones.
+    node.create_service(GetParameters, 'lossy_params/get_parameters', get,
+                        callback_group=ReentrantCallbackGroup())
+    return node, requests
+
+
+def _run_beside(ros, ros2_exe, cli_env, *args, timeout=30.0):
+    """``ros2 <args>`` as a subprocess while this process spins its nodes; (rc, out, err)."""
+    process = start_ros2(ros2_exe, cli_env, *args)
+    ros.spin_until(lambda: process.poll() is not None, timeout=timeout)
+    return stop(process, signal.SIGKILL, timeout=5.0)
+
+
+def test_param_get_sends_again_when_a_response_is_lost(ros, ros2_exe, cli_env):
+    """The first request goes unanswered: the second copy (after 1 s) gets the value."""
+    _, requests = _lossy_parameter_server(ros, lost=1)
+    rc, out, err = _run_beside(ros, ros2_exe, cli_env, 'param', 'get', '/lossy_params', 'x',
+                               '--timeout', NODE_TIMEOUT)
+    assert (rc, out, err) == (0, 'Double value is: 2.5\n', '')
+    assert requests == [['x'], ['x']]
+
+
+def test_param_get_gives_up_with_an_error_when_never_answered(ros, ros2_exe, cli_env):
+    """No answer at all: exit 1 after 10 s with a line naming the node (ros2cli hangs)."""
+    _, requests = _lossy_parameter_server(ros, lost=1000)
+    rc, out, err = _run_beside(ros, ros2_exe, cli_env, 'param', 'get', '/lossy_params', 'x',
+                               '--timeout', NODE_TIMEOUT)
+    assert (rc, out) == (1, '')
+    assert err == 'No answer from the parameter services of node /lossy_params within 10 s\n'
+    assert 9 <= len(requests) <= 10  # one request per second of the 10 s

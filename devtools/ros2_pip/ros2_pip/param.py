@@ -14,9 +14,10 @@ with ``/**`` wildcard keys used unless ``--no-use-wildcard``. The services are r
 
 Deviations from ros2cli: no daemon (see ``ros2_pip.node``); the 5 s wait for the parameter
 services really is 5 s (ros2cli's ``busy_wait_client`` subtracts the elapsed time with the
-wrong sign, so its limit grows instead of shrinking); ``list`` skips this command's own hidden
-node when ``--include-hidden-nodes`` is given (it has no parameter services). Left out: the
-``delete`` verb and ros2cli's argcomplete completers.
+wrong sign, so its limit grows instead of shrinking); a request without an answer is sent
+again every 1 s and the command fails after 10 s (ros2cli waits forever); ``list`` skips this
+command's own hidden node when ``--include-hidden-nodes`` is given (it has no parameter
+services). Left out: the ``delete`` verb and ros2cli's argcomplete completers.
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ __all__ = [
 
 DESCRIPTION = 'Various param related sub-commands'
 SERVICE_WAIT_TIMEOUT = 5.0  # [s] ros2param.api.busy_wait_client
+SERVICE_RESEND = 1.0  # [s] without an answer, send the request again
+SERVICE_CALL_TIMEOUT = 10.0  # [s] then give up with an error (ros2cli waits forever)
 PARAMETER_SEPARATOR_STRING = '.'  # rclpy.parameter.PARAMETER_SEPARATOR_STRING
 
 
@@ -101,8 +104,24 @@ def _ready_client(direct: DirectNode, node_name: str):
     return client
 
 
-def _result(direct: DirectNode, node_name: str, future):
-    direct.spin_until_future_complete(future)
+def _result(direct: DirectNode, node_name: str, call):
+    """Response of ``call()`` (which sends one request and returns its future).
+
+    A request is sent again after ``SERVICE_RESEND`` without an answer, at most until
+    ``SERVICE_CALL_TIMEOUT``: a server that has not matched this client's response reader yet
+    drops the response (seen after killed peers slowed DDS discovery), and ros2cli then waits
+    forever. The parameter requests are idempotent, so a second copy changes nothing.
+    """
+    futures = [call()]
+    deadline = time.monotonic() + SERVICE_CALL_TIMEOUT
+    while not any(f.done() for f in futures):
+        if time.monotonic() >= deadline:
+            raise RuntimeError(f'No answer from the parameter services of node {node_name} '
+                               f'within {SERVICE_CALL_TIMEOUT:g} s')
+        direct.spin_until_future_complete(futures[-1], timeout_sec=SERVICE_RESEND)
+        if not any(f.done() for f in futures) and time.monotonic() < deadline:
+            futures.append(call())
+    future = next(f for f in futures if f.done())
     response = future.result()
     if response is None:
         raise RuntimeError(
@@ -113,25 +132,26 @@ def _result(direct: DirectNode, node_name: str, future):
 def call_describe_parameters(*, node: DirectNode, node_name: str, parameter_names=None):
     """``DescribeParameters`` response of ``node_name``."""
     client = _ready_client(node, node_name)
-    return _result(node, node_name, client.describe_parameters(parameter_names))
+    return _result(node, node_name, lambda: client.describe_parameters(parameter_names))
 
 
 def call_get_parameters(*, node: DirectNode, node_name: str, parameter_names):
     """``GetParameters`` response of ``node_name``."""
     client = _ready_client(node, node_name)
-    return _result(node, node_name, client.get_parameters(parameter_names))
+    return _result(node, node_name, lambda: client.get_parameters(parameter_names))
 
 
 def call_set_parameters(*, node: DirectNode, node_name: str, parameters):
     """``SetParameters`` response of ``node_name``."""
     client = _ready_client(node, node_name)
-    return _result(node, node_name, client.set_parameters(parameters))
+    return _result(node, node_name, lambda: client.set_parameters(parameters))
 
 
 def call_list_parameters(*, node: DirectNode, node_name: str, prefixes=None):
     """Parameter names of ``node_name`` (``ListParameters``)."""
     client = _ready_client(node, node_name)
-    return _result(node, node_name, client.list_parameters(prefixes=prefixes)).result.names
+    return _result(node, node_name,
+                   lambda: client.list_parameters(prefixes=prefixes)).result.names
 
 
 def load_parameter_file(*, node: DirectNode, node_name: str, parameter_file: str,
@@ -140,9 +160,9 @@ def load_parameter_file(*, node: DirectNode, node_name: str, parameter_file: str
     from rclpy.parameter import parameter_dict_from_yaml_file
 
     client = _ready_client(node, node_name)
-    future = client.load_parameter_file(parameter_file, use_wildcard)
     parameters = list(parameter_dict_from_yaml_file(parameter_file, use_wildcard).values())
-    response = _result(node, node_name, future)
+    response = _result(node, node_name,
+                       lambda: client.load_parameter_file(parameter_file, use_wildcard))
     assert len(response.results) == len(parameters), 'Not all parameters set'
     for parameter, result in zip(parameters, response.results, strict=True):
         if result.successful:
