@@ -121,16 +121,20 @@ def test_lockstep_environment_lost_is_flagged_and_time_stands_still(ros, scenari
     states = ros.probe('actuator_state', ActuatorState, LOCKSTEP)
     ctl_states = ros.probe('controller_state', ControllerState, LOCKSTEP)
     assert ros.spin_until(lambda: act.k >= 200, timeout=60.0)
+    # Before this, a stalled DDS delivery (load, dead peers of earlier tests) may have
+    # flagged a state late by more than lockstep_timeout, rightly; only what follows counts.
+    t_removed = time.monotonic()
     ros.remove(nodes['environment'])
     k_stop = act.k
-    assert ros.spin_until(lambda: any(m.environment_lost for _, m in states)
-                          and any(m.environment_lost for _, m in ctl_states), timeout=10.0)
+    assert ros.spin_until(lambda: any(m.environment_lost for t, m in states if t > t_removed)
+                          and any(m.environment_lost for t, m in ctl_states if t > t_removed),
+                          timeout=10.0)
     ros.spin_for(0.3)
     assert act.k == k_stop  # simulation time stood still
-    flagged = [m for _, m in states if m.environment_lost]
+    flagged = [m for t, m in states if m.environment_lost and t > t_removed]
     assert {ns_from_stamp(m.header.stamp) for m in flagged} == {k_stop * act.period_ns}
     assert len({(m.theta, m.theta_dot, m.tau_e, m.tau_m) for m in flagged}) == 1
-    lost = [m for _, m in ctl_states if m.environment_lost]
+    lost = [m for t, m in ctl_states if m.environment_lost and t > t_removed]
     assert {ns_from_stamp(m.header.stamp) for m in lost} == {k_stop * act.period_ns}
     assert all(math.isfinite(m.tau_m) and abs(m.tau_m) <= params['controller']['tau_max']
                for m in lost)
