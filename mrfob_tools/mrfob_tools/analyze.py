@@ -4,7 +4,8 @@ Reads a bag of the mrfob nodes (no sourced ROS needed; a bag whose recorder was 
 recovered up to its last chunk), aligns the signals at the controller ticks by header stamp,
 splits the run into segments and reports per segment:
 
-- RMSE of tau_err [N m] (``metrics.rmse``);
+- RMSE of tau_err [N m] (``metrics.rmse``) over the ticks that have one (a tick with stale
+  input and no actuator state has none; their number is reported);
 - for step-like references (piecewise constant: tau_ref changes at < 1 % of the ticks):
   steady-state error [N m] (mean |.| over the steps), overshoot [%] (mean and max), settling
   time [s] into +-5 % (mean over settled steps), from :mod:`mrfob_tools.metrics`; a step
@@ -12,8 +13,9 @@ splits the run into segments and reports per segment:
   first, partial step) and must last ``--min-step`` seconds;
 - where the bag holds simulation ground truth (``sim_ground_truth``): the energies over the
   segment, E_frc = int theta_dot tau_frc dt from ``SimGroundTruth.e_frc`` and
-  E_MR-FOB = sum_k theta_dot[k] tau_frc_hat[k] (t[k+1] - t[k]) from ``ControllerState``
-  (eqs. 19-20; left rectangle rule over the ticks), and min over the segment of
+  E_MR-FOB = sum_k tau_frc_hat[k] (theta[k+1] - theta[k]) (eqs. 19-20: tau_frc_hat is held
+  over the period, theta from ``ActuatorState`` at the ticks, as the offline runner does;
+  where theta is missing, theta_dot[k] (t[k+1] - t[k]) stands in), and min over the segment of
   eps_frc(t) - eps_frc(t0); the whole run reports min eps_frc counted from its start;
 - the passivity verdict of the MR-FOB parameters in force (mode mrfob), from
   ``mrfob_control.core.passivity.check_mrfob_parameters`` (continuous-time, and sampled-data at
@@ -70,6 +72,7 @@ _CS = 'mrfob_interfaces/msg/ControllerState'
 _GT = 'mrfob_interfaces/msg/SimGroundTruth'
 _ENV = 'mrfob_interfaces/msg/EnvironmentState'
 _PE = 'rcl_interfaces/msg/ParameterEvent'
+_AS = 'mrfob_interfaces/msg/ActuatorState'
 _CONTROLLER_FIELDS = ('mode', 'j_r', 'f_r', 'omega_q')
 _ENV_FIELDS = ('j_e', 'd_e', 'k_e')
 _SYMBOL = {'j_r': 'J_r', 'f_r': 'f_r', 'omega_q': 'omega_q', 'mode': 'mode', 'j_e': 'J_e',
@@ -241,6 +244,20 @@ def _align(t_ref: np.ndarray, t_src: np.ndarray, values: np.ndarray, tol: float)
     return out
 
 
+def _mrfob_energy(hat: np.ndarray, theta: np.ndarray, theta_dot: np.ndarray,
+                  dt: np.ndarray) -> np.ndarray:
+    """E_MR-FOB at each tick [J] (eq. 20): sum over earlier periods of tau_frc_hat dtheta.
+
+    tau_frc_hat is held over a period, so its energy is exactly tau_frc_hat[k] (theta[k+1] -
+    theta[k]); a period without both thetas uses theta_dot[k] dt[k] (dt: the n - 1 tick
+    intervals [s]).
+    """
+    step = np.diff(theta)
+    missing = np.isnan(step)
+    step[missing] = theta_dot[:-1][missing] * dt[missing]
+    return np.concatenate(([0.0], np.cumsum(hat[:-1] * step)))
+
+
 def _decode(data: list, msgtype: str, bag, topic: str, path: Path) -> dict:
     """decode_messages, with the topic and the bag named in the error (damaged payloads)."""
     try:
@@ -275,7 +292,8 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
     env_topic = _find_topic(bag, _ENV, 'environment_state')
     pe_topic = '/parameter_events' if bag.topics.get('/parameter_events', None) and \
         bag.topics['/parameter_events'].msgtype == _PE else None
-    wanted = [t for t in (cs_topic, gt_topic, env_topic, pe_topic) if t]
+    as_topic = _find_topic(bag, _AS, 'actuator_state')
+    wanted = [t for t in (cs_topic, gt_topic, env_topic, pe_topic, as_topic) if t]
     raw = read_raw(bag, wanted, progress=progress)
     if not raw[cs_topic].data:
         msg = f'{cs_topic} in {path} holds no messages'
@@ -342,8 +360,20 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
     theta_dot = cs['theta_dot']
     hat = cs['tau_frc_hat']
     t = (ts - ts[0]) * 1e-9
-    dt = np.diff(t, append=t[-1] + (period_ns * 1e-9))
-    E_MRFOB = np.concatenate(([0.0], np.cumsum(theta_dot * hat * dt)[:-1]))
+    if as_topic and raw[as_topic].data:
+        act = _decode(raw[as_topic].data, _AS, bag, as_topic, path)
+        ta = stamp_ns(act)
+        order = np.argsort(ta, kind='stable')
+        theta = _align(ts, ta[order], act['theta'][order], tol)
+    else:
+        theta = nan
+        notes.append('no actuator_state in the bag: E_MR-FOB from theta_dot at the ticks '
+                     '(rectangle rule) instead of the displacement of theta')
+    E_MRFOB = _mrfob_energy(hat, theta, theta_dot, np.diff(t))
+    unknown = int(np.count_nonzero(~np.isfinite(cs['tau_err'])))
+    if unknown:
+        notes.append(f'{unknown} of {n} ticks have no tau_err (stale input: no actuator state '
+                     'to use); RMSE and max |tau_err| are over the other ticks')
     eps = e_frc - E_MRFOB if has_truth else nan
     return Run(
         label=label or path.name.removesuffix('.mcap'), t=t, t_start_ns=int(ts[0]),
@@ -422,8 +452,12 @@ def _finite(values, how: Callable = np.mean) -> float | None:
 
 def _segment_metrics(run: Run, i0: int, i1: int, min_step: float, first_is_step: bool) -> dict:
     sl = slice(i0, i1)
-    out = {'rmse_tau_err': m.rmse(run.tau_err[sl]), 'max_abs_tau_err':
-           float(np.max(np.abs(run.tau_err[sl]))), 'step_like': False}
+    # Ticks without an actuator state (stale input) have no tau_err: counted, not averaged.
+    err = run.tau_err[sl]
+    known = err[np.isfinite(err)]
+    out = {'rmse_tau_err': m.rmse(known),
+           'max_abs_tau_err': float(np.max(np.abs(known))) if known.size else math.nan,
+           'ticks_without_tau_err': int(err.size - known.size), 'step_like': False}
     r = run.tau_ref[sl]
     if _step_like(r):
         j = 0

@@ -31,6 +31,7 @@ def test_bags_hold_exactly_the_offline_run(experiment):
     plant = dataclasses.replace(sc.plant, duration=DURATION, coupling='split_extrapolate')
     bags = sorted((out / 'bags').iterdir())
     assert len(bags) == len(sc.controllers) == 4
+    largest_E_MRFOB = 0.0
     for bag, spec in zip(bags, sc.controllers, strict=True):
         run = load_run(bag)
         offline = simulate(plant, spec.params, sc.reference)
@@ -38,6 +39,15 @@ def test_bags_hold_exactly_the_offline_run(experiment):
         for name in ('tau_err', 'tau_e', 'tau_m', 'tau_frc_hat'):
             np.testing.assert_allclose(getattr(run, name), getattr(offline, name), rtol=0,
                                        atol=1e-12, err_msg=f'{bag.name}: {name}')
+        # Energies (eqs. 19-20) from the bag's ground truth and theta, as offline computes
+        # them; the last tick starts no period, so it has no ground truth.
+        assert run.has_truth and np.isnan(run.E_frc[-1])
+        for name in ('E_frc', 'E_MRFOB', 'eps_frc'):
+            a, b = getattr(run, name)[:-1], getattr(offline, name)[:-1]
+            scale = max(np.max(np.abs(b)), 1e-12)
+            assert np.max(np.abs(a - b)) <= 1e-9 * scale, f'{bag.name}: {name}'
+        largest_E_MRFOB = max(largest_E_MRFOB, float(np.max(np.abs(offline.E_MRFOB))))
+    assert largest_E_MRFOB > 1e-4  # the MR-FOB runs generate energy [J]: compared, not zeros
 
 
 def test_report_table_matches_offline_rmse(experiment):

@@ -123,6 +123,22 @@ def test_sine_error_gives_rmse_amplitude_over_sqrt2_per_segment(tmp_path):
     assert 'E_frc' not in rep.overall
 
 
+def test_ticks_without_tau_err_are_counted_not_averaged(tmp_path):
+    """Stale ticks (tau_e NaN) leave the RMSE of the others, and are counted and noted."""
+    t, _ = _run()
+    A = 0.3
+    err = A * np.sin(2 * np.pi * 10 * t)
+    stale = (t >= 0.5) & (t < 0.6)  # 200 ticks, a whole number of 10 Hz periods
+    err[stale] = np.nan
+    ctrl = {'tau_ref': np.zeros_like(t), 'tau_err': err, 'tau_e': -err, 'mode': 'none'}
+    write_run_bag(tmp_path / 'stale', t, ctrl)
+    rep = analyze_bag(tmp_path / 'stale', None, progress=False)
+    assert rep.overall['rmse_tau_err'] == pytest.approx(A / math.sqrt(2), rel=1e-12)
+    assert rep.overall['max_abs_tau_err'] == pytest.approx(A, rel=1e-6)
+    assert rep.overall['ticks_without_tau_err'] == int(np.count_nonzero(stale)) == 200
+    assert any('200 of 8000 ticks have no tau_err' in n for n in rep.notes)
+
+
 def test_second_order_overshoot_matches_exp_formula(tmp_path):
     """A damped step response (zeta = 0.3) has overshoot 100 exp(-zeta pi / sqrt(1 - zeta^2))."""
     t, _ = _run(4000)
