@@ -26,8 +26,9 @@ COMMAND_TIMEOUT = 0.05  # s: best effort across processes loses some messages
 ENV_TIMEOUT = 0.1  # s
 # After a peer is SIGKILLed, Fast DDS's shared-memory transport can block the survivors'
 # next sends to it for its port health check (1 s by default): measured 1005 ms in about a
-# third of the runs on this machine, otherwise 50-175 ms. The bounds below allow for it.
-DDS_DEAD_PEER_STALL = 1.0  # s
+# third of the runs on this machine, otherwise 50-175 ms, and once (CI, after the rest of
+# the fault suite) 3054 ms, as if three ports were checked in turn. The bounds allow three.
+DDS_DEAD_PEER_STALL = 3.0  # s
 QOS = state_qos('realtime')
 AS = 'mrfob_interfaces/msg/ActuatorState'
 
