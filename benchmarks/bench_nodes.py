@@ -83,13 +83,14 @@ import math
 import os
 from pathlib import Path
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
 import time
 
 import numpy as np
+
+from mrfob_tools.processes import stop_groups
 
 RATE_HZ = 2000.0
 PERIOD_NS = 500_000
@@ -134,28 +135,6 @@ def _spawn(cmd: list[str], log: Path) -> subprocess.Popen:
                                 env={**os.environ, 'PYTHONUNBUFFERED': '1'})
 
 
-def _stop(procs: list[subprocess.Popen]) -> None:
-    """SIGINT each process group we started, then SIGKILL what is left after 5 s."""
-    for p in procs:
-        if p.poll() is None:
-            try:
-                os.killpg(p.pid, signal.SIGINT)
-            except ProcessLookupError:
-                pass
-    deadline = time.monotonic() + 5.0
-    for p in procs:
-        try:
-            p.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            pass
-        if p.poll() is None:
-            try:
-                os.killpg(p.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-            p.wait()
-
-
 def _spawn_stack(params: dict, workdir: Path) -> list[subprocess.Popen]:
     ros2 = shutil.which('ros2')
     if ros2 is None:
@@ -169,7 +148,7 @@ def _spawn_stack(params: dict, workdir: Path) -> list[subprocess.Popen]:
             procs.append(_spawn([ros2, 'run', package, name, *_ros_args(params[name])],
                                 workdir / f'{name}.log'))
     except BaseException:
-        _stop(procs)
+        stop_groups(procs, grace=5.0)
         raise
     return procs
 
@@ -333,7 +312,7 @@ def lockstep_processes(sc, spec, seconds: float, wall_limit: float, workdir: Pat
         _spin(executor, lambda: bool(arrivals), 60.0)  # start-up: not timed
         _spin(executor, lambda: arrivals[-1][0] >= end_ns, wall_limit)
     finally:
-        _stop(procs)
+        stop_groups(procs, grace=5.0)
         _close([node], executor, context)
     if len(arrivals) < 2:
         return {'rtf': 0.0, 'sim_s': 0.0, 'wall_s': 0.0, 'error': 'no /clock received'}
@@ -489,7 +468,7 @@ def realtime_processes(sc, spec, warmup: float, seconds: float, workdir: Path,
         probe.cmd.clear()
         _spin(executor, lambda: False, warmup + seconds + 0.2)
     finally:
-        _stop(procs)
+        stop_groups(procs, grace=5.0)
         _close([probe], executor, context)
     return realtime_metrics(probe, warmup, seconds)
 
@@ -577,7 +556,7 @@ def pingpong(seconds: float, workdir: Path, fifo: bool = False) -> dict:
         ping.wait(timeout=seconds + 90)
         data = json.loads(out.read_text().strip().splitlines()[-1])
     finally:
-        _stop(procs)
+        stop_groups(procs, grace=5.0)
     rtt = np.asarray(data['rtt_ns'], dtype=float)
     return {'one_way_ms': _pcts(rtt / 2), 'rtt_ms': _pcts(rtt),
             'delivered_fraction': rtt.size / max(1, data['sent']), 'sent': data['sent'],

@@ -28,13 +28,14 @@ import os
 from pathlib import Path
 import re
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
 import time
 
 import numpy as np
+
+from mrfob_tools.processes import stop_groups
 
 
 def _rss_mb(pid: int) -> float:
@@ -167,12 +168,7 @@ def main(argv=None) -> int:
               extra_nodes=extra, progress=progress, drain=0.5)
     wall = time.monotonic() - t0
     rec_rss_end = _tree_rss(recorder.pid)
-    os.killpg(recorder.pid, signal.SIGINT)
-    try:
-        recorder.wait(timeout=120)
-    except subprocess.TimeoutExpired:
-        os.killpg(recorder.pid, signal.SIGKILL)
-        recorder.wait()
+    stop_groups([recorder], grace=120.0)  # SIGINT: the recorder closes the bag
     rec_log.close()
     log = (out / 'recorder.log').read_text()
     m = re.search(r'received (\d+), written (\d+), dropped (\d+), lost (\d+)', log)

@@ -24,10 +24,11 @@ from collections.abc import Sequence
 import os
 from pathlib import Path
 import shutil
-import signal
 import subprocess
 import sys
 import time
+
+from mrfob_tools.processes import stop_groups
 
 __all__ = ['CHANGES', 'main', 'run_demo']
 
@@ -43,19 +44,6 @@ CHANGES = (
 def _share(package: str) -> Path:
     from ament_index_python.packages import get_package_share_directory
     return Path(get_package_share_directory(package)) / 'config'
-
-
-def _stop(processes: list[subprocess.Popen]) -> None:
-    # Each process leads its own group, so the signal reaches the node, not only `ros2 run`.
-    for p in processes:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGINT)
-    for p in processes:
-        try:
-            p.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait()
 
 
 def run_demo(out: Path, *, duration: float = 18.0, log=print) -> Path:
@@ -97,8 +85,8 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> Path:
             log(f'  t = {transcript[-1][0]:5.2f} s  $ {" ".join(cmd)}\n      {said}')
         time.sleep(max(0.0, start + duration - time.monotonic()))
     finally:
-        _stop(processes[1:])  # the nodes first, then the recorder closes the bag
-        _stop(processes[:1])
+        stop_groups(processes[1:], grace=15.0)  # the nodes first, then the recorder
+        stop_groups(processes[:1], grace=15.0)  # closes the bag
         logs.close()
     log('analysing the bag')
     # No energy balance here: in real time the actuator's ground truth and the controller's

@@ -13,6 +13,7 @@ import subprocess
 import sys
 import time
 
+from mrfob_tools.processes import stop_groups
 import pytest
 
 rclpy = pytest.importorskip('rclpy', reason='fault tests need rclpy (run: make test)')
@@ -47,31 +48,21 @@ class Processes:
 
     def kill(self, name: str, sig: int = signal.SIGKILL) -> float:
         """Send ``sig`` to the process group of ``name``; return the monotonic time [s]."""
-        proc = self.procs[name]
         t = time.monotonic()
-        os.killpg(proc.pid, sig)
+        os.killpg(self.procs[name].pid, sig)
         return t
 
     def wait(self, name: str, timeout: float = 20.0) -> int:
+        """Wait for ``name`` to exit (SIGKILL after ``timeout`` [s]); return its status."""
         proc = self.procs[name]
-        try:
-            rc = proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            rc = proc.wait(timeout=10)
+        stop_groups([proc], grace=timeout, sig=None)  # only wait; SIGKILL when late
         proc.log_file.close()
-        return rc
+        return proc.returncode
 
     def stop_all(self) -> None:
+        stop_groups(self.procs.values(), grace=15.0)
         for proc in self.procs.values():
-            if proc.poll() is None:
-                try:
-                    os.killpg(proc.pid, signal.SIGINT)
-                except ProcessLookupError:
-                    pass
-        for name, proc in self.procs.items():
-            if not proc.log_file.closed:
-                self.wait(name, timeout=15.0)
+            proc.log_file.close()
 
 
 _HOG = 'import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n'

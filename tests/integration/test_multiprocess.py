@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import signal
 import subprocess
 import time
 
@@ -17,6 +16,7 @@ from mrfob_interfaces.msg import ControllerState
 from mrfob_sim.node_utils import ns_from_stamp, state_qos
 from mrfob_tools.offline.runner import simulate
 from mrfob_tools.offline.scenario import load_scenario
+from mrfob_tools.processes import stop_groups
 from mrfob_tools.stack import node_parameters
 import numpy as np
 import pytest
@@ -82,15 +82,7 @@ def test_lockstep_across_processes_matches_offline(ros):
         assert ros.spin_until(lambda: final_ns in rows, timeout=120.0), (
             f'{len(rows)} of {n_ticks} ticks received')
     finally:
-        for p in processes:
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGINT)
-        for p in processes:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait()
+        stop_groups(processes)
     sc = load_scenario('fig7')
     plant = dataclasses.replace(sc.plant, duration=DURATION, coupling='split_extrapolate')
     offline = simulate(plant, sc.controllers[3].params, sc.reference)

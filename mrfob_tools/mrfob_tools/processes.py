@@ -1,0 +1,44 @@
+"""Stopping `ros2 run` processes that lead their own process group (plain os, no ROS).
+
+Every tool and test that starts nodes as ``ros2 run`` subprocesses starts them with
+``start_new_session=True``: a signal to the group then reaches the node itself, not only the
+``ros2 run`` wrapper (which would forward SIGINT once, but not SIGKILL).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+import os
+import signal
+import subprocess
+import time
+
+__all__ = ['signal_group', 'stop_groups']
+
+
+def signal_group(process: subprocess.Popen, sig: int) -> None:
+    """Send ``sig`` to the process group led by ``process``; a group already gone is fine."""
+    try:
+        os.killpg(process.pid, sig)
+    except ProcessLookupError:
+        pass
+
+
+def stop_groups(processes: Iterable[subprocess.Popen], grace: float = 10.0,
+                sig: int | None = signal.SIGINT) -> None:
+    """Send ``sig`` to every running group, then SIGKILL the groups alive after ``grace`` [s].
+
+    One deadline for all of them (not ``grace`` per process); every process is reaped.
+    ``sig=None`` only waits (for processes already told to stop).
+    """
+    processes = list(processes)
+    for p in processes:
+        if sig is not None and p.poll() is None:
+            signal_group(p, sig)
+    deadline = time.monotonic() + grace
+    for p in processes:
+        try:
+            p.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            signal_group(p, signal.SIGKILL)
+            p.wait()
