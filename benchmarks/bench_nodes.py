@@ -51,7 +51,10 @@ same CLOCK_REALTIME the nodes stamp with). After a warm-up, over a window of the
 length measured on the controller_state stamps:
 
 - ticks: controller ticks run (``tick`` counter advance) / (2 kHz x window);
-  received: controller_state messages the probe got / the same expected number.
+  received: controller_state messages the probe got / the same expected number;
+  0 N m: actuator states (of those the probe got) flagged ``environment_lost`` or
+  ``command_timeout``, i.e. periods run at zero torque, not in closed loop: a set-up is only
+  as fast as its loop is whole.
 - period p50/p99: differences of consecutive controller_state header stamps (the node's
   clock) where ``tick`` advanced by one; |dev| p99 = p99 of |period - 0.5 ms|.
 - loop latency (the figure compared with the bare round trip, target <= 1.5x): the
@@ -344,7 +347,8 @@ def _make_probe(context):
 
         def _on_act(self, m):
             self.act.append((ns_from_stamp(m.header.stamp), m.tau_e, m.theta_dot,
-                             time.time_ns(), m.loop_latency))
+                             time.time_ns(), m.loop_latency,
+                             m.environment_lost or m.command_timeout))
 
         def _on_ctrl(self, m):
             self.ctrl.append((ns_from_stamp(m.header.stamp), m.tick, m.tau_e, m.theta_dot,
@@ -382,12 +386,16 @@ def realtime_metrics(probe, warmup: float, seconds: float) -> dict:
     out['period_ms'] = _pcts(periods)
     out['period_dev_p99_ms'] = _pcts(np.abs(np.asarray(periods) - PERIOD_NS))['p99']
     by_key = {}
-    for stamp, tau_e, theta_dot, recv, _ in sorted(probe.act):
+    for stamp, tau_e, theta_dot, recv, *_ in sorted(probe.act):
         by_key.setdefault((tau_e, theta_dot), []).append((stamp, recv))
     # In-band loop latency (the actuator's own measurement, see ActuatorState.loop_latency):
     # independent of when this probe is scheduled.
-    loop = [lat * 1e9 for stamp, _, _, _, lat in probe.act
+    loop = [lat * 1e9 for stamp, _, _, _, lat, _ in probe.act
             if t0 <= stamp < t1 and math.isfinite(lat)]
+    # A loop is only as fast as it is whole: states flagged environment_lost or
+    # command_timeout ran at zero torque (e.g. a starved environment), not the closed loop.
+    act_win = [a for a in probe.act if t0 <= a[0] < t1]
+    out['fallback_fraction'] = sum(a[5] for a in act_win) / max(1, len(act_win))
     out['loop_ms'] = _pcts(loop)
     out['loop_fraction'] = len(loop) / max(1, sum(t0 <= a[0] < t1 for a in probe.act))
     cmd = dict(probe.cmd)
@@ -611,7 +619,12 @@ def run_lockstep(sc, spec, args, workdir: Path) -> dict:
 
 
 def _pinned(trigger: str) -> dict:
-    """Return overrides: controller alone on CPU 1, simulation and reference on CPU 0, FIFO."""
+    """Return overrides: controller alone on CPU 1, simulation and reference on CPU 0, FIFO.
+
+    One priority for all: the actuator above the environment and reference halves the loop
+    latency only by starving the environment (a third of the states then ran at 0 N m,
+    flagged; docs/realtime.md), which is no closed loop.
+    """
     sim = {'sched_priority': FIFO_PRIORITY, 'cpu_affinity': '0'}
     return {'controller': {'sched_priority': FIFO_PRIORITY, 'cpu_affinity': '1',
                            'trigger': trigger},
@@ -671,6 +684,8 @@ def run_realtime(sc, spec, args, workdir: Path) -> dict:
         f'{fifo}, trigger=state': (fifo, lambda: realtime_processes(
             sc, spec, w, n, workdir, _pinned('state'))),
     }
+    if args.only:
+        setups = {k: v for k, v in setups.items() if args.only in k}
     print(f'\nReal time, 2 kHz wall-clock timers, window {n:g} s after {w:g} s warm-up, '
           f'{args.repeats} repeat(s); {_load_line()}')
     ceiling = {'default': [], fifo: []}
@@ -708,7 +723,8 @@ def run_realtime(sc, spec, args, workdir: Path) -> dict:
               + _fmt(_summary([100 * r['timer_fraction'] for r in runs
                                if 'timer_fraction' in r]), 1) + ' % of the periods'
               + (f'  ({errors})' if errors else ''))
-    head = (f"{'set-up':34s} {'ticks %':>14s} {'recv %':>6s} {'period p50/p99':>15s} "
+    head = (f"{'set-up':34s} {'ticks %':>14s} {'recv %':>6s} {'0 Nm %':>6s} "
+            f"{'period p50/p99':>15s} "
             f"{'|dev|p99':>8s} {'loop p50/p99':>15s} {'x RTT p50/p99':>13s} "
             f"{'lat probe p50/p99':>17s} {'wait p50':>8s} {'reused':>6s}")
     print(head + '\n' + '-' * len(head))
@@ -739,12 +755,14 @@ def run_realtime(sc, spec, args, workdir: Path) -> dict:
              'lat_probe_p50_ms': med(['lat_probe_ms', 'p50']),
              'lat_probe_p99_ms': med(['lat_probe_ms', 'p99']),
              'wait_p50_ms': med(['wait_ms', 'p50']), 'reused_fraction': med(['reused_fraction']),
+             'fallback_fraction': med(['fallback_fraction']),
              'bare': setups[name][0], 'runs': runs}
         s['ratio_to_rtt_p50'] = s['loop_p50_ms']['median'] / ref['rtt_p50_ms']
         s['ratio_to_rtt_p99'] = s['loop_p99_ms']['median'] / ref['rtt_p99_ms']
         summary[name] = s
         print(f"{name:34s} {100 * ticks['median']:5.1f} [{100 * ticks['min']:.0f}-"
               f"{100 * ticks['max']:.0f}] {100 * s['received_fraction']['median']:6.1f} "
+              f"{100 * s['fallback_fraction']['median']:6.1f} "
               f"{s['period_p50_ms']['median']:7.3f}/{s['period_p99_ms']['median']:<7.3f} "
               f"{s['period_dev_p99_ms']['median']:8.3f} "
               f"{s['loop_p50_ms']['median']:7.3f}/{s['loop_p99_ms']['median']:<7.3f} "
@@ -761,6 +779,8 @@ def main(argv=None) -> int:
     """Parse the options, run the lockstep and real-time sections, print (and save) figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='a few seconds per item')
+    parser.add_argument('--only', metavar='TEXT',
+                        help='run only the real-time set-ups whose name contains TEXT')
     parser.add_argument('--json', type=Path, help='also write the figures to this JSON file')
     parser.add_argument('--repeats', type=int, help='runs per set-up (default 2; quick 1)')
     parser.add_argument('--lockstep-seconds', type=float,
