@@ -325,7 +325,8 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
         tg = tg[order]
         tau_frc = _align(ts, tg, gt['tau_frc'][order], tol)
         e_frc = _align(ts, tg, gt['e_frc'][order], tol)
-        missing = int(np.count_nonzero(np.isnan(e_frc)))
+        # The last tick starts no period, so it has no ground truth by design: not a gap.
+        missing = int(np.count_nonzero(np.isnan(e_frc[:-1])))
         if missing:
             notes.append(f'ground truth missing at {missing} of {n} ticks (energy metrics '
                          'use the ticks where it is present)')

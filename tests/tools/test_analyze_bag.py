@@ -139,6 +139,24 @@ def test_ticks_without_tau_err_are_counted_not_averaged(tmp_path):
     assert any('200 of 8000 ticks have no tau_err' in n for n in rep.notes)
 
 
+@pytest.mark.parametrize(('gaps', 'note'), [
+    ((), None), ((100, 200, 300), 'ground truth missing at 3 of 8000 ticks')])
+def test_only_real_ground_truth_gaps_are_noted(tmp_path, gaps, note):
+    """The last tick has no ground truth by design (it starts no period): not a gap."""
+    t, one = _run()
+    e_frc = 0.8 * t
+    e_frc[[*gaps, -1]] = np.nan
+    ctrl = {'tau_ref': one, 'tau_e': one, 'tau_err': 0.0 * one, 'mode': 'none'}
+    write_run_bag(tmp_path / 'gt', t, ctrl, ground_truth={'tau_frc': 0.4 * one, 'e_frc': e_frc})
+    rep = analyze_bag(tmp_path / 'gt', None, progress=False)
+    noted = [n for n in rep.notes if n.startswith('ground truth missing')]
+    if note is None:
+        assert noted == []
+    else:
+        assert len(noted) == 1 and note in noted[0]
+    assert rep.overall['E_frc'] == pytest.approx(0.8 * t[-2], rel=1e-12)
+
+
 def test_second_order_overshoot_matches_exp_formula(tmp_path):
     """A damped step response (zeta = 0.3) has overshoot 100 exp(-zeta pi / sqrt(1 - zeta^2))."""
     t, _ = _run(4000)
