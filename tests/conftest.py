@@ -38,7 +38,13 @@ def _claim_domain_id() -> int:
 
 
 def pytest_configure(config) -> None:
-    """Claim a domain before any test (or any node) starts."""
+    """Claim a domain before any test (or any node) starts; clear dead DDS segments."""
+    try:
+        from mrfob_tools.processes import clean_dead_dds_segments
+    except ImportError:  # not built yet: the tests that need it say so
+        pass
+    else:
+        clean_dead_dds_segments()  # left by SIGKILLed nodes of earlier runs
     domain_id = _claim_domain_id()
     os.environ['ROS_DOMAIN_ID'] = str(domain_id)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'

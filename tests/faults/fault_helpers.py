@@ -13,7 +13,7 @@ import subprocess
 import sys
 import time
 
-from mrfob_tools.processes import stop_groups
+from mrfob_tools.processes import clean_dead_dds_segments, stop_groups
 import pytest
 
 rclpy = pytest.importorskip('rclpy', reason='fault tests need rclpy (run: make test)')
@@ -63,6 +63,7 @@ class Processes:
         stop_groups(self.procs.values(), grace=15.0)
         for proc in self.procs.values():
             proc.log_file.close()
+        clean_dead_dds_segments()  # what the SIGKILLed ones left in /dev/shm
 
 
 _HOG = 'import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n'

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
 
-from mrfob_tools.processes import stop_groups
+from mrfob_tools.processes import clean_dead_dds_segments, stop_groups
 
 # A parent that starts a grandchild in its own group, then waits; the ignoring variant
 # ignores SIGINT (both do, as the grandchild inherits the disposition).
@@ -73,3 +74,37 @@ def test_a_process_already_gone_is_fine():
     p.wait()
     stop_groups([p], grace=1.0)
     assert p.returncode == 0
+
+
+def _segments() -> set[str]:
+    """Fast DDS shared-memory segments (one per participant; port files are shared)."""
+    return {p for p in os.listdir('/dev/shm') if re.fullmatch(r'fastrtps_[0-9a-f]{16}', p)}
+
+
+def test_dead_dds_segments_are_cleaned_and_live_ones_kept():
+    """A SIGKILLed participant's segment goes; a live participant's stays."""
+    script = ('import rclpy, sys, time\nrclpy.init()\nn = rclpy.create_node(sys.argv[1])\n'
+              'print("up", flush=True)\ntime.sleep(60)\n')
+    procs, mine = [], []
+    try:
+        for name in ('dead', 'live'):
+            procs.append(subprocess.Popen([sys.executable, '-c', script, name], text=True,
+                                          stdout=subprocess.PIPE, start_new_session=True))
+            assert procs[-1].stdout.readline() == 'up\n'
+            # Its own segment is one it maps (other runs on the machine may add theirs), and
+            # not the earlier participant's (which it maps too, to write to it).
+            with open(f'/proc/{procs[-1].pid}/maps') as f:
+                maps = f.read()
+            mine.append({seg for seg in _segments() if f'/dev/shm/{seg}' in maps}
+                        - set().union(*mine))
+            assert len(mine[-1]) == 1
+        procs[0].kill()
+        procs[0].wait()
+        assert clean_dead_dds_segments()
+        assert not mine[0] & _segments() and mine[1] <= _segments()
+        procs[1].kill()
+        procs[1].wait()
+        clean_dead_dds_segments()
+        assert not mine[1] & _segments()
+    finally:
+        stop_groups(procs, grace=1.0, sig=signal.SIGKILL)
