@@ -194,12 +194,18 @@ def test_lockstep_last_state_is_resent_until_answered(ros, scenario, answer_fina
     assert ros.spin_until(lambda: act.finished, timeout=10.0)
     waited = time.monotonic() - t_end
     assert act.k == final  # no step beyond the duration
+    seen = peer.final_seen
+    ros.spin_for(0.1)
+    assert peer.final_seen == seen  # nothing re-sent once the run is over
     if answer_final_after:
-        assert peer.final_seen == answer_final_after  # re-sent until answered, then no more
+        # Re-sent until answered (one more copy may cross the answer under load).
+        assert answer_final_after <= seen <= answer_final_after + 1
         assert waited < 0.3
     else:
         assert peer.final_seen >= 0.3 / 0.02 // 2  # re-sent every lockstep_resend or so
-        assert 0.3 <= waited < 1.5  # then ended after lockstep_timeout
+        # Then ended after lockstep_timeout, counted from the last step (which this test
+        # sees up to a spin later than the node: hence the 50 ms).
+        assert 0.3 - 0.05 <= waited < 1.5
 
 
 # ------------------------------------------------------------------------------------------
