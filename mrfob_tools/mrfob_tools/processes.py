@@ -51,10 +51,14 @@ def clean_dead_dds_segments() -> bool:
     A SIGKILLed node leaves its segment and port files in /dev/shm (66 segments and 26 ports
     after a day of test runs here), and the stalls and lost service responses seen in the
     tests came after such kills. The tool removes only what no live process holds, so it is
-    safe beside running nodes. Returns False when there is no ``fastdds`` command.
+    safe beside running nodes. Returns whether it ran (False: no ``fastdds`` command, or it
+    did not finish within 60 s; a clean-up must never be what stops a run).
     """
     exe = shutil.which('fastdds')
     if exe is None:
         return False
-    subprocess.run([exe, 'shm', 'clean'], capture_output=True, timeout=60, check=False)
+    try:
+        subprocess.run([exe, 'shm', 'clean'], capture_output=True, timeout=60, check=False)
+    except subprocess.TimeoutExpired:
+        return False
     return True
