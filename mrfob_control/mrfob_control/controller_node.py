@@ -294,11 +294,11 @@ class ControllerNode(Node):
         state = self._states.pop(k)
         self._due.discard(k)
         self._done_k = k
-        self._last_cmd = self._compute(tau_ref, state, k * self.period_ns, stale=False)
-        self._last_out = self._last_state_msg
+        self._last_cmd, self._last_out = self._compute(tau_ref, state, k * self.period_ns,
+                                                       stale=False)
 
     def _compute(self, tau_ref: float, state: ActuatorState | None, stamp_ns: int,
-                 stale: bool) -> TorqueCommand:
+                 stale: bool) -> tuple[TorqueCommand, ControllerState]:
         out = ControllerState()
         out.header.stamp = stamp_from_ns(stamp_ns)
         params = self.core.params
@@ -334,8 +334,7 @@ class ControllerNode(Node):
             cmd.state_stamp = state.header.stamp  # lets the actuator time the loop
         self._cmd_pub.publish(cmd)
         self._state_pub.publish(out)
-        self._last_state_msg = out
-        return cmd
+        return cmd, out
 
 
 def main(args=None) -> None:
