@@ -89,15 +89,21 @@ def killed_run(tmp_path_factory):
         ros.close()
 
 
+def _assert_flagged_in_time(r, killed: str, flag: str, timeout_name: str, timeout: float):
+    """Assert the actuator flagged ``flag`` within ``timeout`` [s] of the kill (+ DDS stalls)."""
+    assert r[f'flag_{killed}'] is not None
+    delay_ms = (r[f'flag_{killed}'] - r[f't_{killed}']) * 1e3
+    print(f'\n{killed} SIGKILL: actuator flags {flag}, 0 N m, after {delay_ms:.0f} ms '
+          f'({timeout_name} {timeout * 1e3:g} ms)')
+    assert delay_ms < (timeout + DDS_DEAD_PEER_STALL) * 1e3 + 500.0
+
+
 def test_environment_killed_survivors_flag_it_and_stay_bounded(killed_run):
     """Environment SIGKILL: both survivors flag environment_lost at 0 N m and keep going."""
     r = killed_run
-    t0, t1 = r['t_environment'], r['t_controller']
-    assert r['flag_environment'] is not None
-    delay_ms = (r['flag_environment'] - t0) * 1e3
-    print(f'\nenvironment SIGKILL: actuator flags environment_lost after {delay_ms:.0f} ms '
-          f'(environment_timeout {ENV_TIMEOUT * 1e3:g} ms)')
-    assert delay_ms < (ENV_TIMEOUT + DDS_DEAD_PEER_STALL) * 1e3 + 500.0
+    t1 = r['t_controller']
+    _assert_flagged_in_time(r, 'environment', 'environment_lost', 'environment_timeout',
+                            ENV_TIMEOUT)
     settled = r['flag_environment'] + 0.1 + DDS_DEAD_PEER_STALL  # survivors may stall first
     act = _window(r['act'], settled, t1)
     ctl = _window(r['ctl'], settled, t1)
@@ -112,11 +118,8 @@ def test_controller_killed_actuator_applies_zero_torque_and_keeps_running(killed
     """Controller SIGKILL: the actuator flags command_timeout at 0 N m in time, keeps going."""
     r = killed_run
     t0, t1 = r['t_controller'], r['t_recorder']
-    assert r['flag_controller'] is not None
-    delay_ms = (r['flag_controller'] - t0) * 1e3
-    print(f'\ncontroller SIGKILL: actuator at 0 N m, command_timeout, after {delay_ms:.0f} ms '
-          f'(command_timeout {COMMAND_TIMEOUT * 1e3:g} ms)')
-    assert delay_ms < (COMMAND_TIMEOUT + DDS_DEAD_PEER_STALL) * 1e3 + 500.0
+    _assert_flagged_in_time(r, 'controller', 'command_timeout', 'command_timeout',
+                            COMMAND_TIMEOUT)
     t_settled = r['flag_controller'] + 0.01 + DDS_DEAD_PEER_STALL
     act = _window(r['act'], t_settled, t1)
     assert len(act) > 0.2 * RATE * (t1 - t_settled)
