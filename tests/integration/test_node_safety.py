@@ -24,12 +24,9 @@ from rclpy.parameter import Parameter
 QOS = state_qos('realtime')
 
 
-def _probe(ros, topic, msg_type):
-    node = ros.add(Node(f'probe_{topic}', context=ros.context))
-    received = []
-    node.create_subscription(msg_type, topic, lambda m: received.append((time.monotonic(), m)),
-                             QOS)
-    return node, received
+def _driver(ros):
+    """Add a node for the test's own publishers and timers; return it."""
+    return ros.add(Node('driver', context=ros.context))
 
 
 def test_actuator_clamps_and_times_out_to_zero_torque(ros):
@@ -37,7 +34,8 @@ def test_actuator_clamps_and_times_out_to_zero_torque(ros):
     ros.add(ActuatorNode(context=ros.context, parameter_overrides=[
         Parameter('rate_hz', value=500.0), Parameter('tau_max', value=0.5),
         Parameter('command_timeout', value=0.03)]))
-    node, states = _probe(ros, 'actuator_state', ActuatorState)
+    states = ros.probe('actuator_state', ActuatorState, QOS)
+    node = _driver(ros)
     pub = node.create_publisher(TorqueCommand, 'tau_m_cmd', QOS)
 
     def send():
@@ -63,7 +61,8 @@ def test_controller_commands_zero_on_stale_input_and_recovers(ros):
     """No actuator state: tau_m = 0 flagged stale; with fresh states the PD acts again."""
     ros.add(ControllerNode(context=ros.context, parameter_overrides=[
         Parameter('rate_hz', value=500.0), Parameter('mode', value='none')]))
-    node, out = _probe(ros, 'controller_state', ControllerState)
+    out = ros.probe('controller_state', ControllerState, QOS)
+    node = _driver(ros)
     state_pub = node.create_publisher(ActuatorState, 'actuator_state', QOS)
     ref_pub = node.create_publisher(TorqueReference, 'tau_ref', QOS)
     assert ros.spin_until(lambda: len(out) >= 10)
@@ -121,7 +120,7 @@ def test_environment_validates_and_publishes_live_changes(ros):
     """J_e = 0 and NaN k_e are refused; a valid k_e change shows in environment_state."""
     env = ros.add(EnvironmentNode(context=ros.context, parameter_overrides=[
         Parameter('rate_hz', value=500.0)]))
-    _, states = _probe(ros, 'environment_state', EnvironmentState)
+    states = ros.probe('environment_state', EnvironmentState, QOS)
     result = env.set_parameters([Parameter('J_e', value=0.0)])[0]
     assert not result.successful and 'J_e' in result.reason
     result = env.set_parameters([Parameter('k_e', value=math.nan)])[0]
