@@ -19,8 +19,12 @@ from mrfob_sim.actuator_node import ActuatorNode
 from mrfob_sim.node_utils import ns_from_stamp, stamp_from_ns, state_qos
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 QOS = state_qos('realtime')
+# The probes' own readers: best effort to match the publishers, but a deep history, so that a
+# sample is not overwritten before this single executor takes it.
+PROBE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
 def _feeder(ros):
@@ -108,15 +112,17 @@ def test_actuator_reports_the_loop_latency_in_band(ros):
     ros.add(ControllerNode(context=ros.context, parameter_overrides=[
         Parameter('rate_hz', value=500.0), Parameter('trigger', value='state'),
         Parameter('stale_periods', value=50)]))
-    states = ros.probe('actuator_state', ActuatorState, QOS, name='latency_probe')
-    cmds = ros.probe('tau_m_cmd', TorqueCommand, QOS, name='cmd_probe')
+    states = ros.probe('actuator_state', ActuatorState, PROBE_QOS, name='latency_probe')
+    cmds = ros.probe('tau_m_cmd', TorqueCommand, PROBE_QOS, name='cmd_probe')
     assert ros.spin_until(lambda: sum(math.isfinite(m.loop_latency) for _, m in states) >= 50,
                           timeout=20.0)
     lat = [m.loop_latency for _, m in states if math.isfinite(m.loop_latency)]
     assert all(0.0 < x < 0.5 for x in lat), (min(lat), max(lat))
-    # The commands name states the actuator did publish (a few may precede the probe).
+    # The commands name states the actuator did publish. Only states from the probe's first
+    # one on can be checked (the command probe may match before the state probe does; 9 of
+    # 66 commands once failed this check in CI); best effort may still drop a few later ones.
     stamps = {ns_from_stamp(m.header.stamp) for _, m in states}
-    named = [ns_from_stamp(c.state_stamp) for _, c in cmds if ns_from_stamp(c.state_stamp)]
+    named = [s for s in (ns_from_stamp(c.state_stamp) for _, c in cmds) if s >= min(stamps)]
     assert named and sum(s in stamps for s in named) >= 0.9 * len(named)
 
 
