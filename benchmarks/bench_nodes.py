@@ -97,7 +97,7 @@ from mrfob_tools.processes import stop_groups
 
 RATE_HZ = 2000.0
 PERIOD_NS = 500_000
-FIFO_PRIORITY = 50  # the pinned set-ups' SCHED_FIFO priority (mrfob_sim.scheduling)
+FIFO_PRIORITY = 50  # the pinned set-ups' SCHED_FIFO priority (mrfob_control.ros.scheduling)
 SCENARIO, CONTROLLER = 'fig7', 3
 _NODES = (('mrfob_control', 'controller'), ('mrfob_control', 'reference'),
           ('mrfob_sim', 'environment'), ('mrfob_sim', 'actuator'))  # actuator (starts) last
@@ -181,8 +181,8 @@ def _timed_actuator():
             super()._publish_state()
             now = time.perf_counter()
             if self.t_first is None:
-                self.t_first, self.k_first = now, self.k
-            self.t_last, self.k_last = now, self.k
+                self.t_first, self.k_first = now, self.step
+            self.t_last, self.k_last = now, self.step
 
     return TimedActuator
 
@@ -296,7 +296,7 @@ def lockstep_processes(sc, spec, seconds: float, wall_limit: float, workdir: Pat
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
-    from mrfob_sim.node_utils import ns_from_stamp
+    from mrfob_control.ros.timing import ns_from_stamp
     from mrfob_tools.stack import node_parameters
 
     params = node_parameters(sc, spec, timing='lockstep', duration=seconds)
@@ -334,7 +334,7 @@ def _make_probe(context):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from mrfob_interfaces.msg import ActuatorState, ControllerState, TorqueCommand
-    from mrfob_sim.node_utils import ns_from_stamp
+    from mrfob_control.ros.timing import ns_from_stamp
 
     class Probe(Node):
         def __init__(self):
@@ -489,10 +489,10 @@ def _role_main(role: str, seconds: float, sched: tuple[int, int] | None = None) 
     from rclpy.node import Node
 
     from mrfob_interfaces.msg import TorqueCommand
-    from mrfob_sim.node_utils import ns_from_stamp, stamp_from_ns, state_qos
+    from mrfob_control.ros.timing import ns_from_stamp, stamp_from_ns, state_qos
 
     if sched:
-        from mrfob_sim.scheduling import set_process_scheduling
+        from mrfob_control.ros.scheduling import set_process_scheduling
 
         set_process_scheduling(sched[0], [sched[1]])
     rclpy.init()
@@ -638,7 +638,7 @@ def _cyclic_main(seconds: float, priority: int) -> int:
     the loop wakes more than one period late (what rcl's timer does: it skips such periods).
     """
     if priority:
-        from mrfob_sim.scheduling import set_process_scheduling
+        from mrfob_control.ros.scheduling import set_process_scheduling
 
         set_process_scheduling(priority, None)
     start = time.monotonic_ns()

@@ -70,7 +70,7 @@ def _tree_rss(pid: int) -> float:
 
 def _watch_node(context):
     from mrfob_interfaces.msg import ActuatorState, ControllerState
-    from mrfob_sim.node_utils import state_qos
+    from mrfob_control.ros.timing import state_qos
     from rclpy.node import Node
 
     class Watch(Node):

@@ -20,29 +20,22 @@ Timing (parameter ``timing``):
 from __future__ import annotations
 
 import math
+import time
 
+from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
+from mrfob_control.ros.runner import run_node
+from mrfob_control.ros.scheduling import apply_scheduling
+from mrfob_control.ros.timing import LastReply, NewestSample, state_qos, StepClock, \
+    stamp_from_ns
 from mrfob_interfaces.msg import ActuatorState, EnvironmentState
 from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
-from mrfob_sim.core.integrator import COUPLINGS, DEFAULT_DT
+from mrfob_sim.core.integrator import X_Q, X_Q_DOT
 from mrfob_sim.core.plant import EnvironmentSim
-from mrfob_sim.node_utils import (
-    add_named_validator,
-    declare_scheduling,
-    declare_choice,
-    declare_float,
-    finite_or_reason,
-    MODES,
-    ns_from_stamp,
-    run_node,
-    stamp_from_ns,
-    state_qos,
-)
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from mrfob_sim.schemas import ENVIRONMENT, SCHEDULE
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
-_SCHEDULE = ('schedule_t', 'schedule_J_e', 'schedule_k_e', 'schedule_zeta', 'schedule_d_e')
 _LIVE = ('J_e', 'k_e', 'd_e', 'zeta', 'damping')
 
 
@@ -51,57 +44,30 @@ class EnvironmentNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('environment', **kwargs)
-        self.timing = declare_choice(self, 'timing', 'realtime', MODES,
-                                     'realtime: wall-clock timer; lockstep: one step per '
-                                     'actuator state, on simulation time', read_only=True)
-        rate_hz = declare_float(self, 'rate_hz', 2000.0, 'control (exchange) rate [Hz]',
-                                1.0, 1e5, read_only=True)
-        h = declare_float(self, 'h', DEFAULT_DT, 'RK4 integration step [s]', 1e-7, 1e-1,
-                          read_only=True)
-        k = declare_float(self, 'k', 58.0, 'series spring stiffness k (as the actuator) '
-                          '[N m/rad]', 1e-6, 1e9, read_only=True)
-        coupling = declare_choice(self, 'coupling', 'split_extrapolate',
-                                  [c for c in COUPLINGS if c != 'monolithic'],
-                                  'how the spring torque is formed from the partner value',
-                                  read_only=True)
-        declare_float(self, 'J_e', 1.0, 'environment inertia J_e [kg m^2], > 0', 0.0, 1e6)
-        declare_float(self, 'k_e', 100.0, 'environment stiffness k_e [N m/rad]', 0.0, 1e9)
-        declare_float(self, 'd_e', 0.0, 'environment damping d_e [N m s/rad] (used when '
-                      'damping = d_e)', 0.0, 1e9)
-        declare_float(self, 'zeta', 1.0, 'environment damping ratio zeta [-], d_e = 2 zeta '
-                      'sqrt(k_e J_e) (used when damping = zeta; 1 = critically damped)', 0.0,
-                      1e3)
-        declare_choice(self, 'damping', 'zeta', ('zeta', 'd_e'),
-                       'which parameter gives the damping: zeta (ratio) or d_e (direct)')
-        units = {'schedule_t': 'switch times [s], increasing, > 0',
-                 'schedule_J_e': 'J_e from each switch on [kg m^2]',
-                 'schedule_k_e': 'k_e from each switch on [N m/rad]',
-                 'schedule_zeta': 'zeta from each switch on [-] (damping = zeta)',
-                 'schedule_d_e': 'd_e from each switch on [N m s/rad] (damping = d_e)'}
-        for name in _SCHEDULE:
-            self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
-                type=ParameterType.PARAMETER_DOUBLE_ARRAY, description=units[name],
-                read_only=True))
-
-        self.period = 1.0 / rate_hz
-        self.period_ns = round(self.period * 1e9)
-        self.sim = EnvironmentSim(k, self._schedule(), coupling=coupling, h=h)
-        self._theta = 0.0
-        self._theta_dot = 0.0
-        self._theta_stamp = -1  # realtime: newest actuator state stamp [ns]
-        self._k = 0  # lockstep: index of the next actuator state expected
-        self._last = self._state_msg(0)
+        p = declare(self, ENVIRONMENT)
+        self.timing = p['timing']
+        self.clock = StepClock.from_rate(p['rate_hz'])
+        self.period = self.clock.period
+        self.sim = EnvironmentSim(p['k'], self._schedule(), coupling=p['coupling'], h=p['h'])
+        self._theta = NewestSample()  # realtime: newest (theta, theta_dot)
+        self._theta.value = (0.0, 0.0)
+        self._next = 0  # lockstep: index of the next actuator state expected
+        self._last = LastReply()  # lockstep: the state answering actuator state _next - 1
+        self._initial = self._state_msg(0)
 
         qos = state_qos(self.timing)
         self._pub = self.create_publisher(EnvironmentState, 'environment_state', qos)
-        self.create_subscription(ActuatorState, 'actuator_state', self._on_actuator, qos)
         self._announce = None
         if self.timing == 'lockstep':
+            self.create_subscription(ActuatorState, 'actuator_state', self._on_actuator_lockstep,
+                                     qos)
             # Announce the initial state until the actuator starts the run.
-            self._announce = self.create_timer(0.05, lambda: self._pub.publish(self._last))
+            self._announce = self.create_timer(0.05, lambda: self._pub.publish(self._initial))
         else:
+            self.create_subscription(ActuatorState, 'actuator_state', self._on_actuator_realtime,
+                                     qos)
             self.create_timer(self.period, self._tick_realtime)
-        declare_scheduling(self)  # before the validator: not a parameter it checks
+        apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
@@ -121,7 +87,7 @@ class EnvironmentNode(Node):
 
     def _schedule(self) -> EnvironmentSchedule:
         """Build the initial environment plus the switches of the schedule_* arrays."""
-        arrays = {n: self._array(n) for n in _SCHEDULE}
+        arrays = {n: self._array(n) for n in SCHEDULE}
         damping = self.get_parameter('damping').value
         needed = ['schedule_J_e', 'schedule_k_e',
                   'schedule_zeta' if damping == 'zeta' else 'schedule_d_e']
@@ -141,24 +107,16 @@ class EnvironmentNode(Node):
         return EnvironmentSchedule(tuple(times), tuple(params))
 
     def _validate(self, parameters) -> SetParametersResult:
-        changes = {}
-        for p in parameters:
-            reason = finite_or_reason(p.name, p.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-            if p.name in _LIVE:
-                changes[p.name] = p.value
+        why = reason(ENVIRONMENT, parameters)
+        if why:
+            return rejected(why)
+        changes = {p.name: p.value for p in parameters if p.name in _LIVE}
         if changes:
-            if changes.get('damping', 'zeta') not in ('zeta', 'd_e'):
-                return SetParametersResult(
-                    successful=False, reason=f"damping {changes['damping']!r} is not one of "
-                                             'zeta, d_e')
             try:
                 self._live_params(changes)
             except ValueError as exc:
-                return SetParametersResult(successful=False, reason=f'invalid environment: '
-                                                                    f'{exc}')
-        return SetParametersResult(successful=True)
+                return rejected(f'invalid environment: {exc}')
+        return rejected(None)
 
     def _apply(self, parameters) -> None:
         if any(p.name in _LIVE for p in parameters):
@@ -174,43 +132,39 @@ class EnvironmentNode(Node):
         active = self.sim.active(self.period)
         msg = EnvironmentState()
         msg.header.stamp = stamp_from_ns(stamp_ns)
-        msg.q, msg.q_dot = float(x[2]), float(x[3])
+        msg.q, msg.q_dot = float(x[X_Q]), float(x[X_Q_DOT])
         msg.j_e, msg.d_e, msg.k_e = active.J_e, active.damping, active.k_e
         return msg
 
-    def _on_actuator(self, msg: ActuatorState) -> None:
-        if self.timing != 'lockstep':
-            # A delayed state (older stamp than the newest) must not replace a newer one.
-            stamp = ns_from_stamp(msg.header.stamp)
-            if stamp < self._theta_stamp:
-                return
-            self._theta_stamp = stamp
-            self._theta, self._theta_dot = msg.theta, msg.theta_dot
+    def _on_actuator_realtime(self, msg: ActuatorState) -> None:
+        # A delayed state (older stamp than the newest) must not replace a newer one.
+        self._theta.offer(msg.header.stamp, (msg.theta, msg.theta_dot), time.monotonic())
+
+    def _on_actuator_lockstep(self, msg: ActuatorState) -> None:
+        k = self.clock.step(msg.header.stamp)
+        if self._last.is_repeat(k):  # a re-sent state: answer with the same message
+            self._pub.publish(self._last.reply)
             return
-        k = round(ns_from_stamp(msg.header.stamp) / self.period_ns)
-        if k == self._k - 1:  # a re-sent state: answer with the same message
-            self._pub.publish(self._last)
-            return
-        if k != self._k:
+        if k != self._next:
             self.get_logger().warn(f'lockstep: got actuator state for step {k}, expected '
-                                   f'{self._k}; ignored')
+                                   f'{self._next}; ignored')
             return
         if self._announce is not None:
             self.destroy_timer(self._announce)
             self._announce = None
         self.sim.step(msg.theta, msg.theta_dot, self.period)
-        self._k += 1
-        self._last = self._state_msg(self._k * self.period_ns)
-        self._pub.publish(self._last)
+        self._next += 1
+        self._last.set(k, self._state_msg(self.clock.ns(self._next)))
+        self._pub.publish(self._last.reply)
 
     def _tick_realtime(self) -> None:
-        if not (math.isfinite(self._theta) and math.isfinite(self._theta_dot)):
+        theta, theta_dot = self._theta.value
+        if not (math.isfinite(theta) and math.isfinite(theta_dot)):
             self.get_logger().error('actuator state is not finite; holding the environment',
                                     throttle_duration_sec=1.0)
             return
-        self.sim.step(self._theta, self._theta_dot, self.period)
-        self._last = self._state_msg(self.get_clock().now().nanoseconds)
-        self._pub.publish(self._last)
+        self.sim.step(theta, theta_dot, self.period)
+        self._pub.publish(self._state_msg(self.get_clock().now().nanoseconds))
 
 
 def main(args=None) -> None:

@@ -253,7 +253,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(args=None) -> int:
     """Record until SIGINT/SIGTERM (or --duration); print the counters; return exit status."""
-    from mrfob_sim.node_utils import stop_signals
+    from mrfob_control.ros.runner import stop_signals
     from rclpy.utilities import remove_ros_args
 
     argv = sys.argv if args is None else args

@@ -119,7 +119,7 @@ class LockstepResult:
 def _make_probe(node_cls, context, timing: str):
     """Build a node that collects controller_state and sim_ground_truth into lists."""
     from mrfob_interfaces.msg import ControllerState, SimGroundTruth
-    from mrfob_sim.node_utils import ns_from_stamp, state_qos
+    from mrfob_control.ros.timing import ns_from_stamp, state_qos
     from rclpy.qos import ReliabilityPolicy
 
     class Probe(node_cls):
@@ -176,7 +176,7 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
     from mrfob_control.reference_node import ReferenceNode
     from mrfob_sim.actuator_node import ActuatorNode
     from mrfob_sim.environment_node import EnvironmentNode
-    from mrfob_sim.node_utils import spin_nodes
+    from mrfob_control.ros.runner import spin_nodes
 
     own_context = context is None
     if own_context:
@@ -211,16 +211,16 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
             now = time.monotonic()
             if progress and now - last_report[0] > 1.0:
                 last_report[0] = now
-                progress(actuator.k * actuator.period)
+                progress(actuator.step * actuator.period)
             if timeout is not None and now - start > timeout:
-                msg = (f'stack run stalled: t = {actuator.k * actuator.period:.4f} s of '
+                msg = (f'stack run stalled: t = {actuator.step * actuator.period:.4f} s of '
                        f'{run_duration} s after {timeout} s wall time')
                 raise RuntimeError(msg)
             if timing == 'lockstep':
                 # The controller's last tick comes after the actuator finished; then spin a
                 # little longer so that other subscribers (a recorder) get the last messages.
-                finished = (actuator.finished and controller.last_step >= actuator.k
-                            and (probe is None or len(probe.rows) > actuator.k))
+                finished = (actuator.finished and controller.last_step >= actuator.step
+                            and (probe is None or len(probe.rows) > actuator.step))
             else:
                 finished = now - start >= run_duration
             if finished and not drain_until:

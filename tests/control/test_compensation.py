@@ -11,7 +11,7 @@ from mrfob_control.core.compensation import ControllerParams, ForceController
 from mrfob_control.core.observer import DOB, MRFOB, DOBParams, MRFOBParams
 from mrfob_control.core.pd import PDController
 from mrfob_control.core.velocity import VelocityEstimator
-from mrfob_sim.core.friction import friction_from_preset
+from mrfob_control.core.friction import friction_from_preset
 
 T = 5e-4
 RNG = np.random.default_rng(7)

@@ -20,7 +20,7 @@ from mrfob_interfaces.msg import ActuatorState, ControllerState, EnvironmentStat
     TorqueReference
 from mrfob_sim.actuator_node import ActuatorNode
 from mrfob_sim.environment_node import EnvironmentNode
-from mrfob_sim.node_utils import state_qos
+from mrfob_control.ros.timing import state_qos
 from mrfob_tools.bag import BagWriter
 from mrfob_tools.record_node import RecordNode
 import pytest

@@ -15,7 +15,7 @@ import subprocess
 import time
 
 from mrfob_interfaces.msg import ActuatorState, ControllerState
-from mrfob_sim.node_utils import state_qos
+from mrfob_control.ros.timing import state_qos
 from mrfob_tools.bag import decode_messages, open_bag, read_raw
 import pytest
 from fault_helpers import Processes, ros2

@@ -14,7 +14,7 @@ import time
 
 from fault_helpers import CpuHogs
 from mrfob_interfaces.msg import ActuatorState, ControllerState
-from mrfob_sim.node_utils import ns_from_stamp, state_qos
+from mrfob_control.ros.timing import ns_from_stamp, state_qos
 from mrfob_tools.stack import run_stack
 import numpy as np
 import pytest

@@ -22,7 +22,7 @@ from mrfob_interfaces.msg import ActuatorState, ControllerState, EnvironmentStat
     TorqueCommand, TorqueReference
 from mrfob_sim.actuator_node import ActuatorNode
 from mrfob_sim.environment_node import EnvironmentNode
-from mrfob_sim.node_utils import ns_from_stamp, stamp_from_ns, state_qos
+from mrfob_control.ros.timing import ns_from_stamp, stamp_from_ns, state_qos
 from mrfob_tools.stack import node_parameters, run_stack
 import numpy as np
 import pytest
@@ -78,23 +78,23 @@ def test_lockstep_controller_lost_gives_zero_torque_within_one_period_and_recove
     nodes = _stack(ros, params)
     act = nodes['actuator']
     states = ros.probe('actuator_state', ActuatorState, LOCKSTEP)
-    assert ros.spin_until(lambda: act.k >= 200, timeout=60.0), act.k
+    assert ros.spin_until(lambda: act.step >= 200, timeout=60.0), act.step
     ctl = nodes['controller']
     ros.remove(ctl)
     last = ctl.last_step  # the last tick computed: its command is the last one that exists
     t_stop = time.monotonic()
     assert ros.spin_until(lambda: any(m.command_timeout for _, m in states), timeout=10.0)
     t_zero = next(t for t, m in states if m.command_timeout)
-    assert ros.spin_until(lambda: act.k >= last + 6, timeout=10.0)
+    assert ros.spin_until(lambda: act.step >= last + 6, timeout=10.0)
     by_k = {}
     for _, m in states:
-        by_k.setdefault(round(ns_from_stamp(m.header.stamp) / act.period_ns), m)
+        by_k.setdefault(round(ns_from_stamp(m.header.stamp) / act.clock.period_ns), m)
     first_zero = min(k for k, m in by_k.items() if m.command_timeout)
     # State k reports the torque of period k-1 -> k: period `last` had its command, period
     # last + 1 (the first without one) already ran at 0 N m.
     assert first_zero == last + 2
     assert all(by_k[k].tau_m == 0.0 and by_k[k].command_timeout
-               for k in range(last + 2, act.k + 1) if k in by_k)
+               for k in range(last + 2, act.step + 1) if k in by_k)
     assert not by_k[last + 1].command_timeout and by_k[last + 1].tau_m != 0.0
     wall_ms = (t_zero - t_stop) * 1e3
     print(f'\nlockstep, controller lost: zero torque from the first period without a command '
@@ -103,10 +103,10 @@ def test_lockstep_controller_lost_gives_zero_torque_within_one_period_and_recove
     assert wall_ms < LOCKSTEP_TIMEOUT * 1e3 + 500.0
 
     # A controller comes back: commands again, flags clear, the loop runs at full speed.
-    k_back = act.k
+    k_back = act.step
     _make(ros, ControllerNode, params['controller'])
-    assert ros.spin_until(lambda: act.k >= k_back + 100, timeout=30.0)
-    back = [m for _, m in states if ns_from_stamp(m.header.stamp) > k_back * act.period_ns]
+    assert ros.spin_until(lambda: act.step >= k_back + 100, timeout=30.0)
+    back = [m for _, m in states if ns_from_stamp(m.header.stamp) > k_back * act.clock.period_ns]
     resumed = [m for m in back if not m.command_timeout]
     assert resumed and any(m.tau_m != 0.0 for m in resumed)
     assert not back[-1].command_timeout
@@ -120,22 +120,22 @@ def test_lockstep_environment_lost_is_flagged_and_time_stands_still(ros, scenari
     act = nodes['actuator']
     states = ros.probe('actuator_state', ActuatorState, LOCKSTEP)
     ctl_states = ros.probe('controller_state', ControllerState, LOCKSTEP)
-    assert ros.spin_until(lambda: act.k >= 200, timeout=60.0)
+    assert ros.spin_until(lambda: act.step >= 200, timeout=60.0)
     # Before this, a stalled DDS delivery (load, dead peers of earlier tests) may have
     # flagged a state late by more than lockstep_timeout, rightly; only what follows counts.
     t_removed = time.monotonic()
     ros.remove(nodes['environment'])
-    k_stop = act.k
+    k_stop = act.step
     assert ros.spin_until(lambda: any(m.environment_lost for t, m in states if t > t_removed)
                           and any(m.environment_lost for t, m in ctl_states if t > t_removed),
                           timeout=10.0)
     ros.spin_for(0.3)
-    assert act.k == k_stop  # simulation time stood still
+    assert act.step == k_stop  # simulation time stood still
     flagged = [m for t, m in states if m.environment_lost and t > t_removed]
-    assert {ns_from_stamp(m.header.stamp) for m in flagged} == {k_stop * act.period_ns}
+    assert {ns_from_stamp(m.header.stamp) for m in flagged} == {k_stop * act.clock.period_ns}
     assert len({(m.theta, m.theta_dot, m.tau_e, m.tau_m) for m in flagged}) == 1
     lost = [m for t, m in ctl_states if m.environment_lost and t > t_removed]
-    assert {ns_from_stamp(m.header.stamp) for m in lost} == {k_stop * act.period_ns}
+    assert {ns_from_stamp(m.header.stamp) for m in lost} == {k_stop * act.clock.period_ns}
     assert all(math.isfinite(m.tau_m) and abs(m.tau_m) <= params['controller']['tau_max']
                for m in lost)
 
@@ -189,11 +189,11 @@ def test_lockstep_last_state_is_resent_until_answered(ros, scenario, answer_fina
     final = round(0.002e9 / period_ns)
     peer = ros.add(_ScriptedPeer(ros.context, period_ns, final, answer_final_after))
     act = _make(ros, ActuatorNode, params['actuator'])
-    assert ros.spin_until(lambda: act.k == final, timeout=10.0)
+    assert ros.spin_until(lambda: act.step == final, timeout=10.0)
     t_end = time.monotonic()
     assert ros.spin_until(lambda: act.finished, timeout=10.0)
     waited = time.monotonic() - t_end
-    assert act.k == final  # no step beyond the duration
+    assert act.step == final  # no step beyond the duration
     seen = peer.final_seen
     ros.spin_for(0.1)
     assert peer.final_seen == seen  # nothing re-sent once the run is over
@@ -353,7 +353,7 @@ def test_realtime_burst_of_delayed_commands_is_not_applied(ros):
     ros.spin_for(0.3)
     after = [m.tau_m for t, m in states if t > t_burst]
     assert after and set(after) == {1.0}, sorted(set(after))
-    assert act.k > 0
+    assert act.step > 0
 
 
 def test_lockstep_duplicated_and_delayed_messages_leave_the_run_bit_identical(scenario):

@@ -66,7 +66,7 @@ class Tuner(Node):
     def __init__(self, context, plan):
         super().__init__('tuner', context=context)
         from mrfob_interfaces.msg import ControllerState
-        from mrfob_sim.node_utils import state_qos
+        from mrfob_control.ros.timing import state_qos
         self.client = AsyncParameterClient(self, 'controller')
         self.plan = list(plan)  # [(t [s], [Parameter, ...]), ...]
         self.results = []

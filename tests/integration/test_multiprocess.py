@@ -13,7 +13,7 @@ import time
 
 from ament_index_python.packages import get_package_share_directory
 from mrfob_interfaces.msg import ControllerState
-from mrfob_sim.node_utils import ns_from_stamp, state_qos
+from mrfob_control.ros.timing import ns_from_stamp, state_qos
 from mrfob_tools.offline.runner import simulate
 from mrfob_tools.offline.scenario import load_scenario
 from mrfob_tools.processes import stop_groups

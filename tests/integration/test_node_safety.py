@@ -16,7 +16,7 @@ from mrfob_interfaces.msg import (
 )
 from mrfob_sim.actuator_node import ActuatorNode
 from mrfob_sim.environment_node import EnvironmentNode
-from mrfob_sim.node_utils import state_qos
+from mrfob_control.ros.timing import state_qos
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -85,12 +85,14 @@ def test_controller_commands_zero_on_stale_input_and_recovers(ros):
 
 
 @pytest.mark.parametrize(('name', 'value', 'reason'), [
-    ('J_r', math.nan, 'Parameter J_r out of range Min: 0.0, Max: 1000000.0, value: nan'),
+    # J_r > 0 is an open bound: the node's schema states and checks it (no closed ROS range).
+    ('J_r', math.nan, 'J_r = nan must be finite'),
     ('J_r', 0.1, 'Lemma 1'),
-    ('J_r', 0.0, 'J_r'),
+    ('J_r', 0.0, 'J_r = 0.0 must be > 0'),
+    ('J_r', 2e6, 'J_r = 2000000.0 must be <= 1e+06'),
     ('omega_q', 0.0, 'omega_q'),
     ('P', -1.0, 'out of range'),
-    ('mode', 'pid', "compensation 'pid' is not one of none, model, mrfob, dob"),
+    ('mode', 'pid', "mode 'pid' is not one of none, model, mrfob, dob"),
     ('f_r', math.inf, 'value: inf'),
     ('tau_max', 'high', 'Wrong parameter type'),
 ])

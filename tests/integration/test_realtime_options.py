@@ -16,7 +16,7 @@ import time
 from mrfob_control.controller_node import ControllerNode
 from mrfob_interfaces.msg import ActuatorState, ControllerState, TorqueCommand
 from mrfob_sim.actuator_node import ActuatorNode
-from mrfob_sim.node_utils import ns_from_stamp, stamp_from_ns, state_qos
+from mrfob_control.ros.timing import ns_from_stamp, stamp_from_ns, state_qos
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy

@@ -50,7 +50,7 @@ def test_parameter_service_rejects_invalid_values_and_keeps_previous(ros):
     results = future.result().results
     assert not results[0].successful and 'frequency' in results[0].reason
     assert 'Min: 0.0' in results[0].reason
-    assert not results[1].successful and "kind 'triangle'" in results[1].reason
+    assert not results[1].successful and "profile 'triangle'" in results[1].reason
     assert results[2].successful
     received.clear()
     assert ros.spin_until(lambda: len(received) >= 3)

@@ -8,7 +8,7 @@ from scipy.linalg import expm
 
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
-from mrfob_sim.core.friction import CODE_NONE, N_PARAMS, ViscousFriction
+from mrfob_control.core.friction import CODE_NONE, N_PARAMS, ViscousFriction
 from mrfob_sim.core.integrator import (
     COUPLING_MONOLITHIC,
     N_STATE,

@@ -12,7 +12,7 @@ from mrfob_control.core.compensation import ControllerParams, ForceController
 from mrfob_control.core.reference import ReferenceProfile, evaluate
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
-from mrfob_sim.core.friction import NoFriction, friction_from_preset
+from mrfob_control.core.friction import NoFriction, friction_from_preset
 from mrfob_sim.core.plant import ActuatorSim, EnvironmentSim, Plant
 from mrfob_tools import metrics as m
 from mrfob_tools.offline.runner import PlantSetup, simulate, simulate_batch

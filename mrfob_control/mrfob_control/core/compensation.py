@@ -8,7 +8,7 @@ Compensations (``COMPENSATIONS``):
 - ``'model'``: model-based feed-forward with the static model of eq. (21) and identified
   parameters (Table I validation column by default), using the simulator's regularised sign:
   tau_frc_hat = g(theta_dot) sgn_eps(theta_dot) + f_m theta_dot
-  (:func:`mrfob_sim.core.friction.static_friction_model`).
+  (:func:`mrfob_control.core.friction.static_friction_model`).
 - ``'mrfob'``: the MR-FOB of eq. (2) (:mod:`observer`), parameters J_r, f_r, omega_q.
 - ``'dob'``:   conventional DOB with nominal inertia J_n = J_r field, input tau_m only.
 
@@ -30,13 +30,10 @@ from mrfob_control.core.filters import lowpass_difference_step
 from mrfob_control.core.observer import observer_commit, observer_output, observer_retune
 from mrfob_control.core.pd import PDParams, pd_step
 from mrfob_control.core.velocity import VelocityParams
-from mrfob_sim.core.actuator import saturate
-from mrfob_sim.core.friction import StribeckFriction, static_friction_model
-from mrfob_sim.core.validation import (
-    require_nonnegative,
-    require_positive,
-    require_positive_or_inf,
-)
+from mrfob_control.core.limits import saturate
+from mrfob_control.core.friction import StribeckFriction, static_friction_model
+from mrfob_control.core.table_i import reference_inertia, TABLE_I
+from mrfob_control.core.validation import choice, quantity, validate_fields
 
 __all__ = [
     'COMPENSATIONS',
@@ -65,30 +62,25 @@ N_CTRL_STATE = 12
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """Parameters of the force controller; validated on construction."""
+    """Parameters of the force controller; validated on construction (rules on the fields)."""
 
-    compensation: str = 'mrfob'  # one of COMPENSATIONS
+    compensation: str = choice('mrfob', COMPENSATIONS, 'friction compensation')
     pd: PDParams = field(default_factory=PDParams)  # PD gains
-    J_r: float = 1.1 * 0.14  # MR-FOB reference inertia / DOB nominal inertia J_n [kg m^2]
-    f_r: float = 0.0  # MR-FOB reference viscous friction [N m s/rad] (DOB: unused)
-    omega_q: float = 2.0 * math.pi * 20.0  # observer cut-off [rad/s] (not Hz)
+    J_r: float = quantity(reference_inertia(), 'kg m^2', 'MR-FOB reference inertia J_r (DOB: '
+                          'nominal inertia J_n)', gt=0.0)
+    f_r: float = quantity(0.0, 'N m s/rad', 'MR-FOB reference viscous friction f_r', ge=0.0)
+    omega_q: float = quantity(TABLE_I['validation']['omega_q'], 'rad/s', 'observer low-pass '
+                              'cut-off omega_q (not Hz; 20 Hz = 125.66 rad/s)', gt=0.0)
     model: StribeckFriction = field(default_factory=StribeckFriction)  # 'model' compensation
-    velocity: str = 'given'  # 'given': use the measured theta_dot; 'estimated': from theta
+    velocity: str = choice('given', VELOCITY_SOURCES, "theta' source: given (the actuator's "
+                           'theta_dot) or estimated from theta')
     velocity_params: VelocityParams = field(default_factory=VelocityParams)  # estimator
-    tau_max: float = math.inf  # clamp of tau_m [N m]; inf: none
+    tau_max: float = quantity(math.inf, 'N m', 'clamp of the commanded torque |tau_m|',
+                              gt=0.0, allow_inf=True)
 
     def __post_init__(self) -> None:
         """Validate names and values (ValueError naming the field and the rule)."""
-        if self.compensation not in COMPENSATIONS:
-            msg = f'compensation {self.compensation!r} is not one of {", ".join(COMPENSATIONS)}'
-            raise ValueError(msg)
-        if self.velocity not in VELOCITY_SOURCES:
-            msg = f'velocity {self.velocity!r} is not one of {", ".join(VELOCITY_SOURCES)}'
-            raise ValueError(msg)
-        require_positive('J_r', self.J_r)
-        require_nonnegative('f_r', self.f_r)
-        require_positive('omega_q', self.omega_q)
-        require_positive_or_inf('tau_max', self.tau_max)
+        validate_fields(self)
         for name, cls in (('pd', PDParams), ('model', StribeckFriction),
                           ('velocity_params', VelocityParams)):
             if not isinstance(getattr(self, name), cls):

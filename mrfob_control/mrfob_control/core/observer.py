@@ -33,8 +33,8 @@ import math
 from numba import njit
 import numpy as np
 
-from mrfob_sim.core.friction import TABLE_I
-from mrfob_sim.core.validation import require_nonnegative, require_positive
+from mrfob_control.core.table_i import reference_inertia, TABLE_I
+from mrfob_control.core.validation import quantity, validate_fields
 
 __all__ = [
     'DOB',
@@ -75,28 +75,28 @@ def observer_retune(st, i0, J_r, omega_q, J_r_new, omega_q_new):
 class MRFOBParams:
     """MR-FOB reference model and filter; defaults: J_r = 1.1 J_m, f_r = 0, 20 Hz."""
 
-    J_r: float = 1.1 * TABLE_I['validation']['J_m']  # reference inertia [kg m^2], > 0
-    f_r: float = 0.0  # reference viscous friction [N m s/rad], >= 0
-    omega_q: float = TABLE_I['validation']['omega_q']  # Q(s) cut-off [rad/s] (not Hz)
+    J_r: float = quantity(reference_inertia(), 'kg m^2', 'reference inertia J_r', gt=0.0)
+    f_r: float = quantity(0.0, 'N m s/rad', 'reference viscous friction f_r', ge=0.0)
+    omega_q: float = quantity(TABLE_I['validation']['omega_q'], 'rad/s',
+                              'Q(s) cut-off omega_q (not Hz)', gt=0.0)
 
     def __post_init__(self) -> None:
         """Validate: J_r > 0, f_r >= 0, omega_q > 0, all finite."""
-        require_positive('J_r', self.J_r)
-        require_nonnegative('f_r', self.f_r)
-        require_positive('omega_q', self.omega_q)
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
 class DOBParams:
     """Conventional DOB: nominal inertia J_n and filter cut-off omega_q [rad/s]."""
 
-    J_n: float = TABLE_I['validation']['J_m']  # nominal inertia [kg m^2], > 0
-    omega_q: float = TABLE_I['validation']['omega_q']  # Q(s) cut-off [rad/s] (not Hz)
+    J_n: float = quantity(TABLE_I['validation']['J_m'], 'kg m^2', 'nominal inertia J_n',
+                          gt=0.0)
+    omega_q: float = quantity(TABLE_I['validation']['omega_q'], 'rad/s',
+                              'Q(s) cut-off omega_q (not Hz)', gt=0.0)
 
     def __post_init__(self) -> None:
         """Validate: J_n > 0, omega_q > 0, finite."""
-        require_positive('J_n', self.J_n)
-        require_positive('omega_q', self.omega_q)
+        validate_fields(self)
 
 
 class MRFOB:

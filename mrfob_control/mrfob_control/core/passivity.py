@@ -90,7 +90,7 @@ from numpy.polynomial import polynomial as npoly
 import scipy.linalg
 import scipy.signal
 
-from mrfob_sim.core.validation import require_nonnegative, require_positive
+from mrfob_control.core.validation import require_nonnegative, require_positive
 
 __all__ = [
     'PORTS',

@@ -20,7 +20,8 @@ from numba import njit
 import numpy as np
 
 from mrfob_control.core.filters import N_FILTER_STATE, lowpass_difference_step
-from mrfob_sim.core.validation import require_nonnegative, require_positive_or_inf
+from mrfob_control.core.table_i import TABLE_I
+from mrfob_control.core.validation import quantity, validate_fields
 
 __all__ = ['DEFAULT_OMEGA_D', 'PDController', 'PDParams', 'pd_step']
 
@@ -31,15 +32,16 @@ DEFAULT_OMEGA_D = 2.0 * math.pi * 100.0  # derivative filter cut-off [rad/s] (10
 class PDParams:
     """Gains of the PD force controller."""
 
-    P: float = 5.0  # proportional gain [-] (Table I)
-    D: float = 0.1  # derivative gain [s] (Table I)
-    omega_d: float = DEFAULT_OMEGA_D  # derivative low-pass cut-off [rad/s]; inf: unfiltered
+    P: float = quantity(TABLE_I['validation']['P'], '-', 'PD proportional gain P (Table I)',
+                        ge=0.0)
+    D: float = quantity(TABLE_I['validation']['D'], 's', 'PD derivative gain D (Table I)',
+                        ge=0.0)
+    omega_d: float = quantity(DEFAULT_OMEGA_D, 'rad/s', 'PD derivative filter cut-off '
+                              'omega_d (inf: unfiltered)', gt=0.0, allow_inf=True)
 
     def __post_init__(self) -> None:
         """Validate: P, D finite >= 0; omega_d > 0 (inf allowed)."""
-        require_nonnegative('P', self.P)
-        require_nonnegative('D', self.D)
-        require_positive_or_inf('omega_d', self.omega_d)
+        validate_fields(self)
 
 
 @njit(cache=True)

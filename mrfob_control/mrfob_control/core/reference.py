@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from mrfob_control.core.validation import choice, quantity, validate_fields
+
 __all__ = ['KINDS', 'ReferenceProfile', 'evaluate']
 
 KINDS = ('constant', 'step', 'square', 'sine', 'chirp')
@@ -32,33 +34,18 @@ KINDS = ('constant', 'step', 'square', 'sine', 'chirp')
 class ReferenceProfile:
     """Parameters of one torque reference profile; validated on construction."""
 
-    kind: str = 'constant'  # one of KINDS
-    offset: float = 0.0  # constant part of tau_ref [N m]
-    amplitude: float = 0.0  # amplitude of the varying part [N m]
-    frequency: float = 0.0  # square/sine frequency, chirp start frequency f0 [Hz]
-    frequency_end: float = 0.0  # chirp frequency f1 reached at t_end [Hz]
-    t_end: float = 0.0  # chirp: time at which frequency_end is reached [s]
-    t_step: float = 0.0  # step: time of the step [s]
+    kind: str = choice('constant', KINDS, 'reference profile kind')
+    offset: float = quantity(0.0, 'N m', 'constant part of tau_ref')
+    amplitude: float = quantity(0.0, 'N m', 'amplitude of the varying part of tau_ref')
+    frequency: float = quantity(0.0, 'Hz', 'square/sine frequency, chirp start frequency f0',
+                                ge=0.0)
+    frequency_end: float = quantity(0.0, 'Hz', 'chirp frequency f1 reached at t_end', ge=0.0)
+    t_end: float = quantity(0.0, 's', 'chirp: time at which frequency_end is reached', ge=0.0)
+    t_step: float = quantity(0.0, 's', 'step: time of the step', ge=0.0)
 
     def __post_init__(self) -> None:
         """Reject unknown kinds and values the profile cannot use, naming the field."""
-        if self.kind not in KINDS:
-            msg = f'kind {self.kind!r} is not one of {", ".join(KINDS)}'
-            raise ValueError(msg)
-        for f in fields(self):
-            if f.name == 'kind':
-                continue
-            value = getattr(self, f.name)
-            if not isinstance(value, (int, float)) or isinstance(value, bool):
-                msg = f'{f.name} must be a number, got {value!r}'
-                raise ValueError(msg)
-            if not math.isfinite(value):
-                msg = f'{f.name} = {value} is not finite'
-                raise ValueError(msg)
-        for name in ('frequency', 'frequency_end', 't_end', 't_step'):
-            if getattr(self, name) < 0.0:
-                msg = f'{name} = {getattr(self, name)} must be >= 0'
-                raise ValueError(msg)
+        validate_fields(self)
         if self.kind == 'chirp' and self.t_end <= 0.0:
             msg = f'chirp needs t_end > 0 s, got t_end = {self.t_end}'
             raise ValueError(msg)

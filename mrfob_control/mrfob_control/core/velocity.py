@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from mrfob_control.core.filters import N_FILTER_STATE, lowpass_difference_step
-from mrfob_sim.core.validation import require_positive_or_inf
+from mrfob_control.core.validation import quantity, validate_fields
 
 __all__ = ['DEFAULT_OMEGA_V', 'VelocityEstimator', 'VelocityParams']
 
@@ -29,11 +29,12 @@ DEFAULT_OMEGA_V = 2.0 * math.pi * 200.0  # velocity filter cut-off [rad/s] (200 
 class VelocityParams:
     """Velocity estimator setting."""
 
-    omega_v: float = DEFAULT_OMEGA_V  # low-pass cut-off [rad/s]; inf: raw backward difference
+    omega_v: float = quantity(DEFAULT_OMEGA_V, 'rad/s', 'velocity estimator cut-off omega_v '
+                              '(inf: raw backward difference)', gt=0.0, allow_inf=True)
 
     def __post_init__(self) -> None:
         """Validate: omega_v > 0 (inf allowed)."""
-        require_positive_or_inf('omega_v', self.omega_v)
+        validate_fields(self)
 
 
 class VelocityEstimator:

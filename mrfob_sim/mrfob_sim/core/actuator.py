@@ -14,13 +14,13 @@ import math
 from numba import njit
 import numpy as np
 
-from mrfob_sim.core.friction import TABLE_I, friction_state_derivative, friction_torque
-from mrfob_sim.core.validation import require_positive, require_positive_or_inf
+from mrfob_control.core.friction import friction_state_derivative, friction_torque
+from mrfob_control.core.table_i import TABLE_I
+from mrfob_control.core.validation import quantity, validate_fields
 
 __all__ = [
     'ActuatorParams',
     'actuator_derivative',
-    'saturate',
     'spring_torque',
 ]
 
@@ -35,29 +35,20 @@ N_ACT_PARAMS = 3
 class ActuatorParams:
     """Parameters of eq. (1); defaults are Table I."""
 
-    J_m: float = TABLE_I['validation']['J_m']  # actuator (reflected) inertia [kg m^2]
-    k: float = TABLE_I['validation']['k']  # series spring stiffness [N m/rad]
-    tau_max: float = math.inf  # motor torque limit |tau_m| <= tau_max [N m]; inf: none
+    J_m: float = quantity(TABLE_I['validation']['J_m'], 'kg m^2',
+                          'actuator (reflected) inertia J_m', gt=0.0)
+    k: float = quantity(TABLE_I['validation']['k'], 'N m/rad', 'series spring stiffness k',
+                        gt=0.0)
+    tau_max: float = quantity(math.inf, 'N m', 'motor torque limit |tau_m| <= tau_max',
+                              gt=0.0, allow_inf=True)
 
     def __post_init__(self) -> None:
         """Validate: J_m > 0, k > 0 finite; tau_max > 0 (inf allowed)."""
-        require_positive('J_m', self.J_m)
-        require_positive('k', self.k)
-        require_positive_or_inf('tau_max', self.tau_max)
+        validate_fields(self)
 
     def as_array(self) -> np.ndarray:
         """Return the kernel parameter vector [J_m, k, tau_max]."""
         return np.array([self.J_m, self.k, self.tau_max], dtype=float)
-
-
-@njit(cache=True)
-def saturate(tau, tau_max):
-    """Return tau clamped to [-tau_max, tau_max] [N m]."""
-    if tau > tau_max:
-        return tau_max
-    if tau < -tau_max:
-        return -tau_max
-    return tau
 
 
 @njit(cache=True)

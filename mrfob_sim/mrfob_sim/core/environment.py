@@ -9,14 +9,14 @@ change at 15 s); the state (q, q_dot) is continuous across a switch.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, MISSING
 import math
 from typing import Any
 
 from numba import njit
 import numpy as np
 
-from mrfob_sim.core.validation import require_finite, require_nonnegative, require_positive
+from mrfob_control.core.validation import quantity, require_finite, validate_fields
 
 __all__ = ['EnvironmentParams', 'EnvironmentSchedule', 'environment_derivative']
 
@@ -25,22 +25,18 @@ __all__ = ['EnvironmentParams', 'EnvironmentSchedule', 'environment_derivative']
 class EnvironmentParams:
     """One environment: inertia J_e, damping d_e (or ratio zeta), stiffness k_e."""
 
-    J_e: float  # environment inertia [kg m^2]
-    k_e: float  # environment stiffness [N m/rad]
-    d_e: float | None = None  # damping [N m s/rad]; give d_e or zeta, not both
-    zeta: float | None = None  # damping ratio [-]: d_e = 2 zeta sqrt(k_e J_e)
+    J_e: float = quantity(MISSING, 'kg m^2', 'environment inertia J_e', gt=0.0)
+    k_e: float = quantity(MISSING, 'N m/rad', 'environment stiffness k_e', ge=0.0)
+    d_e: float | None = quantity(None, 'N m s/rad', 'environment damping d_e', ge=0.0)
+    zeta: float | None = quantity(None, '-', 'environment damping ratio zeta, d_e = 2 zeta '
+                                  'sqrt(k_e J_e) (1 = critically damped)', ge=0.0)
 
     def __post_init__(self) -> None:
-        """Validate: J_e > 0, k_e >= 0; exactly one of d_e >= 0 / zeta >= 0 (none means 0)."""
-        require_positive('J_e', self.J_e)
-        require_nonnegative('k_e', self.k_e)
+        """Validate: J_e > 0, k_e >= 0; at most one of d_e >= 0 / zeta >= 0 (none means 0)."""
+        validate_fields(self)
         if self.d_e is not None and self.zeta is not None:
             msg = f'give d_e or zeta, not both (d_e = {self.d_e}, zeta = {self.zeta})'
             raise ValueError(msg)
-        if self.d_e is not None:
-            require_nonnegative('d_e', self.d_e)
-        if self.zeta is not None:
-            require_nonnegative('zeta', self.zeta)
 
     @property
     def damping(self) -> float:

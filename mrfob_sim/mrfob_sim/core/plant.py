@@ -12,7 +12,7 @@ import numpy as np
 
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
-from mrfob_sim.core.friction import NoFriction, friction_torque
+from mrfob_control.core.friction import NoFriction, friction_torque
 from mrfob_sim.core.integrator import (
     COUPLING_MONOLITHIC,
     DEFAULT_DT,
@@ -24,7 +24,7 @@ from mrfob_sim.core.integrator import (
     rk4_environment,
     split_coefficients,
 )
-from mrfob_sim.core.validation import require_positive
+from mrfob_control.core.validation import require_positive
 
 __all__ = ['ActuatorSim', 'EnvironmentSim', 'Plant', 'split_coefficients']
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from mrfob_control.core.compensation import N_CTRL_STATE, S_HAT, S_THETA_DOT, S_U, \
     controller_step
-from mrfob_sim.core.friction import friction_torque
+from mrfob_control.core.friction import friction_torque
 from mrfob_sim.core.integrator import integrate_period
 
 # Recorded rows (one column per controller tick).

@@ -18,9 +18,9 @@ from mrfob_control.core.compensation import N_CTRL_STATE, ControllerParams
 from mrfob_control.core.reference import ReferenceProfile, evaluate
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.environment import EnvironmentSchedule
-from mrfob_sim.core.friction import NoFriction
+from mrfob_control.core.friction import NoFriction
 from mrfob_sim.core.integrator import DEFAULT_DT, N_STATE, coupling_code, n_substeps
-from mrfob_sim.core.validation import require_positive
+from mrfob_control.core.validation import require_positive
 from mrfob_tools.offline.kernels import FIELDS, N_FIELDS, SUMMARY, closed_loop, \
     closed_loop_batch
 
@@ -32,7 +32,7 @@ class PlantSetup:
     """Everything about the simulated plant and the time base of a run."""
 
     actuator: ActuatorParams  # J_m, k, tau_max
-    friction: object  # a friction object of mrfob_sim.core.friction
+    friction: object  # a friction object of mrfob_control.core.friction
     environment: EnvironmentSchedule  # environment(s) and switch times
     duration: float  # simulated time [s]
     controller_period: float  # T [s]

@@ -26,7 +26,7 @@ from mrfob_control.core.reference import ReferenceProfile
 from mrfob_control.core.velocity import VelocityParams
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.environment import EnvironmentSchedule
-from mrfob_sim.core.friction import friction_from_preset
+from mrfob_control.core.friction import friction_from_preset
 from mrfob_sim.core.integrator import DEFAULT_DT
 from mrfob_tools.offline.runner import OfflineResult, PlantSetup, simulate
 

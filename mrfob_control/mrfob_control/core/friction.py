@@ -40,8 +40,8 @@ the state, and sticking appears as elastic pre-sliding.
 
 Presets
 -------
-``TABLE_I['simulation']`` and ``TABLE_I['validation']`` hold the two columns of the paper's
-Table I (friction and system parameters). ``friction_from_preset(model, preset)`` builds a model.
+``friction_from_preset(model, preset)`` builds a model from a column of the paper's Table I
+(:mod:`mrfob_control.core.table_i`).
 """
 
 from __future__ import annotations
@@ -53,7 +53,8 @@ from typing import ClassVar
 from numba import njit
 import numpy as np
 
-from mrfob_sim.core.validation import require_nonnegative, require_positive
+from mrfob_control.core.table_i import TABLE_I
+from mrfob_control.core.validation import quantity, validate_fields
 
 __all__ = [
     'CODE_COULOMB',
@@ -63,7 +64,6 @@ __all__ = [
     'CODE_VISCOUS',
     'DEFAULT_V_EPS',
     'FRICTION_MODELS',
-    'TABLE_I',
     'CoulombFriction',
     'LuGreFriction',
     'NoFriction',
@@ -99,34 +99,31 @@ N_PARAMS = 7
 
 DEFAULT_V_EPS = 1.0e-3  # regularisation width of sgn(theta_dot) [rad/s]
 
-# Paper Table I. The paper prints sigma_0 as "260 N m"; its unit is N m/rad.
-TABLE_I: dict[str, dict[str, float]] = {
-    'simulation': {
-        'sigma_0': 260.0,  # bristle stiffness [N m/rad]
-        'sigma_1': 0.6,  # bristle damping [N m s/rad]
-        'f_m': 0.01,  # viscous friction [N m s/rad]
-        'f_s': 0.5,  # stiction [N m]
-        'f_c': 0.4,  # Coulomb friction [N m]
-        'v_s': 0.1,  # Stribeck velocity [rad/s]
-        'J_m': 0.14,  # actuator inertia [kg m^2]
-        'k': 58.0,  # spring stiffness [N m/rad]
-        'P': 5.0,  # proportional gain [-]
-        'D': 0.1,  # derivative gain [s]
-        'omega_q': 2.0 * math.pi * 100.0,  # MR-FOB cut-off [rad/s] (100 Hz)
-    },
-    'validation': {
-        'f_m': 0.26,  # viscous friction [N m s/rad]
-        'f_s': 0.439,  # stiction [N m]
-        'f_c': 0.401,  # Coulomb friction [N m]
-        'v_s': 0.01,  # Stribeck velocity [rad/s]
-        'J_m': 0.14,  # actuator inertia [kg m^2]
-        'k': 58.0,  # spring stiffness [N m/rad]
-        'P': 5.0,  # proportional gain [-]
-        'D': 0.1,  # derivative gain [s]
-        'omega_q': 2.0 * math.pi * 20.0,  # MR-FOB cut-off [rad/s] (20 Hz)
-    },
-}
+# Defaults of the model classes: Table I columns (simulation: LuGre; validation: eq. 21).
+_SIM = TABLE_I['simulation']
+_VAL = TABLE_I['validation']
 
+
+# The fields the models share, declared once (default from a Table I column, unit, rule).
+def _f_m(col):
+    return quantity(col['f_m'], 'N m s/rad', 'viscous friction f_m', ge=0.0)
+
+
+def _f_c(col):
+    return quantity(col['f_c'], 'N m', 'Coulomb friction f_c', ge=0.0)
+
+
+def _f_s(col):
+    return quantity(col['f_s'], 'N m', 'stiction f_s', ge=0.0)
+
+
+def _v_s(col):
+    return quantity(col['v_s'], 'rad/s', 'Stribeck velocity v_s', gt=0.0)
+
+
+def _v_eps():
+    return quantity(DEFAULT_V_EPS, 'rad/s', 'regularisation width of sgn(theta_dot) '
+                    '(0: the ideal sgn of eq. 21)', ge=0.0)
 
 # --------------------------------------------------------------------------------------------
 # Jitted kernels (scalars in, scalar out). Shared by the simulator and the control core.
@@ -278,12 +275,12 @@ class NoFriction(_FrictionBase):
 class ViscousFriction(_FrictionBase):
     """Viscous friction tau_frc = f_m theta_dot."""
 
-    f_m: float = 0.01  # viscous coefficient [N m s/rad]
+    f_m: float = _f_m(_SIM)
     code: ClassVar[int] = CODE_VISCOUS
 
     def __post_init__(self) -> None:
         """Validate: f_m finite and >= 0."""
-        require_nonnegative('f_m', self.f_m)
+        validate_fields(self)
 
     def as_array(self) -> np.ndarray:
         """Return the kernel parameter vector."""
@@ -296,14 +293,13 @@ class ViscousFriction(_FrictionBase):
 class CoulombFriction(_FrictionBase):
     """Coulomb friction tau_frc = f_c sgn(theta_dot), with the stick handling of eq. (21)."""
 
-    f_c: float = 0.4  # Coulomb level [N m]
-    v_eps: float = DEFAULT_V_EPS  # sgn regularisation width [rad/s]; 0 = ideal sgn
+    f_c: float = _f_c(_SIM)
+    v_eps: float = _v_eps()
     code: ClassVar[int] = CODE_COULOMB
 
     def __post_init__(self) -> None:
         """Validate: f_c >= 0, v_eps >= 0, all finite."""
-        require_nonnegative('f_c', self.f_c)
-        require_nonnegative('v_eps', self.v_eps)
+        validate_fields(self)
 
     def as_array(self) -> np.ndarray:
         """Return the kernel parameter vector (a Stribeck law with f_s = f_c, f_m = 0)."""
@@ -322,18 +318,16 @@ class StribeckFriction(_FrictionBase):
     Sticking: regularised sign plus stick term, see the module docstring.
     """
 
-    f_c: float = 0.401  # Coulomb level [N m]
-    f_s: float = 0.439  # stiction level [N m]
-    v_s: float = 0.01  # Stribeck velocity [rad/s]
-    f_m: float = 0.26  # viscous coefficient [N m s/rad]
-    v_eps: float = DEFAULT_V_EPS  # sgn regularisation width [rad/s]; 0 = ideal sgn
+    f_c: float = _f_c(_VAL)
+    f_s: float = _f_s(_VAL)
+    v_s: float = _v_s(_VAL)
+    f_m: float = _f_m(_VAL)
+    v_eps: float = _v_eps()
     code: ClassVar[int] = CODE_STRIBECK
 
     def __post_init__(self) -> None:
         """Validate: f_c, f_s, f_m, v_eps >= 0, v_s > 0, all finite."""
-        for name in ('f_c', 'f_s', 'f_m', 'v_eps'):
-            require_nonnegative(name, getattr(self, name))
-        require_positive('v_s', self.v_s)
+        validate_fields(self)
 
     def as_array(self) -> np.ndarray:
         """Return the kernel parameter vector."""
@@ -362,20 +356,20 @@ class LuGreFriction(_FrictionBase):
     z_dot = theta_dot - sigma_0 |theta_dot| z / g(theta_dot).
     """
 
-    sigma_0: float = 260.0  # bristle stiffness [N m/rad]
-    sigma_1: float = 0.6  # bristle damping [N m s/rad]
-    f_c: float = 0.4  # Coulomb level [N m]
-    f_s: float = 0.5  # stiction level [N m]
-    v_s: float = 0.1  # Stribeck velocity [rad/s]
-    f_m: float = 0.01  # viscous coefficient [N m s/rad]
+    sigma_0: float = quantity(_SIM['sigma_0'], 'N m/rad', 'LuGre bristle stiffness sigma_0',
+                              gt=0.0)
+    sigma_1: float = quantity(_SIM['sigma_1'], 'N m s/rad', 'LuGre bristle damping sigma_1',
+                              ge=0.0)
+    f_c: float = quantity(_SIM['f_c'], 'N m', 'Coulomb friction f_c (> 0: g > 0 in eq. 18)',
+                          gt=0.0)
+    f_s: float = _f_s(_SIM)
+    v_s: float = _v_s(_SIM)
+    f_m: float = _f_m(_SIM)
     code: ClassVar[int] = CODE_LUGRE
 
     def __post_init__(self) -> None:
         """Validate: sigma_0, f_c, v_s > 0 (g > 0), sigma_1, f_s, f_m >= 0, all finite."""
-        for name in ('sigma_0', 'f_c', 'v_s'):
-            require_positive(name, getattr(self, name))
-        for name in ('sigma_1', 'f_s', 'f_m'):
-            require_nonnegative(name, getattr(self, name))
+        validate_fields(self)
 
     def as_array(self) -> np.ndarray:
         """Return the kernel parameter vector."""

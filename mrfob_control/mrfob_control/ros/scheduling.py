@@ -9,7 +9,9 @@ cores keeps them from pre-empting each other: the practice of ros2_control's con
 
 The setting is process-wide: it is applied to every thread the process has (the DDS
 receive and event threads included, since they deliver the states), and threads created later
-inherit it from their creator. No ROS import: plain ``os`` calls, usable from any process.
+inherit it from their creator. Plain ``os`` calls, usable from any process;
+:func:`apply_scheduling` applies a node's ``sched_priority`` and ``cpu_affinity`` parameters
+(declared by every node from ``mrfob_control.schema.SCHEDULING``) and logs through the node.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 import os
 
-__all__ = ['SchedulingError', 'parse_cpu_list', 'set_process_scheduling']
+__all__ = ['SchedulingError', 'apply_scheduling', 'parse_cpu_list', 'set_process_scheduling']
 
 MAX_PRIORITY = 99
 
@@ -84,3 +86,27 @@ def set_process_scheduling(priority: int = 0, cpus: Iterable[int] | None = None)
     done = ([f'SCHED_FIFO priority {priority}'] if priority else []) + (
         [f'CPUs {sorted(cpu_set)}'] if cpu_set is not None else [])
     return (', '.join(done) + f' on {len(threads)} thread(s)') if done else 'unchanged'
+
+
+def apply_scheduling(node, priority: int, cpus) -> None:
+    """Apply a node's ``sched_priority`` and ``cpu_affinity`` values to its process.
+
+    Both are read-only start-up settings and process-wide: with several nodes in one process,
+    the last one built decides. An invalid request raises ValueError (the node does not
+    start); one the OS refuses (no permission for SCHED_FIFO) is logged as a warning and the
+    node runs with the default scheduling, as ros2_control's controller manager does.
+    ``cpus`` is a CPU list string, or the integer / integer list YAML makes of ``1``/``[0, 1]``.
+    """
+    if isinstance(cpus, (int, list, tuple)) or hasattr(cpus, 'tolist'):
+        cpus = ','.join(str(c) for c in ([cpus] if isinstance(cpus, int) else list(cpus)))
+    if not isinstance(cpus, str):
+        msg = f'cpu_affinity = {cpus!r} is not a CPU list such as 1, [0, 1] or "0,2-3"'
+        raise ValueError(msg)
+    if not priority and not cpus:
+        return
+    try:
+        done = set_process_scheduling(priority, parse_cpu_list(cpus) if cpus else None)
+    except SchedulingError as exc:
+        node.get_logger().warn(f'sched_priority/cpu_affinity not applied: {exc}')
+        return
+    node.get_logger().info(f'scheduling: {done}')

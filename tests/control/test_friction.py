@@ -9,7 +9,7 @@ import pytest
 
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
-from mrfob_sim.core.friction import (
+from mrfob_control.core.friction import (
     TABLE_I,
     CoulombFriction,
     LuGreFriction,

@@ -1,4 +1,4 @@
-"""mrfob_sim.scheduling: SCHED_FIFO and CPU affinity reach every thread, bad requests are named.
+"""Scheduling: SCHED_FIFO and CPU affinity reach every thread, bad requests are named.
 
 Each check runs in a child interpreter so that this test process keeps its own scheduling.
 """
@@ -15,7 +15,7 @@ import pytest
 
 _REPORT = """
 import json, os, threading, time
-from mrfob_sim.scheduling import set_process_scheduling
+from mrfob_control.ros.scheduling import set_process_scheduling
 stop = threading.Event()
 early = threading.Thread(target=stop.wait)  # exists before the call
 early.start()
@@ -68,7 +68,7 @@ def test_nothing_requested_changes_nothing():
     (0, [], 'cpu_affinity = [] is not a non-empty subset'),
 ])
 def test_invalid_requests_are_refused_with_the_name(priority, cpus, words):
-    from mrfob_sim.scheduling import set_process_scheduling
+    from mrfob_control.ros.scheduling import set_process_scheduling
 
     with pytest.raises(ValueError, match=re.escape(words)):
         set_process_scheduling(priority, cpus)
@@ -79,7 +79,7 @@ def test_refusal_by_the_os_says_what_to_grant():
         pytest.fail('needs root to drop to an unprivileged user for the check')
     # Imported as root, then dropped to nobody (setuid clears the capabilities; rtprio 0).
     code = ('import os\n'
-            'from mrfob_sim.scheduling import set_process_scheduling, SchedulingError\n'
+            'from mrfob_control.ros.scheduling import set_process_scheduling, SchedulingError\n'
             'os.setgid(65534); os.setuid(65534)\n'
             'try:\n    set_process_scheduling(10, None)\n'
             'except SchedulingError as exc:\n    print(exc)\n')
@@ -91,14 +91,14 @@ def test_refusal_by_the_os_says_what_to_grant():
 
 @pytest.mark.parametrize(('text', 'cpus'), [('1', [1]), ('0,2-3', [0, 2, 3]), (' 0 , 1 ', [0, 1])])
 def test_cpu_lists_parse_as_taskset_takes_them(text, cpus):
-    from mrfob_sim.scheduling import parse_cpu_list
+    from mrfob_control.ros.scheduling import parse_cpu_list
 
     assert parse_cpu_list(text) == cpus
 
 
 @pytest.mark.parametrize('text', ['one', '3-1', '-1', '0,,1', '1.5'])
 def test_bad_cpu_lists_are_refused_with_the_name(text):
-    from mrfob_sim.scheduling import parse_cpu_list
+    from mrfob_control.ros.scheduling import parse_cpu_list
 
     with pytest.raises(ValueError, match="cpu_affinity = .* is not a CPU list such as '1'"):
         parse_cpu_list(text)

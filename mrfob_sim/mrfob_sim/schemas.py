@@ -1,0 +1,115 @@
+"""Parameter schemas of the simulated actuator and environment nodes (:mod:`mrfob_control.schema`).
+
+Physical parameters take default, unit and rule from the core dataclass field they describe
+(:class:`~mrfob_sim.core.actuator.ActuatorParams`, the friction models of
+:mod:`mrfob_control.core.friction`, :class:`~mrfob_sim.core.environment.EnvironmentParams`);
+defaults are Table I (validation column).
+"""
+
+from __future__ import annotations
+
+import math
+
+from mrfob_control.core.friction import FRICTION_MODELS, LuGreFriction, StribeckFriction
+from mrfob_control.core.table_i import PRESETS
+from mrfob_control.schema import from_field, rate_spec, SCHEDULING, Schema, spec, timing_spec
+from mrfob_sim.core.actuator import ActuatorParams
+from mrfob_sim.core.environment import EnvironmentParams
+from mrfob_sim.core.integrator import COUPLINGS, DEFAULT_DT
+
+__all__ = ['ACTUATOR', 'ENVIRONMENT', 'FRICTION_OVERRIDES']
+
+_SPLIT = tuple(c for c in COUPLINGS if c != 'monolithic')
+# friction.<name> overrides one value of the friction_preset; NaN: from the preset.
+FRICTION_OVERRIDES = ('f_m', 'f_c', 'f_s', 'v_s', 'sigma_0', 'sigma_1', 'v_eps')
+
+
+def _override(name: str):
+    cls = LuGreFriction if name.startswith('sigma') else StribeckFriction
+    base = from_field(cls, name, feeds=False)
+    return from_field(cls, name, name=f'friction.{name}', read_only=True, default=math.nan,
+                      optional=True, feeds=False,
+                      description=f'{base.description}; NaN: from friction_preset')
+
+
+def _h(description: str):
+    return spec('h', 'double', DEFAULT_DT, description, 's', ge=1e-7, le=1e-1, read_only=True)
+
+
+def _coupling(description: str):
+    return spec('coupling', 'string', 'split_extrapolate', description, choices=_SPLIT,
+                read_only=True)
+
+
+ACTUATOR = Schema('actuator', (
+    timing_spec('realtime: wall-clock timer; lockstep: owns /clock and steps when command and '
+                'environment state arrived'),
+    rate_spec(2000.0, 'control period rate'),
+    _h('RK4 integration step; the control period must be a multiple of it'),
+    from_field(ActuatorParams, 'J_m', le=1e6, read_only=True, feeds=False),
+    from_field(ActuatorParams, 'k', le=1e9, read_only=True, feeds=False),
+    from_field(ActuatorParams, 'tau_max', le=1e6, allow_inf=False, default=50.0, feeds=False),
+    spec('friction_model', 'string', 'stribeck', 'friction model of the simulated motor',
+         choices=FRICTION_MODELS, read_only=True),
+    spec('friction_preset', 'string', 'validation', 'Table I column the friction parameters '
+         'come from', choices=PRESETS, read_only=True),
+    *(_override(n) for n in FRICTION_OVERRIDES),
+    _coupling('how the spring torque is formed from the partner value (must match the '
+              'environment node)'),
+    spec('command_timeout', 'double', 0.01, 'realtime: zero torque when the newest command is '
+         'older than this', 's', ge=1e-4, le=10.0),
+    # A lost environment node must be flagged and fail safe (not stepped against a frozen q);
+    # realtime only, lockstep waits for the environment state anyway.
+    spec('environment_timeout', 'double', 0.05, 'realtime: once an environment state was '
+         'received, zero torque and environment_lost when the newest one is older than this',
+         's', ge=1e-4, le=10.0),
+    spec('lockstep_resend', 'double', 0.05, 'lockstep: re-send the state after waiting this '
+         'long (wall time)', 's', ge=1e-3, le=10.0),
+    spec('lockstep_timeout', 'double', 5.0, 'lockstep: run the period at zero torque when no '
+         'command came within this wall time; simulation time stands still meanwhile, so a '
+         'long wait costs no physics, while a short one can fire on a merely slow, overloaded '
+         'executor and make the run differ', 's', ge=1e-3, le=60.0),
+    spec('publish_ground_truth', 'bool', True, 'publish sim_ground_truth (true friction torque '
+         'and energy) for every period; false saves about a tenth of a lockstep step',
+         read_only=True),
+    spec('wait_for_subscribers', 'integer', 0, 'lockstep: start only once actuator_state has '
+         'this many subscribers (e.g. controller, environment, recorder)', '1', ge=0, le=1000,
+         read_only=True),
+    spec('start_delay', 'double', 0.0, 'lockstep: then wait this long before the first step, '
+         'so that late subscribers are matched (wall time)', 's', ge=0.0, le=60.0,
+         read_only=True),
+    spec('duration', 'double', 0.0, 'lockstep: stop at this simulation time; 0 = run until '
+         'stopped', 's', ge=0.0, le=1e7, read_only=True),
+    *SCHEDULING,
+))
+
+_SCHEDULE_DOC = {
+    'schedule_t': ('switch times, increasing, > 0', 's'),
+    'schedule_J_e': ('J_e from each switch on', 'kg m^2'),
+    'schedule_k_e': ('k_e from each switch on', 'N m/rad'),
+    'schedule_zeta': ('zeta from each switch on (damping = zeta)', '-'),
+    'schedule_d_e': ('d_e from each switch on (damping = d_e)', 'N m s/rad'),
+}
+SCHEDULE = tuple(_SCHEDULE_DOC)
+
+ENVIRONMENT = Schema('environment', (
+    timing_spec('realtime: wall-clock timer; lockstep: one step per actuator state, on '
+                'simulation time'),
+    rate_spec(2000.0, 'control (exchange) rate'),
+    _h('RK4 integration step'),
+    from_field(ActuatorParams, 'k', le=1e9, read_only=True, feeds=False,
+               description='series spring stiffness k (as the actuator)'),
+    _coupling('how the spring torque is formed from the partner value'),
+    from_field(EnvironmentParams, 'J_e', le=1e6, default=1.0, feeds=False),
+    from_field(EnvironmentParams, 'k_e', le=1e9, default=100.0, feeds=False),
+    from_field(EnvironmentParams, 'd_e', le=1e9, default=0.0, feeds=False,
+               description='environment damping d_e (used when damping = d_e)'),
+    from_field(EnvironmentParams, 'zeta', le=1e3, default=1.0, feeds=False,
+               description='environment damping ratio zeta, d_e = 2 zeta sqrt(k_e J_e) (used '
+               'when damping = zeta; 1 = critically damped)'),
+    spec('damping', 'string', 'zeta', 'which parameter gives the damping: zeta (ratio) or d_e '
+         '(direct)', choices=('zeta', 'd_e')),
+    *(spec(name, 'double_array', None, doc, unit, read_only=True)
+      for name, (doc, unit) in _SCHEDULE_DOC.items()),
+    *SCHEDULING,
+))
