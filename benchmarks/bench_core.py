@@ -50,7 +50,7 @@ def _solve_ivp_run(sc, params, seconds: float):
 
     from mrfob_control.core.compensation import ForceController
     from mrfob_control.core.reference import evaluate
-    from mrfob_sim.core.integrator import _coupled_rates
+    from mrfob_sim.core.integrator import _coupled_rates, X_Q, X_THETA, X_THETA_DOT
 
     plant = sc.plant
     act = plant.actuator.as_array()
@@ -65,8 +65,8 @@ def _solve_ivp_run(sc, params, seconds: float):
     for k in range(n):
         t = k * T
         J_e, d_e, k_e = env_p[int(np.searchsorted(env_t, t + 1e-6 * T, side='right') - 1)]
-        tau_e[k] = act[1] * (x[0] - x[2])
-        tau_m = ctrl.update(evaluate(sc.reference, t), tau_e[k], x[0], x[1], T)
+        tau_e[k] = act[1] * (x[X_THETA] - x[X_Q])
+        tau_m = ctrl.update(evaluate(sc.reference, t), tau_e[k], x[X_THETA], x[X_THETA_DOT], T)
 
         def rhs(_t, s, tau_m=tau_m, J_e=J_e, d_e=d_e, k_e=k_e):
             return _coupled_rates(s[0], s[1], s[2], s[3], s[4], tau_m, act[0], act[1],

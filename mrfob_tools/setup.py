@@ -32,6 +32,7 @@ setup(
             'stack = mrfob_tools.stack:main',
             'experiment = mrfob_tools.experiment:main',
             'live_tuning = mrfob_tools.live_tuning:main',
+            'presets = mrfob_tools.presets:main',
         ],
     },
 )

@@ -1,5 +1,5 @@
-# Preset "validation" (generated from mrfob_tools/config/scenarios/fig7.yaml;
-# tests/integration/test_presets.py keeps the two equal).
+# Preset "validation": written by `ros2 run mrfob_tools presets` from
+# mrfob_tools/config/scenarios/fig7.yaml (controller 3); do not edit by hand.
 # paper Section V / Fig. 7 in simulation: Table I validation column, static friction of eq.
 # (21), soft environment (J_e = 0.001, k_e = 5, critically damped) switching to stiff (J_e =
 # 1, k_e = 100, critically damped) at 15 s, 2 kHz, omega_q = 2 pi 20 rad/s, PD + MR-FOB with

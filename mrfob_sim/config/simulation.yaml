@@ -1,5 +1,5 @@
-# Preset "simulation" (generated from mrfob_tools/config/scenarios/fig4b.yaml;
-# tests/integration/test_presets.py keeps the two equal).
+# Preset "simulation": written by `ros2 run mrfob_tools presets` from
+# mrfob_tools/config/scenarios/fig4b.yaml (controller 0); do not edit by hand.
 # paper Section IV (Figs. 4-5): Table I simulation column, LuGre friction of eq. (18), stiff
 # environment J_e = 1, k_e = 1000 (critically damped), 10 kHz, omega_q = 2 pi 100 rad/s, PD
 # + MR-FOB with J_r = 1.1 J_m, f_r = 0, chirp reference 0 -> 15 Hz at 15 s

@@ -1,11 +1,12 @@
 """Bad values for every settable parameter of every node: rejected, named, nothing changes.
 
 The parameters are enumerated from each running node (``list_parameters`` and
-``describe_parameter``), so a parameter added later is tried too, and a parameter the physics
-table below does not know fails the test instead of going untested. For each one the suite
-tries NaN, +-inf, a wrong type, absurd magnitudes, and negative and zero values where the
-physics forbids them (doubles), out-of-range and wrong-type integers, unknown choices
-(strings), wrong types (bools); read-only parameters are tried with a valid-looking value.
+``describe_parameter``), so a parameter added later is tried too, and one that its node's
+schema does not declare fails the test instead of going untested. For each one the suite
+tries NaN, +-inf, a wrong type, absurd magnitudes, and values just outside every bound of the
+declared rule (an open bound itself, e.g. J_r = 0) for doubles, out-of-range and wrong-type
+integers, unknown choices (strings), wrong types (bools); read-only parameters are tried with
+a valid-looking value.
 Every try must be refused with a reason that names the parameter, the values in force must
 not change, and the node's topic must keep coming.
 """
@@ -15,11 +16,13 @@ from __future__ import annotations
 import math
 
 from mrfob_control.controller_node import ControllerNode
+from mrfob_control.schemas import CONTROLLER, REFERENCE
 from mrfob_control.reference_node import ReferenceNode
 from mrfob_interfaces.msg import ActuatorState, ControllerState, EnvironmentState, \
     TorqueReference
 from mrfob_sim.actuator_node import ActuatorNode
 from mrfob_sim.environment_node import EnvironmentNode
+from mrfob_sim.schemas import ACTUATOR, ENVIRONMENT
 from mrfob_control.ros.timing import state_qos
 from mrfob_tools.bag import BagWriter
 from mrfob_tools.record_node import RecordNode
@@ -31,25 +34,14 @@ from rclpy.qos import QoSProfile
 
 QOS = state_qos('realtime')
 
-# Physics of the settable doubles: 'positive' (zero and negatives forbidden), 'nonneg'
-# (negatives forbidden), 'signed' (any sign). Every settable double of every node must be here.
-PHYSICS = {
-    'actuator': {'tau_max': 'positive', 'command_timeout': 'positive',
-                 'environment_timeout': 'positive', 'lockstep_resend': 'positive',
-                 'lockstep_timeout': 'positive'},
-    'environment': {'J_e': 'positive', 'k_e': 'nonneg', 'd_e': 'nonneg', 'zeta': 'nonneg'},
-    'controller': {'J_r': 'positive', 'f_r': 'nonneg', 'omega_q': 'positive', 'P': 'nonneg',
-                   'D': 'nonneg', 'omega_d': 'positive', 'omega_v': 'positive',
-                   'tau_max': 'positive', 'model.f_m': 'nonneg', 'model.f_c': 'nonneg',
-                   'model.f_s': 'nonneg', 'model.v_s': 'positive',
-                   'model.v_eps': 'nonneg'},  # 0 selects the ideal sgn (eq. 21)
-    'reference': {'offset': 'signed', 'amplitude': 'signed', 'frequency': 'nonneg',
-                  'frequency_end': 'nonneg', 't_end': 'nonneg', 't_step': 'nonneg',
-                  'rate_hz': 'positive'},
-    'mrfob_recorder': {},
-}
-# Settable integers: lower bound (values below are forbidden).
-INTEGERS = {'controller': {'stale_periods': 1}}
+# Every node's parameters come from its schema; the bad values below are derived from each
+# declared rule (just outside each bound, an open bound itself), so a new parameter is tried
+# without being listed here. That the rules say what the physics says is
+# tests/control/test_schemas.py.
+SCHEMAS = {'actuator': ACTUATOR, 'environment': ENVIRONMENT, 'controller': CONTROLLER,
+           'reference': REFERENCE}
+# rclpy's own parameter on every node; the recorder declares nothing else.
+NOT_IN_SCHEMA = {'use_sim_time'}
 # Node-specific bad values beyond the generic ones: (parameter, value, word the reason needs).
 SPECIAL = {
     'controller': [('J_r', 0.1, 'Lemma 1'),  # J_r < J_m = 0.14 breaks passivity
@@ -84,6 +76,21 @@ def _nodes(ros, tmp_path):
     }
 
 
+def _outside(bounds):
+    """Values that break a rule at its bounds: just below/above, and an open bound itself."""
+    if bounds.lower is not None:
+        lo = bounds.lower
+        yield lo - max(1.0, abs(lo)), ''
+        yield lo - 1e-12 * max(1.0, abs(lo)), ''
+        if bounds.lower_open:
+            yield lo, ''
+    if bounds.upper is not None:
+        hi = bounds.upper
+        yield hi + max(1.0, abs(hi)), ''
+        if bounds.upper_open:
+            yield hi, ''
+
+
 def _bad_values(node_name: str, name: str, descriptor, current):
     """Yield (value, word the reason must contain besides the name) for one parameter."""
     if descriptor.read_only:
@@ -91,23 +98,22 @@ def _bad_values(node_name: str, name: str, descriptor, current):
         yield (current if current is not None else 1.0), 'read-only'
         return
     kind = descriptor.type
+    spec = SCHEMAS[node_name][name] if node_name in SCHEMAS and name not in NOT_IN_SCHEMA \
+        else None
+    assert spec is not None or name in NOT_IN_SCHEMA, \
+        f'{node_name}.{name}: settable parameter not declared in the node schema'
+    bounds = spec.bounds if spec is not None else None
     if kind == ParameterType.PARAMETER_DOUBLE:
-        physics = PHYSICS[node_name].get(name)
-        assert physics is not None, f'{node_name}.{name}: settable double missing in PHYSICS'
+        assert bounds is not None, f'{node_name}.{name}: settable double without a rule'
         for v in (math.nan, math.inf, -math.inf, 1e300, -1e300):
             yield v, ''
         yield 'fast', 'type'
         yield True, 'type'
         yield [1.0], 'type'
-        if physics in ('positive', 'nonneg'):
-            yield -1.0, ''
-            yield -1e-12, ''
-        if physics == 'positive':
-            yield 0.0, ''
+        yield from _outside(bounds)
     elif kind == ParameterType.PARAMETER_INTEGER:
-        lower = INTEGERS.get(node_name, {}).get(name)
-        assert lower is not None, f'{node_name}.{name}: settable integer missing in INTEGERS'
-        yield lower - 1, ''
+        assert bounds is not None, f'{node_name}.{name}: settable integer without a rule'
+        yield from ((int(v), w) for v, w in _outside(bounds) if v == int(v))
         yield -2**40, ''
         yield 2**62, ''
         yield 2.5, 'type'

@@ -1,7 +1,7 @@
 """The four nodes as separate `ros2 run` processes, configured by the installed presets.
 
-Lockstep across processes must give the same numbers as in one process and offline; the
-presets must say what the scenarios say.
+Lockstep across processes must give the same numbers as in one process and offline (that the
+presets say what the scenarios say is tests/tools/test_presets.py).
 """
 
 from __future__ import annotations
@@ -17,34 +17,17 @@ from mrfob_control.ros.timing import ns_from_stamp, state_qos
 from mrfob_tools.offline.runner import simulate
 from mrfob_tools.offline.scenario import load_scenario
 from mrfob_tools.processes import stop_groups
-from mrfob_tools.stack import node_parameters
 import numpy as np
-import pytest
 from rclpy.node import Node
 import yaml
 
 DURATION = 0.5  # s of simulation time
-SKIPPED = {'timing', 'duration', 'tau_max', 'use_sim_time'}  # set per run, not in presets
 
 
 def _preset(package, name):
     path = os.path.join(get_package_share_directory(package), 'config', f'{name}.yaml')
     with open(path, encoding='utf-8') as f:
         return path, yaml.safe_load(f)
-
-
-@pytest.mark.parametrize(('preset', 'scenario', 'index'), [
-    ('validation', 'fig7', 3), ('simulation', 'fig4b', 0)])
-def test_presets_equal_their_scenarios(preset, scenario, index):
-    """Each installed preset holds exactly the node parameters its scenario implies."""
-    sc = load_scenario(scenario)
-    expected = node_parameters(sc, sc.controllers[index], timing='realtime')
-    for package, nodes in (('mrfob_sim', ('actuator', 'environment')),
-                           ('mrfob_control', ('controller', 'reference'))):
-        _, data = _preset(package, preset)
-        for node in nodes:
-            want = {k: v for k, v in expected[node].items() if k not in SKIPPED}
-            assert data[node]['ros__parameters'] == want, (package, node)
 
 
 def test_lockstep_across_processes_matches_offline(ros):

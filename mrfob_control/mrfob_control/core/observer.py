@@ -33,6 +33,7 @@ import math
 from numba import njit
 import numpy as np
 
+from mrfob_control.core.limits import saturate
 from mrfob_control.core.table_i import reference_inertia, TABLE_I
 from mrfob_control.core.validation import quantity, validate_fields
 
@@ -130,7 +131,7 @@ class MRFOB:
         """
         p = self.params
         hat = observer_output(self._st, 0, p.J_r, p.omega_q, float(theta_dot))
-        tau_m = min(max(float(u) + hat, -tau_max), tau_max)
+        tau_m = saturate(float(u) + hat, float(tau_max))
         observer_commit(self._st, 0, p.J_r, p.f_r, p.omega_q, tau_m, float(tau_e),
                         float(theta_dot), float(dt))
         self.tau_frc_hat = hat
@@ -161,7 +162,7 @@ class DOB:
         """Return tau_m = sat(u + d_hat) [N m] and advance the filter by dt [s]."""
         p = self.params
         hat = observer_output(self._st, 0, p.J_n, p.omega_q, float(theta_dot))
-        tau_m = min(max(float(u) + hat, -tau_max), tau_max)
+        tau_m = saturate(float(u) + hat, float(tau_max))
         observer_commit(self._st, 0, p.J_n, 0.0, p.omega_q, tau_m, 0.0, float(theta_dot),
                         float(dt))
         self.tau_frc_hat = hat

@@ -94,7 +94,7 @@ def rk4_coupled(x, tau_m, act_p, fr_code, fr_p, J_e, d_e, k_e, h):
     """Advance the coupled state x (in place) by one RK4 step h [s] with tau_m [N m] held."""
     J_m = act_p[0]
     k = act_p[1]
-    th, thd, q, qd, z, E = x[0], x[1], x[2], x[3], x[4], x[5]
+    th, thd, q, qd, z, E = x[X_THETA], x[X_THETA_DOT], x[X_Q], x[X_Q_DOT], x[X_Z], x[X_E_FRC]
     a1, b1, c1, d1, e1, f1 = _coupled_rates(th, thd, q, qd, z, tau_m, J_m, k, fr_code, fr_p,
                                             J_e, d_e, k_e)
     hh = 0.5 * h
@@ -108,12 +108,12 @@ def rk4_coupled(x, tau_m, act_p, fr_code, fr_p, J_e, d_e, k_e, h):
                                             qd + h * d3, z + h * e3, tau_m, J_m, k, fr_code,
                                             fr_p, J_e, d_e, k_e)
     s = h / 6.0
-    x[0] = th + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    x[1] = thd + s * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-    x[2] = q + s * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
-    x[3] = qd + s * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
-    x[4] = z + s * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
-    x[5] = E + s * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
+    x[X_THETA] = th + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    x[X_THETA_DOT] = thd + s * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    x[X_Q] = q + s * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+    x[X_Q_DOT] = qd + s * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+    x[X_Z] = z + s * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
+    x[X_E_FRC] = E + s * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
 
 
 @njit(cache=True)
@@ -131,7 +131,7 @@ def rk4_actuator(x, tau_m, c0, c1, c2, t_rel, act_p, fr_code, fr_p, h):
     start of the step; q entries of x are not touched.
     """
     J_m = act_p[0]
-    th, thd, z, E = x[0], x[1], x[4], x[5]
+    th, thd, z, E = x[X_THETA], x[X_THETA_DOT], x[X_Z], x[X_E_FRC]
     hh = 0.5 * h
     a1, b1, e1, f1 = _actuator_rates(th, thd, z, t_rel, tau_m, c0, c1, c2, J_m, fr_code, fr_p)
     a2, b2, e2, f2 = _actuator_rates(th + hh * a1, thd + hh * b1, z + hh * e1, t_rel + hh, tau_m,
@@ -141,10 +141,10 @@ def rk4_actuator(x, tau_m, c0, c1, c2, t_rel, act_p, fr_code, fr_p, h):
     a4, b4, e4, f4 = _actuator_rates(th + h * a3, thd + h * b3, z + h * e3, t_rel + h, tau_m,
                                      c0, c1, c2, J_m, fr_code, fr_p)
     s = h / 6.0
-    x[0] = th + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    x[1] = thd + s * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-    x[4] = z + s * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
-    x[5] = E + s * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
+    x[X_THETA] = th + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    x[X_THETA_DOT] = thd + s * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    x[X_Z] = z + s * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
+    x[X_E_FRC] = E + s * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
 
 
 @njit(cache=True)
@@ -158,15 +158,15 @@ def rk4_environment(x, d0, d1, d2, t_rel, J_e, d_e, k_e, h):
 
     The spring torque is tau_e = d0 + d1 q + d2 (t - t_k) [N m]; theta entries are not touched.
     """
-    q, qd = x[2], x[3]
+    q, qd = x[X_Q], x[X_Q_DOT]
     hh = 0.5 * h
     c1, e1 = _environment_rates(q, qd, t_rel, d0, d1, d2, J_e, d_e, k_e)
     c2, e2 = _environment_rates(q + hh * c1, qd + hh * e1, t_rel + hh, d0, d1, d2, J_e, d_e, k_e)
     c3, e3 = _environment_rates(q + hh * c2, qd + hh * e2, t_rel + hh, d0, d1, d2, J_e, d_e, k_e)
     c4, e4 = _environment_rates(q + h * c3, qd + h * e3, t_rel + h, d0, d1, d2, J_e, d_e, k_e)
     s = h / 6.0
-    x[2] = q + s * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
-    x[3] = qd + s * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
+    x[X_Q] = q + s * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+    x[X_Q_DOT] = qd + s * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
 
 
 @njit(cache=True)
@@ -191,7 +191,8 @@ def integrate_period(x, tau_m, act_p, fr_code, fr_p, J_e, d_e, k_e, h, n_sub, co
         for _ in range(n_sub):
             rk4_coupled(x, tau_m, act_p, fr_code, fr_p, J_e, d_e, k_e, h)
         return
-    c0, c1, c2, d0, d1, d2 = split_coefficients(coupling, act_p[1], x[0], x[1], x[2], x[3])
+    c0, c1, c2, d0, d1, d2 = split_coefficients(coupling, act_p[1], x[X_THETA],
+                                                x[X_THETA_DOT], x[X_Q], x[X_Q_DOT])
     for j in range(n_sub):
         rk4_actuator(x, tau_m, c0, c1, c2, j * h, act_p, fr_code, fr_p, h)
     for j in range(n_sub):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mrfob_control.core.limits import saturate
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
 from mrfob_control.core.friction import NoFriction, friction_torque
@@ -17,6 +18,11 @@ from mrfob_sim.core.integrator import (
     COUPLING_MONOLITHIC,
     DEFAULT_DT,
     N_STATE,
+    X_Q,
+    X_Q_DOT,
+    X_THETA,
+    X_THETA_DOT,
+    X_Z,
     coupling_code,
     integrate_period,
     n_substeps,
@@ -62,18 +68,18 @@ class Plant:
     @property
     def tau_e(self) -> float:
         """Spring torque tau_e = k (theta - q) [N m]."""
-        return self.actuator.k * (self.x[0] - self.x[2])
+        return self.actuator.k * (self.x[X_THETA] - self.x[X_Q])
 
     @property
     def tau_frc(self) -> float:
         """Friction torque at the current state for the last applied tau_m [N m]."""
-        return friction_torque(self.friction.code, self._fr_p, self.x[1], self.x[4],
+        return friction_torque(self.friction.code, self._fr_p, self.x[X_THETA_DOT], self.x[X_Z],
                                self._tau_m - self.tau_e)
 
     def step(self, tau_m: float, dt: float) -> np.ndarray:
         """Apply tau_m [N m] (clamped to +-tau_max) for dt [s]; return the new state."""
         n = n_substeps(dt, self.h)
-        tau = min(max(float(tau_m), -self.actuator.tau_max), self.actuator.tau_max)
+        tau = saturate(float(tau_m), self.actuator.tau_max)
         self._tau_m = tau
         J_e, d_e, k_e = self._env_p[self.environment.index_at(self.t + 1e-6 * dt)]
         integrate_period(self.x, tau, self._act_p, self.friction.code, self._fr_p, J_e, d_e,
@@ -110,10 +116,10 @@ class ActuatorSim:
     def step(self, tau_m: float, q: float, q_dot: float, dt: float) -> np.ndarray:
         """Apply tau_m [N m] for dt [s] given the partner's q [rad], q_dot [rad/s] at t_k."""
         n = n_substeps(dt, self.h)
-        tau = min(max(float(tau_m), -self.actuator.tau_max), self.actuator.tau_max)
+        tau = saturate(float(tau_m), self.actuator.tau_max)
         x = self.x
-        c0, c1, c2, _, _, _ = split_coefficients(self.coupling, self.actuator.k, x[0], x[1],
-                                                 q, q_dot)
+        c0, c1, c2, _, _, _ = split_coefficients(self.coupling, self.actuator.k, x[X_THETA],
+                                                 x[X_THETA_DOT], q, q_dot)
         for j in range(n):
             rk4_actuator(x, tau, c0, c1, c2, j * self.h, self._act_p, self.friction.code,
                          self._fr_p, self.h)
@@ -146,7 +152,7 @@ class EnvironmentSim:
         n = n_substeps(dt, self.h)
         x = self.x
         _, _, _, d0, d1, d2 = split_coefficients(self.coupling, self.k, theta, theta_dot,
-                                                 x[2], x[3])
+                                                 x[X_Q], x[X_Q_DOT])
         J_e, d_e, k_e = self._env_p[self.environment.index_at(self.t + 1e-6 * dt)]
         for j in range(n):
             rk4_environment(x, d0, d1, d2, j * self.h, J_e, d_e, k_e, self.h)

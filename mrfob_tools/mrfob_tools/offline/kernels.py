@@ -18,7 +18,9 @@ import numpy as np
 from mrfob_control.core.compensation import N_CTRL_STATE, S_HAT, S_THETA_DOT, S_U, \
     controller_step
 from mrfob_control.core.friction import friction_torque
-from mrfob_sim.core.integrator import integrate_period
+from mrfob_control.core.limits import saturate
+from mrfob_sim.core.integrator import integrate_period, X_E_FRC, X_Q, X_Q_DOT, X_THETA, \
+    X_THETA_DOT, X_Z
 
 # Recorded rows (one column per controller tick).
 FIELDS = ('t', 'tau_ref', 'tau_e', 'tau_err', 'tau_m', 'u', 'tau_frc_hat', 'tau_frc', 'theta',
@@ -56,18 +58,14 @@ def closed_loop(x0, act_p, fr_code, fr_p, env_t, env_p, cp, cs, tau_ref, T, n_su
         t = k * T
         while ienv + 1 < n_env and t >= env_t[ienv + 1] - 1e-6 * T:
             ienv += 1
-        theta = x[0]
-        theta_dot = x[1]
-        tau_e = k_spring * (theta - x[2])
+        theta = x[X_THETA]
+        theta_dot = x[X_THETA_DOT]
+        tau_e = k_spring * (theta - x[X_Q])
         tau_m = controller_step(cp, cs, tau_ref[k], tau_e, theta, theta_dot, velocity_given, T)
-        applied = tau_prev if delay else tau_m
-        if applied > tau_max:
-            applied = tau_max
-        elif applied < -tau_max:
-            applied = -tau_max
+        applied = saturate(tau_prev if delay else tau_m, tau_max)
         tau_prev = tau_m
         hat = cs[S_HAT]
-        eps = x[5] - e_mrfob
+        eps = x[X_E_FRC] - e_mrfob
         err = tau_ref[k] - tau_e
         sum_sq += err * err
         if eps < min_eps:
@@ -82,18 +80,18 @@ def closed_loop(x0, act_p, fr_code, fr_p, env_t, env_p, cp, cs, tau_ref, T, n_su
             rec[4, k] = applied
             rec[5, k] = cs[S_U]
             rec[6, k] = hat
-            rec[7, k] = friction_torque(fr_code, fr_p, theta_dot, x[4], applied - tau_e)
+            rec[7, k] = friction_torque(fr_code, fr_p, theta_dot, x[X_Z], applied - tau_e)
             rec[8, k] = theta
             rec[9, k] = theta_dot
             rec[10, k] = cs[S_THETA_DOT]
-            rec[11, k] = x[2]
-            rec[12, k] = x[3]
-            rec[13, k] = x[5]
+            rec[11, k] = x[X_Q]
+            rec[12, k] = x[X_Q_DOT]
+            rec[13, k] = x[X_E_FRC]
             rec[14, k] = e_mrfob
             rec[15, k] = eps
         integrate_period(x, applied, act_p, fr_code, fr_p, env_p[ienv, 0], env_p[ienv, 1],
                          env_p[ienv, 2], h, n_sub, coupling)
-        e_mrfob += hat * (x[0] - theta)
+        e_mrfob += hat * (x[X_THETA] - theta)
     out = np.empty(N_SUMMARY)
     out[0] = math.sqrt(sum_sq / max(n, 1))
     out[1] = min_eps

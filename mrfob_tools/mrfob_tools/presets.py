@@ -1,0 +1,157 @@
+"""``presets``: write the nodes' YAML presets and the parameter reference from their sources.
+
+Two generated kinds of file, so that no parameter value or description is written by hand
+twice:
+
+- the presets ``mrfob_sim/config/<preset>.yaml`` (actuator, environment) and
+  ``mrfob_control/config/<preset>.yaml`` (controller, reference): the node parameters that
+  reproduce a scenario of ``mrfob_tools/config/scenarios`` (:func:`mrfob_tools.stack.
+  node_parameters`, the mapping the lockstep runs use), each value with its unit from the
+  node's schema;
+- ``docs/parameters.md``: every parameter of every node, from the schemas
+  (:mod:`mrfob_control.schemas`, :mod:`mrfob_sim.schemas`).
+
+``ros2 run mrfob_tools presets`` rewrites them in the source tree (``--root``, default the
+checkout this module lives in); ``--check`` only compares and exits 1 naming the stale files.
+``tests/tools/test_presets.py`` keeps the committed files equal to this output.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+import sys
+import textwrap
+
+__all__ = ['PRESETS', 'main', 'render']
+
+# preset name -> (scenario, index of its controller, what it sets up)
+PRESETS = {
+    'simulation': ('fig4b', 0, "paper Section IV (Figs. 4-5): Table I simulation column, "
+                   'LuGre friction of eq. (18), stiff environment J_e = 1, k_e = 1000 '
+                   '(critically damped), 10 kHz, omega_q = 2 pi 100 rad/s, PD + MR-FOB with '
+                   'J_r = 1.1 J_m, f_r = 0, chirp reference 0 -> 15 Hz at 15 s'),
+    'validation': ('fig7', 3, 'paper Section V / Fig. 7 in simulation: Table I validation '
+                   'column, static friction of eq. (21), soft environment (J_e = 0.001, k_e = '
+                   '5, critically damped) switching to stiff (J_e = 1, k_e = 100, critically '
+                   'damped) at 15 s, 2 kHz, omega_q = 2 pi 20 rad/s, PD + MR-FOB with f_r = '
+                   'f_m, square-wave reference 0.6 + 0.2 sgn(sin(2 pi 0.2 t))'),
+}
+# Set per run (command line), not by a preset.
+_PER_RUN = {'timing', 'duration', 'tau_max', 'use_sim_time'}
+_PACKAGES = (('mrfob_sim', ('actuator', 'environment')),
+             ('mrfob_control', ('controller', 'reference')))
+_SOURCE_ROOT = Path(__file__).resolve().parents[2]
+
+
+def _schemas() -> dict:
+    from mrfob_control.schemas import CONTROLLER, REFERENCE
+    from mrfob_sim.schemas import ACTUATOR, ENVIRONMENT
+
+    return {s.node: s for s in (ACTUATOR, ENVIRONMENT, CONTROLLER, REFERENCE)}
+
+
+def _yaml_value(value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(_yaml_value(v) for v in value) + ']'
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def _preset_text(name: str, nodes: Sequence[str]) -> str:
+    from mrfob_tools.offline.scenario import load_scenario
+    from mrfob_tools.stack import node_parameters
+
+    scenario_name, index, what = PRESETS[name]
+    sc = load_scenario(scenario_name)
+    values = node_parameters(sc, sc.controllers[index], timing='realtime')
+    schemas = _schemas()
+    lines = [f'# Preset "{name}": written by `ros2 run mrfob_tools presets` from',
+             f'# mrfob_tools/config/scenarios/{scenario_name}.yaml (controller {index}); '
+             'do not edit by hand.']
+    lines += textwrap.wrap(what, 92, initial_indent='# ', subsequent_indent='# ')
+    lines += ['# Use: ros2 run <pkg> <node> --ros-args --params-file <this file>; add',
+              '#   -p timing:=lockstep (and -p use_sim_time:=true for controller and reference)',
+              "# for a lockstep run. The torque limits are left at the nodes' defaults (50 N m)."]
+    for i, node in enumerate(nodes):
+        if i:
+            lines.append('')
+        lines += [f'{node}:', '  ros__parameters:']
+        for key, value in values[node].items():
+            if key in _PER_RUN:
+                continue
+            unit = schemas[node][key].unit
+            comment = f'  # [{unit}]' if unit and not isinstance(value, (bool, str)) else ''
+            lines.append(f'    {key}: {_yaml_value(value)}{comment}')
+    return '\n'.join(lines) + '\n'
+
+
+def _cell(text) -> str:
+    return str(text).replace('|', '\\|')
+
+
+def _reference_text() -> str:
+    lines = ['# Parameters of the mrfob nodes', '',
+             'Written by `ros2 run mrfob_tools presets` from the node schemas '
+             '(`mrfob_control/mrfob_control/schemas.py`, `mrfob_sim/mrfob_sim/schemas.py`); '
+             'do not edit by hand. Units are SI; omega_* are in rad/s. "Rule" is what the node '
+             'accepts (`ros2 param describe` states the same); read-only parameters are set at '
+             'start-up only. "Feeds" names the core field the value goes to.', '']
+    for node, schema in _schemas().items():
+        lines += [f'## {node}', '',
+                  '| parameter | type | default | unit | rule | read-only | feeds | '
+                  'description |', '|---|---|---|---|---|---|---|---|']
+        for p in schema:
+            default = '(empty)' if p.default in (None, '') else _yaml_value(p.default)
+            lines.append('| ' + ' | '.join(_cell(c) for c in (
+                f'`{p.name}`', p.type, default, p.unit, p.rule, 'yes' if p.read_only else '',
+                f'`{p.feeds}`' if p.feeds else '', p.description)) + ' |')
+        lines.append('')
+    return '\n'.join(lines)
+
+
+def render() -> dict[str, str]:
+    """Return {path relative to the repository root: text} of every generated file."""
+    files = {}
+    for name in PRESETS:
+        for package, nodes in _PACKAGES:
+            files[f'{package}/config/{name}.yaml'] = _preset_text(name, nodes)
+    files['docs/parameters.md'] = _reference_text()
+    return files
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Write (or with --check compare) the generated files; see the module docstring."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog='presets', description=__doc__.splitlines()[0])
+    parser.add_argument('--root', type=Path, default=_SOURCE_ROOT,
+                        help='repository root to write into (default: %(default)s)')
+    parser.add_argument('--check', action='store_true',
+                        help='only compare; exit 1 if a file differs from what would be written')
+    args = parser.parse_args(argv)
+    stale = []
+    for rel, text in render().items():
+        path = args.root / rel
+        current = path.read_text(encoding='utf-8') if path.is_file() else None
+        if current == text:
+            continue
+        stale.append(rel)
+        if not args.check:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text, encoding='utf-8')
+            print(f'wrote {rel}')
+    if args.check and stale:
+        print(f'presets: error: out of date: {", ".join(stale)} (run: ros2 run mrfob_tools '
+              'presets)', file=sys.stderr)
+        return 1
+    if not stale:
+        print('presets: all generated files are up to date')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,57 @@
+"""The committed presets and docs/parameters.md are exactly what `presets` writes from the sources.
+
+The presets hold the node parameters of their scenario (the mapping lockstep runs use) and the
+reference lists every parameter of every node schema; both are generated, so a change to a
+scenario, a schema or a default that is not re-generated fails here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from mrfob_tools.offline.scenario import load_scenario
+from mrfob_tools.presets import main, PRESETS, render
+from mrfob_tools.stack import node_parameters
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.parametrize('rel', sorted(render()))
+def test_committed_file_equals_generated(rel):
+    """Each generated file is committed exactly as `ros2 run mrfob_tools presets` writes it."""
+    assert (ROOT / rel).read_text(encoding='utf-8') == render()[rel], \
+        f'{rel} is stale: run `ros2 run mrfob_tools presets`'
+
+
+@pytest.mark.parametrize('preset', sorted(PRESETS))
+def test_preset_values_are_the_scenarios(preset):
+    """Parsed back, a preset holds the scenario's node parameters but the per-run ones."""
+    scenario, index, _ = PRESETS[preset]
+    sc = load_scenario(scenario)
+    expected = node_parameters(sc, sc.controllers[index], timing='realtime')
+    for package, nodes in (('mrfob_sim', ('actuator', 'environment')),
+                           ('mrfob_control', ('controller', 'reference'))):
+        data = yaml.safe_load((ROOT / package / 'config' / f'{preset}.yaml').read_text())
+        for node in nodes:
+            want = {k: v for k, v in expected[node].items()
+                    if k not in {'timing', 'duration', 'tau_max', 'use_sim_time'}}
+            assert data[node]['ros__parameters'] == want, (package, node)
+
+
+def test_check_names_a_stale_file(tmp_path, capsys):
+    """--check on a tree with one edited preset exits 1 naming that file, writing nothing."""
+    for rel, text in render().items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(text)
+    stale = tmp_path / 'mrfob_control' / 'config' / 'validation.yaml'
+    stale.write_text(stale.read_text().replace('J_r: 0.154', 'J_r: 0.2'))
+    assert main(['--root', str(tmp_path), '--check']) == 1
+    err = capsys.readouterr().err
+    assert err.strip() == ('presets: error: out of date: mrfob_control/config/validation.yaml '
+                           '(run: ros2 run mrfob_tools presets)')
+    assert 'J_r: 0.2' in stale.read_text()
+    assert main(['--root', str(tmp_path)]) == 0
+    assert main(['--root', str(tmp_path), '--check']) == 0
