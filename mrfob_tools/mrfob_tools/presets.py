@@ -27,7 +27,7 @@ __all__ = ['PRESETS', 'main', 'render']
 
 # preset name -> (scenario, index of its controller, what it sets up)
 PRESETS = {
-    'simulation': ('fig4b', 0, "paper Section IV (Figs. 4-5): Table I simulation column, "
+    'simulation': ('fig4b', 0, 'paper Section IV (Figs. 4-5): Table I simulation column, '
                    'LuGre friction of eq. (18), stiff environment J_e = 1, k_e = 1000 '
                    '(critically damped), 10 kHz, omega_q = 2 pi 100 rad/s, PD + MR-FOB with '
                    'J_r = 1.1 J_m, f_r = 0, chirp reference 0 -> 15 Hz at 15 s'),

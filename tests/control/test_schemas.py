@@ -33,8 +33,7 @@ def _probe_values(b: Bounds):
     for edge in (b.lower, b.upper):
         if edge is None:
             continue
-        for v in (edge, math.nextafter(edge, -math.inf), math.nextafter(edge, math.inf)):
-            yield v
+        yield from (edge, math.nextafter(edge, -math.inf), math.nextafter(edge, math.inf))
     yield math.nan
     yield math.inf
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-_CHILD = r'''
+_CHILD = r"""
 import importlib, pkgutil, sys, time
 sys.modules['mrfob_sim'] = None  # as if the simulator were not installed
 try:
@@ -58,7 +58,7 @@ ex.shutdown()
 node.destroy_node()
 io.destroy_node()
 rclpy.try_shutdown(context=ctx)
-'''
+"""
 
 
 def test_every_control_module_imports_and_the_node_runs_without_mrfob_sim():
