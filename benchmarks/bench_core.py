@@ -1,6 +1,6 @@
 """Speed figures of the ROS-free core on the 30 s Fig. 7 scenario (prints, never asserts).
 
-Targets (issue 3): warm run >= 300x real time (<= 0.1 s), cold first run incl. compilation
+Targets: warm run >= 300x real time (<= 0.1 s), cold first run incl. compilation
 < 5 s, 1000 parameter sets < 60 s on 2 cores; plus scipy.integrate.solve_ivp on the same model
 in the same process, and the ratio.
 

@@ -1,4 +1,4 @@
-"""Speed of the ROS nodes at 2 kHz (issue 5, "Speed"): prints figures, never asserts.
+"""Speed of the ROS nodes at 2 kHz: prints figures, never asserts.
 
 Run from the repository root (own ROS domain, the machine's load is not controlled):
     export ROS_DOMAIN_ID=87 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST

@@ -3,7 +3,7 @@
 The wheels' exported CMake targets carry absolute paths of the machine that built them
 (``/opt/python/cp3XX-cp3XX/include/python3.XX`` and ``.../lib/python3.XX/site-packages``);
 CMake stops at "Imported target ... includes non-existent path" until they name this
-interpreter's include directory and this venv's site-packages (shared/ROS_ON_PIP.md, step 3).
+interpreter's include directory and this venv's site-packages (docs/pip_install.md).
 Idempotent: a second run finds nothing to rewrite.  Usage: ``python fix_ros_wheels.py VENV``.
 """
 

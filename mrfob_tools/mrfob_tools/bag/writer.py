@@ -236,7 +236,7 @@ class BagWriter:
                 msg = f'{self.path} exists already; not overwriting (use overwrite)'
                 raise BagWriteError(msg)
             # A symlink is refused too: rmtree cannot remove one (an OSError with a traceback
-            # in `record --overwrite`), and following it would delete somewhere else (issue 7).
+            # in `record --overwrite`), and following it would delete somewhere else.
             if self.path.is_symlink() or not self.path.is_dir() \
                     or not _looks_like_bag(self.path):
                 msg = f'{self.path} exists and is not a bag directory; not removing it'
