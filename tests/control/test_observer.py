@@ -8,7 +8,16 @@ import numpy as np
 import pytest
 
 from mrfob_control.core.compensation import ControllerParams, ForceController
-from mrfob_control.core.observer import DOB, MRFOB, DOBParams, MRFOBParams
+from mrfob_control.core.observer import (
+    DOB,
+    MRFOB,
+    DOBParams,
+    MRFOBParams,
+    N_OBSERVER_STATE,
+    observer_advance,
+    observer_commit,
+    observer_output,
+)
 
 T = 5e-4
 
@@ -57,15 +66,16 @@ def test_estimate_matches_eq2_frequency_response():
     ZOH half-sample term J_r omega_q omega T (absolute).
     """
     J_r, f_r, wq, w, dt = 0.154, 0.3, 2 * math.pi * 100, 2 * math.pi * 5, 1e-4
-    obs = MRFOB(MRFOBParams(J_r=J_r, f_r=f_r, omega_q=wq))
+    st = np.zeros(N_OBSERVER_STATE)
     t = np.arange(int(2.0 / dt)) * dt
     hat = []
     for tk in t:
         v = math.sin(w * tk)
-        # feed tau_m - tau_e = 0: pass u = -hat by letting tau_e equal the resulting tau_m
-        h = obs._st[0] - J_r * wq * v  # the estimate the update will output
-        obs.update(-h, 0.0, v, dt)
-        hat.append(obs.tau_frc_hat)
+        # feed tau_m - tau_e = 0: the kernels' tick with tau_e set to the tau_m it outputs
+        observer_advance(st, 0, dt, 0.0, False)
+        h = observer_output(st, 0, J_r, wq, v)
+        observer_commit(st, 0, J_r, f_r, wq, h, h, v)
+        hat.append(h)
     hat = np.array(hat)[t > 1.0]
     tt = t[t > 1.0]
     a = math.exp(-wq * dt)

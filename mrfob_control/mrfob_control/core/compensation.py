@@ -26,8 +26,16 @@ import math
 from numba import njit
 import numpy as np
 
-from mrfob_control.core.filters import lowpass_difference_step
-from mrfob_control.core.observer import observer_commit, observer_output, observer_retune
+from mrfob_control.core.filters import lowpass_difference_step, N_FILTER_STATE
+from mrfob_control.core.observer import (
+    N_OBSERVER_STATE,
+    observer_advance,
+    observer_commit,
+    observer_hold,
+    observer_output,
+    observer_reset_to,
+    observer_retune,
+)
 from mrfob_control.core.pd import PDParams, pd_step
 from mrfob_control.core.velocity import VelocityParams
 from mrfob_control.core.limits import saturate
@@ -53,11 +61,12 @@ C_VEL_EST, C_OMEGA_V, C_M_F_M, C_M_F_C, C_M_F_S, C_M_V_S, C_M_V_EPS = 8, 9, 10, 
 N_CTRL_PARAMS = 15
 
 # Controller state vector layout.
-S_PD = 0  # PD derivative filter (3)
-S_VEL = 3  # velocity estimator filter (3)
-S_OBS = 6  # observer [z, last theta_dot] (2)
-S_U, S_HAT, S_TAU_M, S_THETA_DOT = 8, 9, 10, 11  # outputs of the last step
-N_CTRL_STATE = 12
+S_PD = 0  # PD derivative filter (N_FILTER_STATE)
+S_VEL = S_PD + N_FILTER_STATE  # velocity estimator filter (N_FILTER_STATE)
+S_OBS = S_VEL + N_FILTER_STATE  # observer (N_OBSERVER_STATE)
+S_U = S_OBS + N_OBSERVER_STATE  # outputs of the last step: u, tau_frc_hat, tau_m, theta_dot
+S_HAT, S_TAU_M, S_THETA_DOT = S_U + 1, S_U + 2, S_U + 3
+N_CTRL_STATE = S_U + 4
 
 
 @dataclass(frozen=True)
@@ -103,12 +112,15 @@ class ControllerParams:
 
 
 @njit(cache=True)
-def controller_step(cp, cs, tau_ref, tau_e, theta, theta_dot, has_theta_dot, dt):
+def controller_step(cp, cs, tau_ref, tau_e, theta, theta_dot, has_theta_dot, dt, tau_applied,
+                    use_applied):
     """One controller tick: return tau_m [N m]; outputs stored in ``cs[S_U:S_THETA_DOT+1]``.
 
     cp: parameter vector (:meth:`ControllerParams.as_array`), cs: state vector (zeros at start).
     tau_ref, tau_e [N m]; theta [rad]; theta_dot [rad/s] used if has_theta_dot and the
-    velocity source is 'given'; dt [s] the controller period.
+    velocity source is 'given'; dt [s] the time since the previous tick (the controller period
+    at a fixed rate); tau_applied [N m] the torque the actuator applied since then, which
+    replaces the last command in the observer when ``use_applied`` (see :mod:`observer`).
     """
     v_est = lowpass_difference_step(cs, S_VEL, theta, cp[C_OMEGA_V], dt)
     v = theta_dot if (has_theta_dot and cp[C_VEL_EST] == 0.0) else v_est
@@ -118,14 +130,15 @@ def controller_step(cp, cs, tau_ref, tau_e, theta, theta_dot, has_theta_dot, dt)
         hat = static_friction_model(v, cp[C_M_F_M], cp[C_M_F_C], cp[C_M_F_S], cp[C_M_V_S],
                                     cp[C_M_V_EPS])
     elif comp == COMP_MRFOB or comp == COMP_DOB:
+        observer_advance(cs, S_OBS, dt, tau_applied, use_applied)
         hat = observer_output(cs, S_OBS, cp[C_J_R], cp[C_OMEGA_Q], v)
     else:
         hat = 0.0
     tau_m = saturate(u + hat, cp[C_TAU_MAX])
     if comp == COMP_MRFOB:
-        observer_commit(cs, S_OBS, cp[C_J_R], cp[C_F_R], cp[C_OMEGA_Q], tau_m, tau_e, v, dt)
+        observer_commit(cs, S_OBS, cp[C_J_R], cp[C_F_R], cp[C_OMEGA_Q], tau_m, tau_e, v)
     elif comp == COMP_DOB:
-        observer_commit(cs, S_OBS, cp[C_J_R], 0.0, cp[C_OMEGA_Q], tau_m, 0.0, v, dt)
+        observer_commit(cs, S_OBS, cp[C_J_R], 0.0, cp[C_OMEGA_Q], tau_m, 0.0, v)
     else:
         cs[S_OBS + 1] = v
     cs[S_U] = u
@@ -145,7 +158,13 @@ def controller_retune(cs, cp_old, cp_new):
                         cp_new[C_OMEGA_Q])
     elif new_obs:
         # Switching an observer in: start with tau_frc_hat = 0 at the last velocity seen.
-        cs[S_OBS] = cp_new[C_J_R] * cp_new[C_OMEGA_Q] * cs[S_OBS + 1]
+        observer_reset_to(cs, S_OBS, cp_new[C_J_R] * cp_new[C_OMEGA_Q] * cs[S_OBS + 1])
+
+
+@njit(cache=True)
+def controller_hold(cs):
+    """Skip a tick (stale input): the observer drops its pending update."""
+    observer_hold(cs, S_OBS)
 
 
 class ForceController:
@@ -178,17 +197,25 @@ class ForceController:
         self.params, self._cp = new, cp_new
 
     def update(self, tau_ref: float, tau_e: float, theta: float, theta_dot: float | None,
-               dt: float) -> float:
+               dt: float, tau_applied: float | None = None) -> float:
         """Return tau_m [N m] for tau_ref, tau_e [N m], theta [rad], theta_dot [rad/s] or None.
 
-        dt [s] is the time since the previous call (the controller period).
+        dt [s] is the time since the previous call (the controller period at a fixed rate);
+        ``tau_applied`` [N m], when given, is the torque the actuator applied since then
+        instead of the last command (it clamped, timed out or lost its environment).
         """
         if not dt > 0.0:
             msg = f'dt = {dt} s must be > 0'
             raise ValueError(msg)
         has = theta_dot is not None
+        use = tau_applied is not None
         return controller_step(self._cp, self._cs, float(tau_ref), float(tau_e), float(theta),
-                               float(theta_dot) if has else 0.0, has, float(dt))
+                               float(theta_dot) if has else 0.0, has, float(dt),
+                               float(tau_applied) if use else 0.0, use)
+
+    def hold(self) -> None:
+        """Skip a tick (no input to use): the observer keeps z and drops its pending update."""
+        controller_hold(self._cs)
 
     @property
     def u(self) -> float:

@@ -11,15 +11,24 @@ realised without differentiating theta_dot through Q(s) s = omega_q (1 - Q(s)):
     tau_frc_hat = z - J_r omega_q theta_dot,
     z = Q(s) [ (tau_m - tau_e) + (J_r omega_q - f_r) theta_dot ].
 
-Discrete form at the controller period T (exact ZOH discretisation of Q, a = exp(-omega_q T)):
+Discrete form (exact ZOH discretisation of Q): at tick k, dt_k [s] after tick k-1,
 
+    z[k]           = a_k z[k-1] + (1 - a_k) [ (tau_m[k-1] - tau_e[k-1])
+                                               + (J_r omega_q - f_r) theta_dot[k-1] ],
+                     a_k = exp(-omega_q dt_k)
     tau_frc_hat[k] = z[k] - J_r omega_q theta_dot[k]
     tau_m[k]       = sat(u[k] + tau_frc_hat[k])
-    z[k+1]         = a z[k] + (1 - a) [ (tau_m[k] - tau_e[k]) + (J_r omega_q - f_r) theta_dot[k] ]
 
-with the applied (clamped) tau_m in the update (anti-windup) and z[0] = 0. A parameter change
-(J_r, f_r, omega_q -> new) is bumpless: z <- z + (J_r' omega_q' - J_r omega_q) theta_dot[k-1]
-keeps the output unchanged for the last velocity seen; a follows the new omega_q.
+with the applied (clamped) tau_m in the update (anti-windup) and z[0] = 0. The update of z
+over [t_(k-1), t_k] is completed at tick k (:func:`observer_advance`), when the time that
+really elapsed is known: at a fixed period dt_k = T it is the textbook recursion, and a tick
+that came late (a missed timer period) integrates the longer interval instead of treating it
+as one period. The torque that entered the plant over that interval can replace the command
+there (``tau_applied``: the actuator clamped it, timed out or lost its environment), so what
+did not happen is not read as friction. :func:`observer_hold` drops the pending update (the
+loop did not run: stale input). A parameter change (J_r, f_r, omega_q -> new) is bumpless:
+z <- z + (J_r' omega_q' - J_r omega_q) theta_dot[k-1] keeps the output unchanged for the last
+velocity seen; a follows the new omega_q from the next interval on.
 
 The DOB baseline (nominal inertia J_n, input tau_m only) is the same filter with tau_e := 0,
 f_r := 0, J_r := J_n:  d_hat = Q(s) [tau_m - J_n s theta_dot].
@@ -43,33 +52,92 @@ __all__ = [
     'DOBParams',
     'MRFOBParams',
     'N_OBSERVER_STATE',
+    'observer_advance',
     'observer_commit',
+    'observer_hold',
     'observer_output',
+    'observer_reset_to',
     'observer_retune',
+    'observer_step',
 ]
 
-# State layout at offset i0: [z, theta_dot of the last update].
-N_OBSERVER_STATE = 2
+# State layout at offset i0: z, theta_dot of the last update, whether an update of z is
+# pending, and its terms: tau_m[k-1], tau_e[k-1], (J_r omega_q - f_r) theta_dot[k-1],
+# omega_q in force at k-1, and the bumpless offset of retunes since k-1.
+N_OBSERVER_STATE = 8
+_Z, _V, _PENDING, _TAU, _TAU_E, _C, _OMEGA_Q, _OFFSET = range(N_OBSERVER_STATE)
 
 
 @njit(cache=True)
 def observer_output(st, i0, J_r, omega_q, theta_dot):
-    """Return tau_frc_hat[k] = z[k] - J_r omega_q theta_dot[k] [N m]."""
-    return st[i0] - J_r * omega_q * theta_dot
+    """Return tau_frc_hat[k] = z[k] - J_r omega_q theta_dot[k] [N m] (after the advance)."""
+    return st[i0 + _Z] - J_r * omega_q * theta_dot
 
 
 @njit(cache=True)
-def observer_commit(st, i0, J_r, f_r, omega_q, tau_m, tau_e, theta_dot, dt):
-    """Advance z with the applied tau_m[k] [N m], tau_e[k] [N m], theta_dot[k] over dt [s]."""
-    a = math.exp(-omega_q * dt)
-    st[i0] = a * st[i0] + (1.0 - a) * ((tau_m - tau_e) + (J_r * omega_q - f_r) * theta_dot)
-    st[i0 + 1] = theta_dot
+def observer_advance(st, i0, dt, tau_applied, use_applied):
+    """Complete the pending update of z over the elapsed dt [s] since the last tick.
+
+    ``use_applied``: the torque that entered the plant, ``tau_applied`` [N m], replaces the
+    command of the last tick (a clamp, timeout or lost environment at the actuator).
+    """
+    if st[i0 + _PENDING] == 0.0:
+        return
+    tau = tau_applied if use_applied else st[i0 + _TAU]
+    a = math.exp(-st[i0 + _OMEGA_Q] * dt)
+    st[i0 + _Z] = a * st[i0 + _Z] + (1.0 - a) * ((tau - st[i0 + _TAU_E]) + st[i0 + _C])
+    if st[i0 + _OFFSET] != 0.0:
+        st[i0 + _Z] += st[i0 + _OFFSET]
+    st[i0 + _PENDING] = 0.0
+    st[i0 + _OFFSET] = 0.0
+
+
+@njit(cache=True)
+def observer_commit(st, i0, J_r, f_r, omega_q, tau_m, tau_e, theta_dot):
+    """Record tick k's applied tau_m [N m], tau_e [N m], theta_dot [rad/s] for the next advance."""
+    st[i0 + _V] = theta_dot
+    st[i0 + _PENDING] = 1.0
+    st[i0 + _TAU] = tau_m
+    st[i0 + _TAU_E] = tau_e
+    st[i0 + _C] = (J_r * omega_q - f_r) * theta_dot
+    st[i0 + _OMEGA_Q] = omega_q
+    st[i0 + _OFFSET] = 0.0
+
+
+@njit(cache=True)
+def observer_hold(st, i0):
+    """Drop the pending update: z stays as it is until the next tick that commits."""
+    if st[i0 + _OFFSET] != 0.0:
+        st[i0 + _Z] += st[i0 + _OFFSET]
+    st[i0 + _PENDING] = 0.0
+    st[i0 + _OFFSET] = 0.0
 
 
 @njit(cache=True)
 def observer_retune(st, i0, J_r, omega_q, J_r_new, omega_q_new):
     """Bumpless change: z += (J_r' omega_q' - J_r omega_q) theta_dot[k-1]."""
-    st[i0] += (J_r_new * omega_q_new - J_r * omega_q) * st[i0 + 1]
+    delta = (J_r_new * omega_q_new - J_r * omega_q) * st[i0 + _V]
+    if st[i0 + _PENDING] != 0.0:
+        st[i0 + _OFFSET] += delta  # added to z[k] when the pending update completes
+    else:
+        st[i0 + _Z] += delta
+
+
+@njit(cache=True)
+def observer_reset_to(st, i0, z):
+    """Start an observer switched in at z (nothing pending)."""
+    st[i0 + _Z] = z
+    st[i0 + _PENDING] = 0.0
+    st[i0 + _OFFSET] = 0.0
+
+
+def observer_step(st, J_r, f_r, omega_q, u, tau_e, theta_dot, dt, tau_max):
+    """Run one tick of the observer alone (advance, output, clamp, commit): (tau_m, hat)."""
+    observer_advance(st, 0, dt, 0.0, False)
+    hat = observer_output(st, 0, J_r, omega_q, theta_dot)
+    tau_m = saturate(u + hat, tau_max)
+    observer_commit(st, 0, J_r, f_r, omega_q, tau_m, tau_e, theta_dot)
+    return tau_m, hat
 
 
 @dataclass(frozen=True)
@@ -125,16 +193,14 @@ class MRFOB:
 
     def update(self, u: float, tau_e: float, theta_dot: float, dt: float,
                tau_max: float = math.inf) -> float:
-        """Return tau_m = sat(u + tau_frc_hat) [N m] and advance the filter by dt [s].
+        """Return tau_m = sat(u + tau_frc_hat) [N m]; dt [s] is the time since the last update.
 
         u, tau_e [N m]; theta_dot [rad/s]; tau_max [N m] is the clamp of tau_m (inf: none).
         """
         p = self.params
-        hat = observer_output(self._st, 0, p.J_r, p.omega_q, float(theta_dot))
-        tau_m = saturate(float(u) + hat, float(tau_max))
-        observer_commit(self._st, 0, p.J_r, p.f_r, p.omega_q, tau_m, float(tau_e),
-                        float(theta_dot), float(dt))
-        self.tau_frc_hat = hat
+        tau_m, self.tau_frc_hat = observer_step(self._st, p.J_r, p.f_r, p.omega_q, float(u),
+                                                float(tau_e), float(theta_dot), float(dt),
+                                                float(tau_max))
         return tau_m
 
 
@@ -159,11 +225,8 @@ class DOB:
         self.params = new
 
     def update(self, u: float, theta_dot: float, dt: float, tau_max: float = math.inf) -> float:
-        """Return tau_m = sat(u + d_hat) [N m] and advance the filter by dt [s]."""
+        """Return tau_m = sat(u + d_hat) [N m]; dt [s] is the time since the last update."""
         p = self.params
-        hat = observer_output(self._st, 0, p.J_n, p.omega_q, float(theta_dot))
-        tau_m = saturate(float(u) + hat, float(tau_max))
-        observer_commit(self._st, 0, p.J_n, 0.0, p.omega_q, tau_m, 0.0, float(theta_dot),
-                        float(dt))
-        self.tau_frc_hat = hat
+        tau_m, self.tau_frc_hat = observer_step(self._st, p.J_n, 0.0, p.omega_q, float(u), 0.0,
+                                                float(theta_dot), float(dt), float(tau_max))
         return tau_m
