@@ -43,8 +43,8 @@ from mrfob_control.core.passivity import check_mrfob_parameters, sampled_guard_c
 from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
-from mrfob_control.ros.timing import LastReply, NewestSample, state_qos, StepClock, \
-    StepMailbox, stamp_from_ns
+from mrfob_control.ros.timing import LastReply, NewestSample, ns_from_stamp, state_qos, \
+    StepClock, StepMailbox, stamp_from_ns
 from mrfob_control.schema import build
 from mrfob_control.schemas import CONTROLLER
 from mrfob_interfaces.msg import ActuatorState, ControllerState, TorqueCommand, TorqueReference
@@ -55,6 +55,7 @@ from rclpy.parameter import Parameter
 # Parameters that make up ControllerParams (all live), and those the passivity guard judges.
 _CORE = tuple(p.name for p in CONTROLLER.feeding())
 _GUARDED = ('mode', 'J_r', 'f_r', 'omega_q', 'allow_non_passive')
+_MIN_DT = 1e-6  # [s] two ticks closer than this (a burst of states) count as this far apart
 
 
 class ControllerNode(Node):
@@ -103,6 +104,8 @@ class ControllerNode(Node):
             self._done = LastReply()  # the last tick: (TorqueCommand, ControllerState)
         else:
             self._state = NewestSample()  # newest ActuatorState
+            self._last_update_ns = None  # when the core last ran [ns, node clock]
+            self._last_state_ns = -1  # stamp of the state it ran with [ns]
         self.create_timer(self.period, self._on_timer_lockstep if lockstep
                           else self._on_timer_realtime)
 
@@ -226,6 +229,23 @@ class ControllerNode(Node):
         self._done.set(k, self._compute(tau_ref, state, self.clock.ns(k), stale=False))
 
     # ---------------------------------------------------------------- ticking
+    def _elapsed(self, state: ActuatorState, now_ns: int) -> tuple[float, float | None]:
+        """Return (time since the core last ran [s], torque applied meanwhile or None).
+
+        Lockstep: the period, and the core's own command (the exact offline loop). Realtime:
+        the time that really elapsed (a missed timer period is not one period), and the
+        actuator's applied torque when a new state says it did not apply the command
+        (clamped, timed out, environment lost), so that it is not read as friction.
+        """
+        if self.timing == 'lockstep':
+            return self.period, None
+        last, self._last_update_ns = self._last_update_ns, now_ns
+        dt = self.period if last is None else max((now_ns - last) * 1e-9, _MIN_DT)
+        stamp = ns_from_stamp(state.header.stamp)
+        fresh, self._last_state_ns = stamp > self._last_state_ns, max(stamp, self._last_state_ns)
+        deviated = state.command_timeout or state.environment_lost or state.saturated
+        return dt, (state.tau_m if fresh and deviated else None)
+
     def _compute(self, tau_ref: float, state: ActuatorState | None, stamp_ns: int,
                  stale: bool) -> tuple[TorqueCommand, ControllerState]:
         out = ControllerState()
@@ -235,16 +255,20 @@ class ControllerNode(Node):
         out.environment_lost = lost
         if stale or not (math.isfinite(state.tau_e) and math.isfinite(state.theta)):
             tau_m = 0.0  # fail safe: never command from stale or broken data
+            self.core.hold()
             out.stale_input = True
             out.tau_e = float('nan') if state is None else state.tau_e
         elif lost and self.timing == 'realtime':
             # The actuator applies 0 N m while the environment is lost: command the same and
             # hold the observer and PD states (as for stale input) so that it resumes cleanly.
             tau_m = 0.0
+            self.core.hold()
             out.tau_e = state.tau_e
         else:
             theta_dot = state.theta_dot if params.velocity == 'given' else None
-            tau_m = self.core.update(tau_ref, state.tau_e, state.theta, theta_dot, self.period)
+            dt, applied = self._elapsed(state, stamp_ns)
+            tau_m = self.core.update(tau_ref, state.tau_e, state.theta, theta_dot, dt,
+                                     tau_applied=applied)
             out.tau_e = state.tau_e
             out.u, out.tau_frc_hat, out.theta_dot = (self.core.u, self.core.tau_frc_hat,
                                                      self.core.theta_dot)

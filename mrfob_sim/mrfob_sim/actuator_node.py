@@ -35,6 +35,7 @@ import time
 
 from mrfob_control.core.friction import friction_from_preset
 from mrfob_control.core.limits import saturate
+from mrfob_control.ros.diagnostics import Diagnostics, OK, RateMeter, Status, WARN
 from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
@@ -42,16 +43,19 @@ from mrfob_control.ros.timing import NewestSample, state_qos, StepClock, StepMai
     stamp_from_ns, ns_from_stamp
 from mrfob_interfaces.msg import ActuatorState, EnvironmentState, SimGroundTruth, TorqueCommand
 from mrfob_sim.core.actuator import ActuatorParams
-from mrfob_sim.core.integrator import X_E_FRC, X_THETA, X_THETA_DOT, X_Z
+from mrfob_sim.core.integrator import COUPLING_SPLIT_EXTRAPOLATE, X_E_FRC, X_THETA, \
+    X_THETA_DOT, X_Z
 from mrfob_sim.core.plant import ActuatorSim
+from mrfob_sim.plant_clock import MAX_EXTRAPOLATION, PlantClock
 from mrfob_sim.schemas import ACTUATOR, FRICTION_OVERRIDES
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 # Settable parameters the node reads on each period.
-_LIVE = ('tau_max', 'command_timeout', 'environment_timeout', 'lockstep_resend',
-         'lockstep_timeout')
+_LIVE = ('tau_max', 'command_timeout', 'environment_timeout', 'catch_up_limit',
+         'lockstep_resend', 'lockstep_timeout')
+
 
 
 class ActuatorNode(Node):
@@ -109,12 +113,17 @@ class ActuatorNode(Node):
             self.create_timer(min(self.lockstep_resend, self.lockstep_timeout) / 2,
                               self._watchdog)
         else:
-            self._env_in = NewestSample()  # (q, q_dot)
-            self._env_in.value = (0.0, 0.0)
+            # Arrival times on this node's clock [ns] (system time in real time).
+            self._env_in = NewestSample()  # (q, q_dot) and their stamp [ns]
+            self._env_in.value = (0.0, 0.0, None)
             self._cmd_in = NewestSample()  # commanded tau_m
             self._cmd_in.value = 0.0
             self._loop_latency = math.nan  # of the newest command this period [s]
+            self.plant_clock = PlantClock(p['h'], self.catch_up_limit)
+            self._rate = RateMeter()
+            self._behind_warned = False
             self.create_timer(self.period, self._tick_realtime)
+            Diagnostics(self, self._diagnostics)
 
     # ---------------------------------------------------------------- parameters
     def _validate(self, parameters) -> SetParametersResult:
@@ -124,6 +133,8 @@ class ActuatorNode(Node):
         for p in parameters:
             if p.name in _LIVE:
                 setattr(self, p.name, p.value)
+            if p.name == 'catch_up_limit' and self.timing == 'realtime':
+                self.plant_clock.set_limit(p.value)
 
     # ---------------------------------------------------------------- shared stepping
     def _clamp(self, tau: float) -> float:
@@ -134,17 +145,22 @@ class ActuatorNode(Node):
         self._saturated = abs(tau) > self.tau_max
         return saturate(tau, self.tau_max)
 
+    def _publish_truth(self, tau: float, q: float, stamp_ns: int) -> None:
+        """Publish the friction torque and energy at t_k for the torque applied from t_k."""
+        if not self.publish_ground_truth:
+            return
+        x = self.sim.x
+        tau_e = self.params.k * (x[X_THETA] - q)
+        truth = SimGroundTruth()
+        truth.header.stamp = stamp_from_ns(stamp_ns)
+        truth.tau_frc = float(self.friction.torque(x[X_THETA_DOT], x[X_Z], tau - tau_e))
+        truth.z = float(x[X_Z])
+        truth.e_frc = float(x[X_E_FRC])
+        self._truth_pub.publish(truth)
+
     def _advance(self, tau: float, q: float, q_dot: float, stamp_ns: int) -> None:
         """Apply tau over one period from t_k (partner state q, q_dot at t_k); publish truth."""
-        x = self.sim.x
-        if self.publish_ground_truth:
-            tau_e = self.params.k * (x[X_THETA] - q)
-            truth = SimGroundTruth()
-            truth.header.stamp = stamp_from_ns(stamp_ns)
-            truth.tau_frc = float(self.friction.torque(x[X_THETA_DOT], x[X_Z], tau - tau_e))
-            truth.z = float(x[X_Z])
-            truth.e_frc = float(x[X_E_FRC])
-            self._truth_pub.publish(truth)
+        self._publish_truth(tau, q, stamp_ns)
         self.sim.step(tau, q, q_dot, self.period)
         self._applied = tau
 
@@ -165,36 +181,105 @@ class ActuatorNode(Node):
     def _on_command_realtime(self, msg: TorqueCommand) -> None:
         # A delayed command (stamp older than the newest one) must not replace a newer one:
         # a burst of late messages would otherwise replay old torques.
-        if not self._cmd_in.offer(msg.header.stamp, msg.tau_m, time.monotonic()):
+        now_ns = self.get_clock().now().nanoseconds
+        if not self._cmd_in.offer(msg.header.stamp, msg.tau_m, now_ns):
             return
         source = ns_from_stamp(msg.state_stamp)
         if source:
-            self._loop_latency = (self.get_clock().now().nanoseconds - source) * 1e-9
+            self._loop_latency = (now_ns - source) * 1e-9
 
     def _on_environment_realtime(self, msg: EnvironmentState) -> None:
         # A delayed state (older stamp than the newest) keeps the newer environment state.
-        self._env_in.offer(msg.header.stamp, (msg.q, msg.q_dot), time.monotonic())
+        self._env_in.offer(msg.header.stamp, (msg.q, msg.q_dot, ns_from_stamp(msg.header.stamp)),
+                           self.get_clock().now().nanoseconds)
+
+    def _partner(self, t_ns: int) -> tuple[float, float]:
+        """Return the environment's (q, q_dot) at plant time t_ns, extrapolated from its stamp.
+
+        With split_extrapolate the spring end moves on at q_dot between the environment's
+        states, for at most MAX_EXTRAPOLATION (a lost environment is then held, not run away).
+        """
+        q, q_dot, stamp_ns = self._env_in.value
+        if stamp_ns is None or self.sim.coupling != COUPLING_SPLIT_EXTRAPOLATE:
+            return q, q_dot
+        age = min(max(t_ns - stamp_ns, 0) * 1e-9, MAX_EXTRAPOLATION)
+        return q + q_dot * age, q_dot
 
     def _tick_realtime(self) -> None:
+        """Integrate the wall time elapsed since the plant's time; publish the state.
+
+        The torque over that interval is the newest command until command_timeout after its
+        arrival (and, once the environment was heard from, until environment_timeout after its
+        newest state), then 0 N m: the cut falls where a watchdog would cut, whenever this
+        callback runs.
+        """
         now_ns = self.get_clock().now().nanoseconds
-        now = time.monotonic()
-        self._timed_out = self._cmd_in.age(now) > self.command_timeout
-        # Environment lost (once heard from): zero torque, flagged; q, q_dot stay frozen.
-        self._env_lost = (self._env_in.received
-                          and self._env_in.age(now) > self.environment_timeout)
+        clock = self.plant_clock
+        if not clock.started:
+            clock.start(now_ns)
+            return
+        n = clock.due(now_ns)
+        if n == 0:
+            return
+        t0 = clock.t_ns
+        h_ns = clock.h_ns
+        cut_cmd = self._cmd_in.arrival + self.command_timeout * 1e9
+        cut_env = (self._env_in.arrival + self.environment_timeout * 1e9
+                   if self._env_in.received else math.inf)
+        cut = min(cut_cmd, cut_env)
+        n_on = 0 if cut <= t0 else min(n, math.ceil((cut - t0) / h_ns))
+        tau = self._clamp(self._cmd_in.value) if n_on else 0.0
+        # The flags say the whole interval ran at 0 N m (ActuatorState): the first interval
+        # after a cut still applied the command up to the cut (its mean is tau_m).
+        self._timed_out = cut_cmd <= t0
+        self._env_lost = cut_env <= t0
         if self._env_lost:
             self.get_logger().warn('no environment state for more than '
                                    f'{self.environment_timeout} s; applying 0 N m',
                                    throttle_duration_sec=1.0)
-        tau = 0.0 if self._timed_out or self._env_lost else self._clamp(self._cmd_in.value)
-        if self._timed_out or self._env_lost:
+        if not n_on:
             self._saturated = False
-        q, q_dot = self._env_in.value
-        self._advance(tau, q, q_dot, now_ns - self.clock.period_ns)
+        q, q_dot = self._partner(t0)
+        self._publish_truth(tau if n_on else 0.0, q, t0)
+        if n_on:
+            self.sim.advance(tau, q, q_dot, n_on)
+        if n > n_on:
+            q_cut, _ = self._partner(t0 + n_on * h_ns)
+            self.sim.advance(0.0, q_cut, q_dot, n - n_on)
+        clock.advance(n)
+        self._applied = tau * n_on / n  # the mean torque over the interval
         self.step += 1
-        state = self._state_msg(now_ns, q)
+        self._rate.tick()
+        q_end, _ = self._partner(clock.t_ns)
+        state = self._state_msg(clock.t_ns, q_end)
         state.loop_latency, self._loop_latency = self._loop_latency, math.nan
         self._state_pub.publish(state)
+
+    def _diagnostics(self) -> list[Status]:
+        rate, _, _ = self._rate.take()
+        if not self.plant_clock.started:
+            return [Status(WARN, 'plant', 'not started', {})]
+        rtf, overruns = self.plant_clock.take(self.get_clock().now().nanoseconds)
+        values = {'states per second': rate, 'nominal rate [Hz]': 1.0 / self.period,
+                  'real-time factor': rtf, 'overruns': overruns,
+                  'overruns total': self.plant_clock.overruns,
+                  'time lost [s]': self.plant_clock.lost_ns * 1e-9,
+                  'most RK4 steps in one tick': self.plant_clock.max_steps,
+                  'command timeout': self._timed_out, 'environment lost': self._env_lost}
+        if overruns:
+            if not self._behind_warned:
+                self.get_logger().warn(
+                    f'the plant fell behind wall time: {overruns} tick(s) came more than '
+                    f'catch_up_limit = {self.catch_up_limit} s late, '
+                    f'{self.plant_clock.lost_ns * 1e-9:.3f} s lost so far; real-time factor '
+                    f'{rtf:.3f} over the last second (reported once; see /diagnostics)')
+                self._behind_warned = True
+            return [Status(WARN, 'plant', f'fell behind wall time ({overruns} overruns)',
+                           values)]
+        level = WARN if self._timed_out or self._env_lost else OK
+        message = ('command timeout: applying 0 N m' if self._timed_out else
+                   'environment lost: applying 0 N m' if self._env_lost else 'running')
+        return [Status(level, 'plant', message, values)]
 
     # ---------------------------------------------------------------- lockstep
     def _on_command_lockstep(self, msg: TorqueCommand) -> None:

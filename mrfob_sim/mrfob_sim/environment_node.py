@@ -22,15 +22,17 @@ from __future__ import annotations
 import math
 import time
 
+from mrfob_control.ros.diagnostics import Diagnostics, OK, RateMeter, Status, WARN
 from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
-from mrfob_control.ros.timing import LastReply, NewestSample, state_qos, StepClock, \
-    stamp_from_ns
+from mrfob_control.ros.timing import LastReply, NewestSample, ns_from_stamp, state_qos, \
+    StepClock, stamp_from_ns
 from mrfob_interfaces.msg import ActuatorState, EnvironmentState
 from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
-from mrfob_sim.core.integrator import X_Q, X_Q_DOT
+from mrfob_sim.core.integrator import COUPLING_SPLIT_EXTRAPOLATE, X_Q, X_Q_DOT
 from mrfob_sim.core.plant import EnvironmentSim
+from mrfob_sim.plant_clock import MAX_EXTRAPOLATION, PlantClock
 from mrfob_sim.schemas import ENVIRONMENT, SCHEDULE
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterUninitializedException
@@ -49,8 +51,8 @@ class EnvironmentNode(Node):
         self.clock = StepClock.from_rate(p['rate_hz'])
         self.period = self.clock.period
         self.sim = EnvironmentSim(p['k'], self._schedule(), coupling=p['coupling'], h=p['h'])
-        self._theta = NewestSample()  # realtime: newest (theta, theta_dot)
-        self._theta.value = (0.0, 0.0)
+        self._theta = NewestSample()  # realtime: newest (theta, theta_dot, stamp [ns])
+        self._theta.value = (0.0, 0.0, None)
         self._next = 0  # lockstep: index of the next actuator state expected
         self._last = LastReply()  # lockstep: the state answering actuator state _next - 1
         self._initial = self._state_msg(0)
@@ -66,7 +68,11 @@ class EnvironmentNode(Node):
         else:
             self.create_subscription(ActuatorState, 'actuator_state', self._on_actuator_realtime,
                                      qos)
+            self.plant_clock = PlantClock(p['h'], p['catch_up_limit'])
+            self._rate = RateMeter()
+            self._behind_warned = False
             self.create_timer(self.period, self._tick_realtime)
+            Diagnostics(self, self._diagnostics)
         apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
@@ -119,6 +125,9 @@ class EnvironmentNode(Node):
         return rejected(None)
 
     def _apply(self, parameters) -> None:
+        for p in parameters:
+            if p.name == 'catch_up_limit' and self.timing == 'realtime':
+                self.plant_clock.set_limit(p.value)
         if any(p.name in _LIVE for p in parameters):
             self.sim.set_environment(self._live_params())
             active = self.sim.active(self.period)
@@ -138,7 +147,9 @@ class EnvironmentNode(Node):
 
     def _on_actuator_realtime(self, msg: ActuatorState) -> None:
         # A delayed state (older stamp than the newest) must not replace a newer one.
-        self._theta.offer(msg.header.stamp, (msg.theta, msg.theta_dot), time.monotonic())
+        self._theta.offer(msg.header.stamp,
+                          (msg.theta, msg.theta_dot, ns_from_stamp(msg.header.stamp)),
+                          time.monotonic())
 
     def _on_actuator_lockstep(self, msg: ActuatorState) -> None:
         k = self.clock.step(msg.header.stamp)
@@ -158,13 +169,52 @@ class EnvironmentNode(Node):
         self._pub.publish(self._last.reply)
 
     def _tick_realtime(self) -> None:
-        theta, theta_dot = self._theta.value
+        """Integrate the wall time elapsed since the environment's time; publish the state."""
+        now_ns = self.get_clock().now().nanoseconds
+        clock = self.plant_clock
+        if not clock.started:
+            clock.start(now_ns)
+            self._pub.publish(self._state_msg(now_ns))
+            return
+        theta, theta_dot, stamp_ns = self._theta.value
         if not (math.isfinite(theta) and math.isfinite(theta_dot)):
             self.get_logger().error('actuator state is not finite; holding the environment',
                                     throttle_duration_sec=1.0)
             return
-        self.sim.step(theta, theta_dot, self.period)
-        self._pub.publish(self._state_msg(self.get_clock().now().nanoseconds))
+        n = clock.due(now_ns)
+        if n == 0:
+            return
+        if stamp_ns is not None and self.sim.coupling == COUPLING_SPLIT_EXTRAPOLATE:
+            # theta runs on at theta_dot from its stamp (at most MAX_EXTRAPOLATION).
+            theta += theta_dot * min(max(clock.t_ns - stamp_ns, 0) * 1e-9, MAX_EXTRAPOLATION)
+        self.sim.advance(theta, theta_dot, n)
+        clock.advance(n)
+        self._rate.tick()
+        self._pub.publish(self._state_msg(clock.t_ns))
+
+    def _diagnostics(self) -> list[Status]:
+        rate, _, _ = self._rate.take()
+        if not self.plant_clock.started:
+            return [Status(WARN, 'environment', 'not started', {})]
+        rtf, overruns = self.plant_clock.take(self.get_clock().now().nanoseconds)
+        active = self.sim.active(self.period)
+        values = {'states per second': rate, 'nominal rate [Hz]': 1.0 / self.period,
+                  'real-time factor': rtf, 'overruns': overruns,
+                  'overruns total': self.plant_clock.overruns,
+                  'time lost [s]': self.plant_clock.lost_ns * 1e-9,
+                  'environment time [s]': self.sim.t, 'J_e [kg m^2]': active.J_e,
+                  'd_e [N m s/rad]': active.damping, 'k_e [N m/rad]': active.k_e}
+        if overruns:
+            if not self._behind_warned:
+                self.get_logger().warn(
+                    f'the environment fell behind wall time: {overruns} tick(s) came more '
+                    f'than catch_up_limit late, {self.plant_clock.lost_ns * 1e-9:.3f} s lost '
+                    f'so far; real-time factor {rtf:.3f} over the last second (reported once; '
+                    'see /diagnostics)')
+                self._behind_warned = True
+            return [Status(WARN, 'environment', f'fell behind wall time ({overruns} overruns)',
+                           values)]
+        return [Status(OK, 'environment', 'running', values)]
 
 
 def main(args=None) -> None:

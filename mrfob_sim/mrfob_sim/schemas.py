@@ -63,6 +63,10 @@ ACTUATOR = Schema('actuator', (
     spec('environment_timeout', 'double', 0.05, 'realtime: once an environment state was '
          'received, zero torque and environment_lost when the newest one is older than this',
          's', ge=1e-4, le=10.0),
+    spec('catch_up_limit', 'double', 0.1, 'realtime: the plant integrates the wall time that '
+         'elapsed since its last step, but at most this much per tick; a longer stall of the '
+         'node loses the rest (an overrun: counted on /diagnostics, warned)', 's', ge=1e-3,
+         le=10.0),
     spec('lockstep_resend', 'double', 0.05, 'lockstep: re-send the state after waiting this '
          'long (wall time)', 's', ge=1e-3, le=10.0),
     spec('lockstep_timeout', 'double', 5.0, 'lockstep: run the period at zero torque when no '
@@ -107,6 +111,9 @@ ENVIRONMENT = Schema('environment', (
     from_field(EnvironmentParams, 'zeta', le=1e3, default=1.0, feeds=False,
                description='environment damping ratio zeta, d_e = 2 zeta sqrt(k_e J_e) (used '
                'when damping = zeta; 1 = critically damped)'),
+    spec('catch_up_limit', 'double', 0.1, 'realtime: the environment integrates the wall time '
+         'elapsed since its last step, but at most this much per tick (overruns counted on '
+         '/diagnostics, warned)', 's', ge=1e-3, le=10.0),
     spec('damping', 'string', 'zeta', 'which parameter gives the damping: zeta (ratio) or d_e '
          '(direct)', choices=('zeta', 'd_e')),
     *(spec(name, 'double_array', None, doc, unit, read_only=True)

@@ -5,7 +5,7 @@ Two timings (``TIMINGS``):
 - ``realtime``: wall-clock timers; each input is the newest sample received
   (:class:`NewestSample`: a sample stamped earlier than the newest one arrived late and is
   dropped, so a burst of delayed messages never replays old values), judged stale by its
-  arrival time on this node's monotonic clock, never by its stamp (clocks of other hosts and
+  arrival time on this node's own clock, never by its stamp (clocks of other hosts and
   simulation time would make a stamp-based watchdog fire wrongly or never).
 - ``lockstep``: simulation time; every message carries the step index k of its stamp
   t_k = k T (:class:`StepClock`), inputs wait in a :class:`StepMailbox` until the step they
@@ -96,7 +96,11 @@ class StepClock:
 
 
 class NewestSample:
-    """Realtime input: the newest sample by stamp, and when it arrived (monotonic [s])."""
+    """Realtime input: the newest sample by stamp, and when it arrived on this node's clock.
+
+    The caller chooses the clock and unit of ``now`` (monotonic seconds, or the node's clock in
+    nanoseconds where arrival is compared with plant time).
+    """
 
     def __init__(self) -> None:
         self.value: Any = None
@@ -117,7 +121,7 @@ class NewestSample:
         return True
 
     def age(self, now: float) -> float:
-        """Time since the newest sample arrived [s] (inf before the first)."""
+        """Time since the newest sample arrived, in the unit of ``now`` (inf before the first)."""
         return now - self.arrival
 
 

@@ -35,6 +35,8 @@ __all__ = [
     'COUPLING_SPLIT_HOLD',
     'COUPLING_SPLIT_TORQUE',
     'DEFAULT_DT',
+    'advance_actuator',
+    'advance_environment',
     'coupling_code',
     'integrate_period',
     'n_substeps',
@@ -185,6 +187,20 @@ def split_coefficients(coupling, k, theta, theta_dot, q, q_dot):
 
 
 @njit(cache=True)
+def advance_actuator(x, tau_m, c0, c1, c2, act_p, fr_code, fr_p, h, n):
+    """Advance the actuator part of x by n RK4 steps h [s] from t_k (spring as in rk4_actuator)."""
+    for j in range(n):
+        rk4_actuator(x, tau_m, c0, c1, c2, j * h, act_p, fr_code, fr_p, h)
+
+
+@njit(cache=True)
+def advance_environment(x, d0, d1, d2, J_e, d_e, k_e, h, n):
+    """Advance the environment part of x by n RK4 steps h [s] from t_k (as rk4_environment)."""
+    for j in range(n):
+        rk4_environment(x, d0, d1, d2, j * h, J_e, d_e, k_e, h)
+
+
+@njit(cache=True)
 def integrate_period(x, tau_m, act_p, fr_code, fr_p, J_e, d_e, k_e, h, n_sub, coupling):
     """Advance x (in place) over one controller period of n_sub RK4 steps h [s], tau_m held."""
     if coupling == COUPLING_MONOLITHIC:
@@ -193,7 +209,5 @@ def integrate_period(x, tau_m, act_p, fr_code, fr_p, J_e, d_e, k_e, h, n_sub, co
         return
     c0, c1, c2, d0, d1, d2 = split_coefficients(coupling, act_p[1], x[X_THETA],
                                                 x[X_THETA_DOT], x[X_Q], x[X_Q_DOT])
-    for j in range(n_sub):
-        rk4_actuator(x, tau_m, c0, c1, c2, j * h, act_p, fr_code, fr_p, h)
-    for j in range(n_sub):
-        rk4_environment(x, d0, d1, d2, j * h, J_e, d_e, k_e, h)
+    advance_actuator(x, tau_m, c0, c1, c2, act_p, fr_code, fr_p, h, n_sub)
+    advance_environment(x, d0, d1, d2, J_e, d_e, k_e, h, n_sub)

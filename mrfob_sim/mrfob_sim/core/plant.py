@@ -26,8 +26,8 @@ from mrfob_sim.core.integrator import (
     coupling_code,
     integrate_period,
     n_substeps,
-    rk4_actuator,
-    rk4_environment,
+    advance_actuator,
+    advance_environment,
     split_coefficients,
 )
 from mrfob_control.core.validation import require_positive
@@ -115,15 +115,17 @@ class ActuatorSim:
 
     def step(self, tau_m: float, q: float, q_dot: float, dt: float) -> np.ndarray:
         """Apply tau_m [N m] for dt [s] given the partner's q [rad], q_dot [rad/s] at t_k."""
-        n = n_substeps(dt, self.h)
+        self.advance(tau_m, q, q_dot, n_substeps(dt, self.h))
+        return self.x.copy()
+
+    def advance(self, tau_m: float, q: float, q_dot: float, n: int) -> None:
+        """Apply tau_m [N m] for n RK4 steps h given the partner's q, q_dot at their start."""
         tau = saturate(float(tau_m), self.actuator.tau_max)
         x = self.x
         c0, c1, c2, _, _, _ = split_coefficients(self.coupling, self.actuator.k, x[X_THETA],
                                                  x[X_THETA_DOT], q, q_dot)
-        for j in range(n):
-            rk4_actuator(x, tau, c0, c1, c2, j * self.h, self._act_p, self.friction.code,
-                         self._fr_p, self.h)
-        return x.copy()
+        advance_actuator(x, tau, c0, c1, c2, self._act_p, self.friction.code, self._fr_p,
+                         self.h, int(n))
 
 
 class EnvironmentSim:
@@ -149,15 +151,21 @@ class EnvironmentSim:
 
     def step(self, theta: float, theta_dot: float, dt: float) -> np.ndarray:
         """Advance dt [s] given the partner's theta [rad], theta_dot [rad/s] at t_k."""
-        n = n_substeps(dt, self.h)
+        self._integrate(theta, theta_dot, n_substeps(dt, self.h), dt)
+        self.t += dt
+        return self.x.copy()
+
+    def advance(self, theta: float, theta_dot: float, n: int) -> None:
+        """Advance n RK4 steps h given the partner's theta, theta_dot at their start."""
+        self._integrate(theta, theta_dot, int(n), n * self.h)
+        self.t += n * self.h
+
+    def _integrate(self, theta: float, theta_dot: float, n: int, span: float) -> None:
         x = self.x
         _, _, _, d0, d1, d2 = split_coefficients(self.coupling, self.k, theta, theta_dot,
                                                  x[X_Q], x[X_Q_DOT])
-        J_e, d_e, k_e = self._env_p[self.environment.index_at(self.t + 1e-6 * dt)]
-        for j in range(n):
-            rk4_environment(x, d0, d1, d2, j * self.h, J_e, d_e, k_e, self.h)
-        self.t += dt
-        return x.copy()
+        J_e, d_e, k_e = self._env_p[self.environment.index_at(self.t + 1e-6 * span)]
+        advance_environment(x, d0, d1, d2, J_e, d_e, k_e, self.h, n)
 
     def set_environment(self, params: EnvironmentParams) -> None:
         """Render ``params`` from the current time on, replacing the rest of the schedule.
