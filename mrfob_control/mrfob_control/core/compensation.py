@@ -180,6 +180,10 @@ class ForceController:
         self.params = ControllerParams() if params is None else params
         self._cp = self.params.as_array()
         self._cs = np.zeros(N_CTRL_STATE)
+        # Compile (or load from the numba cache) the kernel now on a scratch state, not in the
+        # first real-time tick.
+        controller_step(self._cp, np.zeros(N_CTRL_STATE), 0.0, 0.0, 0.0, 0.0, False, 1.0, 0.0,
+                        False)
 
     def reset(self) -> None:
         """Return all filters and the observer to their initial state."""

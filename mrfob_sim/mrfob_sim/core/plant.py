@@ -112,6 +112,10 @@ class ActuatorSim:
     def reset(self) -> None:
         """Return to rest at theta = 0."""
         self.x = np.zeros(N_STATE)
+        # Compile (or load from the numba cache) the kernels now, not in the first real-time
+        # step: a first compile takes seconds, which a plant on wall time would lose.
+        self.advance(0.0, 0.0, 0.0, 0)
+        self.friction.torque(0.0)
 
     def step(self, tau_m: float, q: float, q_dot: float, dt: float) -> np.ndarray:
         """Apply tau_m [N m] for dt [s] given the partner's q [rad], q_dot [rad/s] at t_k."""
@@ -148,6 +152,7 @@ class EnvironmentSim:
         """Return to rest at q = 0, t = 0."""
         self.x = np.zeros(N_STATE)
         self.t = 0.0
+        self.advance(0.0, 0.0, 0)  # compile the kernels now (see ActuatorSim.reset)
 
     def step(self, theta: float, theta_dot: float, dt: float) -> np.ndarray:
         """Advance dt [s] given the partner's theta [rad], theta_dot [rad/s] at t_k."""

@@ -1,0 +1,175 @@
+"""The README's real-time run by hand, measured: four `ros2 run` processes plus the recorder.
+
+What a user gets from "Using it": actuator, environment, controller and reference as separate
+`ros2 run` processes with the validation presets (Fig. 7 set-up), default scheduling, the
+recorder beside them, for ``--seconds`` of wall time; once on the machine as it is ("idle")
+and once beside two CPU hogs (``sh -c 'while :; do :; done'``). The bag is read back and the
+figures printed are the ones a run must meet:
+
+- when the environment's scheduled switch (15 s of its time) came, in wall time after its
+  first state (plant time keeps wall time: 15 +- 0.15 s);
+- controller ticks recorded per second against the nominal 2 kHz, and against what a bare
+  rclpy 2 kHz timer reaches in the same run (``--ceiling``);
+- stale_input, environment_lost, command_timeout and saturated ticks;
+- max |tau_frc_hat| (true friction stays below 0.7 N m), the soft-segment RMSE of
+  tau_ref - tau_e after 1 s (lockstep: 0.0734 N m);
+- recorder losses: controller_state ticks missing from the bag (the controller numbers its
+  ticks), and the recorder's own summary.
+
+Prints a table; never asserts. ``python benchmarks/bench_realtime.py [--seconds 20]
+[--only idle|hogs] [--ceiling]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+from pathlib import Path
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+NOMINAL_HZ = 2000.0
+
+
+def _share(package: str) -> str:
+    from ament_index_python.packages import get_package_share_directory
+    return os.path.join(get_package_share_directory(package), 'config', 'validation.yaml')
+
+
+def _start(cmd: list[str], log: Path) -> subprocess.Popen:
+    fh = open(log, 'w', encoding='utf-8')  # noqa: SIM115 (closed with the process)
+    return subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def _stop(procs: list[subprocess.Popen], grace: float = 15.0) -> None:
+    from mrfob_tools.processes import stop_groups
+    stop_groups(procs, grace=grace)
+
+
+@contextlib.contextmanager
+def _hogs(n: int):
+    procs = [subprocess.Popen(['sh', '-c', 'while :; do :; done'], start_new_session=True)
+             for _ in range(n)]
+    try:
+        yield procs
+    finally:
+        for p in procs:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+def _ceiling(seconds: float) -> float:
+    """Share of 2 kHz periods a bare rclpy timer in its own process delivers [-]."""
+    code = ('import rclpy,time\nfrom rclpy.experimental import EventsExecutor\nrclpy.init()\n'
+            'n=rclpy.create_node("ceiling")\nc=[0]\nn.create_timer(0.0005,lambda:c.__setitem__'
+            '(0,c[0]+1))\ne=EventsExecutor();e.add_node(n)\nt=time.monotonic()\n'
+            f'while time.monotonic()-t<{seconds}:\n e.spin_once(timeout_sec=0.01)\n'
+            f'print(c[0]/({seconds}*2000.0))\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=seconds + 60)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def run_once(seconds: float, workdir: Path, label: str) -> dict:
+    """Run the four nodes and the recorder for ``seconds``; return the figures of the bag."""
+    sim, ctl = _share('mrfob_sim'), _share('mrfob_control')
+    bag = workdir / f'bag_{label}'
+    procs = [_start(['ros2', 'run', 'mrfob_tools', 'record', '-o', str(bag)],
+                    workdir / f'record_{label}.log')]
+    time.sleep(1.0)
+    for pkg, exe, preset in (('mrfob_control', 'controller', ctl),
+                             ('mrfob_control', 'reference', ctl),
+                             ('mrfob_sim', 'environment', sim),
+                             ('mrfob_sim', 'actuator', sim)):
+        procs.append(_start(['ros2', 'run', pkg, exe, '--ros-args', '--params-file', preset],
+                            workdir / f'{exe}_{label}.log'))
+    time.sleep(seconds)
+    _stop(procs[1:])
+    _stop(procs[:1])
+    summary = (workdir / f'record_{label}.log').read_text().strip().splitlines()
+    return _figures(bag, seconds, next((ln for ln in summary if ln.startswith('recorded')),
+                                       'no recorder summary'))
+
+
+def _figures(bag: Path, seconds: float, summary: str) -> dict:
+    from mrfob_tools.bag import decode_messages, open_bag, read_raw, stamp_ns
+
+    b = open_bag(bag)
+    topics = {t.name.rsplit('/', 1)[-1]: t for t in b.topics.values()}
+    raw = read_raw(b, [topics[n].name for n in ('controller_state', 'environment_state',
+                                                'actuator_state') if n in topics])
+    cs = decode_messages(raw[topics['controller_state'].name].data,
+                         'mrfob_interfaces/msg/ControllerState', b.typestore)
+    env = decode_messages(raw[topics['environment_state'].name].data,
+                          'mrfob_interfaces/msg/EnvironmentState', b.typestore)
+    act = decode_messages(raw[topics['actuator_state'].name].data,
+                          'mrfob_interfaces/msg/ActuatorState', b.typestore)
+    te = np.sort(stamp_ns(env))
+    j_e = env['j_e'][np.argsort(stamp_ns(env), kind='stable')]
+    switched = np.flatnonzero(j_e > 0.5)
+    switch_at = (te[switched[0]] - te[0]) * 1e-9 if switched.size else float('nan')
+    tc = stamp_ns(cs)
+    order = np.argsort(tc, kind='stable')
+    t = (tc[order] - te[0]) * 1e-9  # on the environment's time base: 15 s = the switch
+    err = cs['tau_err'][order]
+    ok = np.isfinite(err) & ~cs['stale_input'][order]
+    soft = ok & (t >= 1.0) & (t < min(15.0, seconds))
+    ticks = cs['tick'][order]
+    expected = int(ticks.max() - ticks.min() + 1) if ticks.size else 0
+    return {
+        'switch [s]': switch_at,
+        'ticks/s': len(tc) / seconds,
+        'ticks %': 100.0 * len(tc) / (NOMINAL_HZ * seconds),
+        'stale_input': int(np.count_nonzero(cs['stale_input'])),
+        'env_lost': int(np.count_nonzero(act['environment_lost'])),
+        'cmd_timeout': int(np.count_nonzero(act['command_timeout'])),
+        'saturated': int(np.count_nonzero(cs['saturated'])),
+        'max |hat| [N m]': float(np.max(np.abs(cs['tau_frc_hat']))) if len(tc) else np.nan,
+        'soft RMSE [N m]': float(np.sqrt(np.mean(err[soft] ** 2))) if soft.any() else np.nan,
+        'ticks lost': expected - len(tc),
+        'recorder': re.sub(r'^recorded \S+: ', '', summary),
+    }
+
+
+def main() -> int:
+    """Run the set-ups and print the table."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument('--seconds', type=float, default=20.0)
+    p.add_argument('--only', choices=('idle', 'hogs'), default=None)
+    p.add_argument('--ceiling', action='store_true',
+                   help='also measure a bare rclpy 2 kHz timer beside the run')
+    args = p.parse_args()
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', str(50 + os.getpid() % 40))
+    rows = {}
+    with tempfile.TemporaryDirectory(prefix='bench_realtime_') as d:
+        for label in ('idle', 'hogs'):
+            if args.only and args.only != label:
+                continue
+            with _hogs(2 if label == 'hogs' else 0):
+                load = os.getloadavg()[0]
+                rows[label] = run_once(args.seconds, Path(d), label)
+                if args.ceiling:
+                    rows[label]['bare timer %'] = 100.0 * _ceiling(min(args.seconds, 5.0))
+                rows[label]['load avg'] = load
+    keys = list(next(iter(rows.values())))
+    print(f'\nreal time by hand, {args.seconds:g} s per run (four ros2 run processes + '
+          'recorder, validation presets, default scheduling)')
+    print('| figure | ' + ' | '.join(rows) + ' |')
+    print('|---|' + '---|' * len(rows))
+    for k in keys:
+        cells = [f'{v:.4g}' if isinstance(v, float) else str(v) for v in
+                 (rows[r].get(k, '') for r in rows)]
+        print(f'| {k} | ' + ' | '.join(cells) + ' |')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
