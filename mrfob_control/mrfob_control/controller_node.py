@@ -43,8 +43,16 @@ from mrfob_control.core.passivity import check_mrfob_parameters, sampled_guard_c
 from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
-from mrfob_control.ros.timing import LastReply, NewestSample, ns_from_stamp, state_qos, \
-    StepClock, StepMailbox, stamp_from_ns
+from mrfob_control.ros.timing import (
+    publisher_qos,
+    LastReply,
+    NewestSample,
+    ns_from_stamp,
+    set_stamp,
+    state_qos,
+    StepClock,
+    StepMailbox,
+)
 from mrfob_control.schema import build
 from mrfob_control.schemas import CONTROLLER
 from mrfob_interfaces.msg import ActuatorState, ControllerState, TorqueCommand, TorqueReference
@@ -82,9 +90,10 @@ class ControllerNode(Node):
         self._check_passivity(self.core.params, p['allow_non_passive'], at_start=True)
 
         qos = state_qos(self.timing)
+        out_qos = publisher_qos(self.timing)
         lockstep = self.timing == 'lockstep'
-        self._cmd_pub = self.create_publisher(TorqueCommand, 'tau_m_cmd', qos)
-        self._state_pub = self.create_publisher(ControllerState, 'controller_state', qos)
+        self._cmd_pub = self.create_publisher(TorqueCommand, 'tau_m_cmd', out_qos)
+        self._state_pub = self.create_publisher(ControllerState, 'controller_state', out_qos)
         self.create_subscription(
             ActuatorState, 'actuator_state',
             self._on_state_lockstep if lockstep else self._on_state_realtime, qos)
@@ -97,6 +106,7 @@ class ControllerNode(Node):
 
         self.tick = 0
         self._tau_ref = 0.0
+        self._out, self._cmd = ControllerState(), TorqueCommand()  # realtime: reused
         if lockstep:
             self._states = StepMailbox()  # k -> ActuatorState
             self._refs = StepMailbox()  # k -> tau_ref
@@ -248,17 +258,23 @@ class ControllerNode(Node):
 
     def _compute(self, tau_ref: float, state: ActuatorState | None, stamp_ns: int,
                  stale: bool) -> tuple[TorqueCommand, ControllerState]:
-        out = ControllerState()
-        out.header.stamp = stamp_from_ns(stamp_ns)
+        # Realtime fills two reused messages (publish() serializes at once; building one costs
+        # more than filling it); lockstep keeps each tick's pair to answer a re-sent state.
+        realtime = self.timing == 'realtime'
+        out = self._out if realtime else ControllerState()
+        cmd = self._cmd if realtime else TorqueCommand()
+        set_stamp(out.header.stamp, stamp_ns)
         params = self.core.params
         lost = state is not None and state.environment_lost
         out.environment_lost = lost
+        out.stale_input = out.saturated = False
+        out.u = out.tau_frc_hat = out.theta_dot = 0.0
         if stale or not (math.isfinite(state.tau_e) and math.isfinite(state.theta)):
             tau_m = 0.0  # fail safe: never command from stale or broken data
             self.core.hold()
             out.stale_input = True
             out.tau_e = float('nan') if state is None else state.tau_e
-        elif lost and self.timing == 'realtime':
+        elif lost and realtime:
             # The actuator applies 0 N m while the environment is lost: command the same and
             # hold the observer and PD states (as for stale input) so that it resumes cleanly.
             tau_m = 0.0
@@ -280,11 +296,13 @@ class ControllerNode(Node):
         out.j_r, out.f_r, out.omega_q = params.J_r, params.f_r, params.omega_q
         out.tick = self.tick
         self.tick += 1
-        cmd = TorqueCommand()
-        cmd.header.stamp = out.header.stamp
+        set_stamp(cmd.header.stamp, stamp_ns)
         cmd.tau_m = tau_m
-        if not out.stale_input:
-            cmd.state_stamp = state.header.stamp  # lets the actuator time the loop
+        if out.stale_input:
+            cmd.state_stamp.sec = cmd.state_stamp.nanosec = 0
+        else:  # lets the actuator time the loop
+            cmd.state_stamp.sec = state.header.stamp.sec
+            cmd.state_stamp.nanosec = state.header.stamp.nanosec
         self._cmd_pub.publish(cmd)
         self._state_pub.publish(out)
         return cmd, out

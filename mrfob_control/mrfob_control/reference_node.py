@@ -6,8 +6,11 @@ The profile (constant, step, the paper's square wave, sine, chirp) comes from pa
 (:class:`mrfob_control.core.reference.ReferenceProfile`) and rejected with its reason if invalid.
 Timing (``timing``):
 
-- ``realtime``: a timer at ``rate_hz``; t [s] is measured on the node's clock from the first
-  tick, so a profile always starts at its t = 0.
+- ``realtime``: t [s] is measured on the node's clock from the first tick, so a profile
+  always starts at its t = 0. Continuous profiles (sine, chirp) are published at ``rate_hz``;
+  piecewise-constant ones (constant, step, square) when they change, just after the change,
+  and every ``HEARTBEAT`` otherwise (the controller holds the last value): the paper's 0.2 Hz
+  square wave needs 2 messages a second, not 2000.
 - ``lockstep``: one sample per simulation step: every ``/clock`` message t_k (from the
   actuator node) is answered with tau_ref(t_k) stamped t_k, where t_k = k / ``rate_hz`` is
   computed exactly as the offline runner does (``rate_hz`` = the controller rate), so a
@@ -17,11 +20,16 @@ Timing (``timing``):
 
 from __future__ import annotations
 
-from mrfob_control.core.reference import evaluate, ReferenceProfile
+from mrfob_control.core.reference import evaluate, next_change, ReferenceProfile
 from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
-from mrfob_control.ros.timing import LastReply, state_qos, StepClock
+from mrfob_control.ros.timing import (
+    publisher_qos,
+    LastReply,
+    state_qos,
+    StepClock,
+)
 from mrfob_control.schema import build
 from mrfob_control.schemas import REFERENCE
 from mrfob_interfaces.msg import TorqueReference
@@ -30,6 +38,9 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 _PROFILE = tuple(p.name for p in REFERENCE.feeding())
+HEARTBEAT = 0.05  # [s] longest gap between two realtime messages of a constant tau_ref
+_AFTER_CHANGE = 1e-5  # [s] publish this long after a change: sgn(sin) is 0 at the crossing
+_SOON = 1e-4  # [s]
 
 
 class ReferenceNode(Node):
@@ -41,9 +52,11 @@ class ReferenceNode(Node):
         self.timing = p['timing']
         self._profile = self._candidate({})
         qos = state_qos(self.timing)
-        self._publisher = self.create_publisher(TorqueReference, 'tau_ref', qos)
+        out_qos = publisher_qos(self.timing)
+        self._publisher = self.create_publisher(TorqueReference, 'tau_ref', out_qos)
         self._t0 = None
         self._timer = None
+        self._msg = TorqueReference()  # reused: one message object per node, not per tick
         if self.timing == 'lockstep':
             self._last = LastReply()
             self.create_subscription(Clock, '/clock', self._on_clock, qos)
@@ -71,24 +84,30 @@ class ReferenceNode(Node):
 
     def _apply(self, parameters) -> None:
         self._profile = self._candidate({})
-        if any(p.name == 'rate_hz' for p in parameters) and self.timing == 'realtime':
-            self._start_timer()
+        if self.timing == 'realtime':
+            self._reschedule(_SOON)  # publish the changed profile now
 
     def _start_timer(self) -> None:
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-        period = 1.0 / self.get_parameter('rate_hz').value
-        self._timer = self.create_timer(period, self._tick)
+        self._timer = self.create_timer(1.0 / self.get_parameter('rate_hz').value, self._tick)
+
+    def _reschedule(self, delay: float) -> None:
+        self._timer.timer_period_ns = max(int(delay * 1e9), 1000)
+        self._timer.reset()
 
     def _tick(self) -> None:
         now = self.get_clock().now()
         if self._t0 is None:
             self._t0 = now
         t = (now - self._t0).nanoseconds * 1e-9
-        msg = TorqueReference()
-        msg.header.stamp = now.to_msg()
-        msg.tau_ref = evaluate(self._profile, t)
-        self._publisher.publish(msg)
+        self._msg.header.stamp = now.to_msg()
+        self._msg.tau_ref = evaluate(self._profile, t)
+        self._publisher.publish(self._msg)
+        change = next_change(self._profile, t)
+        if change is None:
+            delay = 1.0 / self.get_parameter('rate_hz').value
+        else:  # just after the next change, or the heartbeat
+            delay = min(HEARTBEAT, change - t + _AFTER_CHANGE)
+        self._reschedule(delay)
 
     def _on_clock(self, clock: Clock) -> None:
         step_clock = StepClock.from_rate(self.get_parameter('rate_hz').value)

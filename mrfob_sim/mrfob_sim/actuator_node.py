@@ -39,8 +39,16 @@ from mrfob_control.ros.diagnostics import Diagnostics, OK, RateMeter, Status, WA
 from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
-from mrfob_control.ros.timing import NewestSample, state_qos, StepClock, StepMailbox, \
-    stamp_from_ns, ns_from_stamp
+from mrfob_control.ros.timing import (
+    publisher_qos,
+    NewestSample,
+    ns_from_stamp,
+    set_stamp,
+    state_qos,
+    StepClock,
+    StepMailbox,
+    stamp_from_ns,
+)
 from mrfob_interfaces.msg import ActuatorState, EnvironmentState, SimGroundTruth, TorqueCommand
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.integrator import COUPLING_SPLIT_EXTRAPOLATE, X_E_FRC, X_THETA, \
@@ -82,9 +90,10 @@ class ActuatorNode(Node):
         self.period = self.clock.period
 
         qos = state_qos(self.timing)
+        out_qos = publisher_qos(self.timing)
         lockstep = self.timing == 'lockstep'
-        self._state_pub = self.create_publisher(ActuatorState, 'actuator_state', qos)
-        self._truth_pub = self.create_publisher(SimGroundTruth, 'sim_ground_truth', qos)
+        self._state_pub = self.create_publisher(ActuatorState, 'actuator_state', out_qos)
+        self._truth_pub = self.create_publisher(SimGroundTruth, 'sim_ground_truth', out_qos)
         self.create_subscription(TorqueCommand, 'tau_m_cmd', self._on_command_lockstep
                                  if lockstep else self._on_command_realtime, qos)
         self.create_subscription(EnvironmentState, 'environment_state',
@@ -94,6 +103,10 @@ class ActuatorNode(Node):
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
+        # Published message objects are reused where nothing keeps them (building one costs
+        # more than filling it); publish() serializes at once.
+        self._truth_out = SimGroundTruth()
+        self._state_out = ActuatorState()
         self.step = 0  # index k of the current sample t_k = k T
         self.finished = False  # the run is over: the process may exit
         self._at_end = False  # t_k = duration published; waiting for its command
@@ -151,8 +164,8 @@ class ActuatorNode(Node):
             return
         x = self.sim.x
         tau_e = self.params.k * (x[X_THETA] - q)
-        truth = SimGroundTruth()
-        truth.header.stamp = stamp_from_ns(stamp_ns)
+        truth = self._truth_out
+        set_stamp(truth.header.stamp, stamp_ns)
         truth.tau_frc = float(self.friction.torque(x[X_THETA_DOT], x[X_Z], tau - tau_e))
         truth.z = float(x[X_Z])
         truth.e_frc = float(x[X_E_FRC])
@@ -164,10 +177,12 @@ class ActuatorNode(Node):
         self.sim.step(tau, q, q_dot, self.period)
         self._applied = tau
 
-    def _state_msg(self, stamp_ns: int, q: float) -> ActuatorState:
+    def _state_msg(self, stamp_ns: int, q: float, msg: ActuatorState | None = None
+                   ) -> ActuatorState:
+        """Fill ``msg`` (a new one if None) with the state at ``stamp_ns``."""
         x = self.sim.x
-        msg = ActuatorState()
-        msg.header.stamp = stamp_from_ns(stamp_ns)
+        msg = ActuatorState() if msg is None else msg
+        set_stamp(msg.header.stamp, stamp_ns)
         msg.theta, msg.theta_dot = float(x[X_THETA]), float(x[X_THETA_DOT])
         msg.tau_e = float(self.params.k * (x[X_THETA] - q))
         msg.tau_m = float(self._applied)
@@ -251,7 +266,7 @@ class ActuatorNode(Node):
         self.step += 1
         self._rate.tick()
         q_end, _ = self._partner(clock.t_ns)
-        state = self._state_msg(clock.t_ns, q_end)
+        state = self._state_msg(clock.t_ns, q_end, self._state_out)
         state.loop_latency, self._loop_latency = self._loop_latency, math.nan
         self._state_pub.publish(state)
 

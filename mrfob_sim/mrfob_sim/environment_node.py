@@ -26,8 +26,15 @@ from mrfob_control.ros.diagnostics import Diagnostics, OK, RateMeter, Status, WA
 from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
-from mrfob_control.ros.timing import LastReply, NewestSample, ns_from_stamp, state_qos, \
-    StepClock, stamp_from_ns
+from mrfob_control.ros.timing import (
+    publisher_qos,
+    LastReply,
+    NewestSample,
+    ns_from_stamp,
+    set_stamp,
+    state_qos,
+    StepClock,
+)
 from mrfob_interfaces.msg import ActuatorState, EnvironmentState
 from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
 from mrfob_sim.core.integrator import COUPLING_SPLIT_EXTRAPOLATE, X_Q, X_Q_DOT
@@ -56,9 +63,11 @@ class EnvironmentNode(Node):
         self._next = 0  # lockstep: index of the next actuator state expected
         self._last = LastReply()  # lockstep: the state answering actuator state _next - 1
         self._initial = self._state_msg(0)
+        self._out = EnvironmentState()  # realtime: reused (publish() serializes at once)
 
         qos = state_qos(self.timing)
-        self._pub = self.create_publisher(EnvironmentState, 'environment_state', qos)
+        out_qos = publisher_qos(self.timing)
+        self._pub = self.create_publisher(EnvironmentState, 'environment_state', out_qos)
         self._announce = None
         if self.timing == 'lockstep':
             self.create_subscription(ActuatorState, 'actuator_state', self._on_actuator_lockstep,
@@ -136,11 +145,13 @@ class EnvironmentNode(Node):
                 f'd_e = {active.damping:.6g} N m s/rad, k_e = {active.k_e} N m/rad')
 
     # ---------------------------------------------------------------- stepping
-    def _state_msg(self, stamp_ns: int) -> EnvironmentState:
+    def _state_msg(self, stamp_ns: int, msg: EnvironmentState | None = None
+                   ) -> EnvironmentState:
+        """Fill ``msg`` (a new one if None: lockstep keeps its replies) at ``stamp_ns``."""
         x = self.sim.x
         active = self.sim.active(self.period)
-        msg = EnvironmentState()
-        msg.header.stamp = stamp_from_ns(stamp_ns)
+        msg = EnvironmentState() if msg is None else msg
+        set_stamp(msg.header.stamp, stamp_ns)
         msg.q, msg.q_dot = float(x[X_Q]), float(x[X_Q_DOT])
         msg.j_e, msg.d_e, msg.k_e = active.J_e, active.damping, active.k_e
         return msg
@@ -190,7 +201,7 @@ class EnvironmentNode(Node):
         self.sim.advance(theta, theta_dot, n)
         clock.advance(n)
         self._rate.tick()
-        self._pub.publish(self._state_msg(clock.t_ns))
+        self._pub.publish(self._state_msg(clock.t_ns, self._out))
 
     def _diagnostics(self) -> list[Status]:
         rate, _, _ = self._rate.take()

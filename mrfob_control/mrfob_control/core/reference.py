@@ -25,9 +25,10 @@ import numpy as np
 
 from mrfob_control.core.validation import choice, quantity, validate_fields
 
-__all__ = ['KINDS', 'ReferenceProfile', 'evaluate']
+__all__ = ['KINDS', 'PIECEWISE_CONSTANT', 'ReferenceProfile', 'evaluate', 'next_change']
 
 KINDS = ('constant', 'step', 'square', 'sine', 'chirp')
+PIECEWISE_CONSTANT = ('constant', 'step', 'square')  # tau_ref changes only at instants
 
 
 @dataclass(frozen=True)
@@ -87,3 +88,20 @@ def evaluate(profile: ReferenceProfile, t: float | np.ndarray) -> float | np.nda
     if tau_ref.ndim == 0:
         return float(tau_ref)
     return tau_ref
+
+
+def next_change(profile: ReferenceProfile, t: float) -> float | None:
+    """Return the first time > t [s] at which a piecewise-constant profile changes.
+
+    inf when it never changes again; None for the continuous profiles (sine, chirp), which
+    change all the time. Lets a real-time publisher send tau_ref exactly when it changes
+    instead of at a fixed rate.
+    """
+    if profile.kind not in PIECEWISE_CONSTANT:
+        return None
+    if profile.kind == 'step':
+        return profile.t_step if t < profile.t_step else math.inf
+    if profile.kind == 'square' and profile.frequency > 0.0 and profile.amplitude != 0.0:
+        half = 0.5 / profile.frequency  # sgn(sin(2 pi f t)) flips every half period
+        return (math.floor(t / half) + 1) * half
+    return math.inf

@@ -30,6 +30,8 @@ __all__ = [
     'StepClock',
     'StepMailbox',
     'ns_from_stamp',
+    'publisher_qos',
+    'set_stamp',
     'stamp_from_ns',
     'state_qos',
 ]
@@ -52,9 +54,30 @@ def state_qos(timing: str) -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
+def publisher_qos(timing: str) -> QoSProfile:
+    """QoS of the publishers of the high-rate state topics.
+
+    realtime: reliable with a deep history, while the loop's own subscriptions stay best
+    effort depth 1 (:func:`state_qos`; a reliable writer matches a best-effort reader and does
+    not wait for it): the loop still takes the newest sample, while a reliable reader (the
+    recorder) gets every message re-sent that it missed, from the writer's last 0.5 s at
+    2 kHz. lockstep: as :func:`state_qos`.
+    """
+    if timing == 'lockstep':
+        return state_qos(timing)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 def stamp_from_ns(ns: int) -> Time:
     """builtin_interfaces/Time from integer nanoseconds."""
     return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def set_stamp(stamp: Time, ns: int) -> None:
+    """Write integer nanoseconds into an existing stamp (no new Time object: hot paths)."""
+    stamp.sec, stamp.nanosec = int(ns // 1_000_000_000), int(ns % 1_000_000_000)
 
 
 def ns_from_stamp(stamp: Time) -> int:
