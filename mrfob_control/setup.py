@@ -23,8 +23,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'controller = mrfob_control.controller_node:main',
-            'reference = mrfob_control.reference_node:main',
+            'controller = mrfob_control.ros.entry:controller',
+            'reference = mrfob_control.ros.entry:reference',
         ],
     },
 )

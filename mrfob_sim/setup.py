@@ -23,8 +23,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'actuator = mrfob_sim.actuator_node:main',
-            'environment = mrfob_sim.environment_node:main',
+            'actuator = mrfob_sim.entry:actuator',
+            'environment = mrfob_sim.entry:environment',
         ],
     },
 )

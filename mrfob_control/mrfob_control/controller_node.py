@@ -118,6 +118,14 @@ class ControllerNode(Node):
             self._last_state_ns = -1  # stamp of the state it ran with [ns]
         self.create_timer(self.period, self._on_timer_lockstep if lockstep
                           else self._on_timer_realtime)
+        c = self.core.params
+        gains = (f'J_r {c.J_r:g} kg m^2, f_r {c.f_r:g} N m s/rad, omega_q {c.omega_q:g} rad/s, '
+                 if c.compensation in ('mrfob', 'dob') else '')
+        self.get_logger().info(
+            f'ready: {self.timing} at {p["rate_hz"]:g} Hz, mode {c.compensation} ({gains}'
+            f'P {c.pd.P:g}, D {c.pd.D:g} s), tau_max {c.tau_max:g} N m, trigger '
+            f'{self.trigger}, passivity guard J_m {self.J_m:g} kg m^2, k {self.k_spring:g} '
+            'N m/rad')
 
     @property
     def last_step(self) -> int:

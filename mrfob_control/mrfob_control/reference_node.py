@@ -65,6 +65,11 @@ class ReferenceNode(Node):
         apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
+        pr = self._profile
+        self.get_logger().info(
+            f'ready: {self.timing}, profile {pr.kind} (offset {pr.offset:g} N m, amplitude '
+            f'{pr.amplitude:g} N m, frequency {pr.frequency:g} Hz)'
+            + (f' at {p["rate_hz"]:g} Hz steps' if self.timing == 'lockstep' else ''))
 
     def _candidate(self, changes: dict) -> ReferenceProfile:
         """Profile from the current parameters overridden by ``changes`` (raises ValueError)."""

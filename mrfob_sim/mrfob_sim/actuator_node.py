@@ -102,6 +102,15 @@ class ActuatorNode(Node):
         apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
+        self.get_logger().info(
+            f'ready: {self.timing} at {p["rate_hz"]:g} Hz, friction {p["friction_model"]} '
+            f'({p["friction_preset"]} preset'
+            f'{", overrides " + str(overrides) if overrides else ""})'
+            f', J_m {p["J_m"]:g} kg m^2, k {p["k"]:g} N m/rad, tau_max {self.tau_max:g} N m, '
+            + (f'command_timeout {self.command_timeout:g} s, environment_timeout '
+               f'{self.environment_timeout:g} s' if not lockstep else
+               f'lockstep_timeout {self.lockstep_timeout:g} s'
+               + (f', duration {self.duration:g} s' if self.duration else '')))
 
         # Published message objects are reused where nothing keeps them (building one costs
         # more than filling it); publish() serializes at once.

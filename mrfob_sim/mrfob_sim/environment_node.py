@@ -85,6 +85,14 @@ class EnvironmentNode(Node):
         apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
+        env = self.sim.environment
+        first = env.params[0]
+        switches = ', '.join(f'{t:g} s -> J_e {e.J_e:g}, k_e {e.k_e:g}'
+                             for t, e in zip(env.times[1:], env.params[1:], strict=True))
+        self.get_logger().info(
+            f'ready: {self.timing} at {p["rate_hz"]:g} Hz, J_e {first.J_e:g} kg m^2, d_e '
+            f'{first.damping:g} N m s/rad, k_e {first.k_e:g} N m/rad'
+            + (f'; switches: {switches}' if switches else ''))
 
     # ---------------------------------------------------------------- parameters
     def _live_params(self, changes: dict | None = None) -> EnvironmentParams:

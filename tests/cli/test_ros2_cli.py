@@ -63,12 +63,25 @@ def test_rejected_unknown_profile_reports_node_reason(ros2_exe, cli_env, referen
     assert "'bogus'" in result.stderr
 
 
-def test_integer_string_is_typed_as_integer(ros2_exe, cli_env, reference_node):
-    """'3' parses (YAML) as an integer, which the double parameter rejects with rclpy's reason."""
+def test_integer_string_is_taken_as_the_double(ros2_exe, cli_env, reference_node):
+    """'3' parses (YAML) as an integer; the node takes it as 3.0 for its double offset."""
     result = _param(ros2_exe, cli_env, 'set', 'reference', 'offset', '3')
+    assert (result.returncode, result.stdout, result.stderr) == (
+        0, 'Set parameter successful\n', '')
+    result = _param(ros2_exe, cli_env, 'get', 'reference', 'offset')
+    assert result.stdout == 'Double value is: 3.0\n'
+    result = _param(ros2_exe, cli_env, 'set', 'reference', 'offset', 'high')
     assert result.stderr == (
         "Setting parameter failed: Wrong parameter type, expected 'Type.DOUBLE' "
-        "got 'Type.INTEGER'\n")
+        "got 'Type.STRING'\n")
+
+
+def test_set_of_an_undeclared_name_names_it(ros2_exe, cli_env, reference_node):
+    """A misspelt name is refused naming it and the closest parameter, exit status 0."""
+    result = _param(ros2_exe, cli_env, 'set', 'reference', 'ofset', '0.5')
+    assert (result.returncode, result.stdout) == (0, '')
+    assert result.stderr == ('Setting parameter failed: ofset is not a parameter of '
+                             '/reference (did you mean offset?)\n')
 
 
 def test_missing_node_and_parameter(ros2_exe, cli_env, reference_node):
@@ -94,7 +107,7 @@ def test_list_with_type_and_filter(ros2_exe, cli_env, reference_node):
 
 
 def test_describe_layout(ros2_exe, cli_env, reference_node):
-    """Describe prints name, type, description and the range as ros2cli lays them out."""
+    """Describe prints name, type, description, the range and the integer rule as ros2cli would."""
     result = _param(ros2_exe, cli_env, 'describe', 'reference', 'frequency')
     assert result.returncode == 0
     assert result.stdout == (
@@ -103,7 +116,8 @@ def test_describe_layout(ros2_exe, cli_env, reference_node):
         '  Description: square/sine frequency, chirp start frequency f0 [Hz]\n'
         '  Constraints:\n'
         '    Min value: 0.0\n'
-        '    Max value: 10000.0\n')
+        '    Max value: 10000.0\n'
+        '    Additional constraints: an integer is taken as this double\n')
 
 
 def test_dump_edit_load_round_trip(ros2_exe, cli_env, reference_node, tmp_path):
@@ -200,7 +214,8 @@ def test_signal_mid_callback_stops_a_2khz_node_without_errors(ros2_exe, cli_env,
         os.killpg(process.pid, sig)  # as a terminal's Ctrl-C: ros2 run and the node both
         rc, out, err = stop(process, sig)
         assert rc == 0, err
-        assert err == '', err
+        # The node's one 'ready:' line and nothing else (no FATAL, no traceback).
+        assert [ln for ln in err.splitlines() if '] [actuator]: ready: ' not in ln] == [], err
 
 
 def test_sigint_to_ros2_run_stops_reference_cleanly(ros2_exe, cli_env):

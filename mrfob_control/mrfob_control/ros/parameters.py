@@ -12,6 +12,8 @@ names the parameter.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
+import difflib
+import sys
 from typing import Any
 
 from rcl_interfaces.msg import (
@@ -21,12 +23,23 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
+from rclpy.exceptions import InvalidParameterTypeException, ParameterNotDeclaredException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+import yaml
 
 from mrfob_control.schema import ParameterSpec, Schema
 
-__all__ = ['add_named_validator', 'declare', 'descriptor', 'reason', 'rejected']
+__all__ = [
+    'UnknownParameterError',
+    'add_input_checks',
+    'add_named_validator',
+    'declare',
+    'descriptor',
+    'reason',
+    'rejected',
+    'warn_unknown',
+]
 
 _ROS_TYPES = {
     'double': ParameterType.PARAMETER_DOUBLE,
@@ -41,6 +54,7 @@ _UNSET = {'double_array': Parameter.Type.DOUBLE_ARRAY,
           'string_array': Parameter.Type.STRING_ARRAY}
 # cpu_list: a string, or what YAML makes of `1` and `[0, 1]` (dynamic typing).
 _CPU_LIST_RULE = "CPU list: numbers, ',' and '-' (as taskset -c)"
+_INTEGERS_OK = 'an integer is taken as this double'  # see add_input_checks
 
 
 def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
@@ -54,30 +68,134 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     elif spec.type == 'double' and b is not None and b.closed:
         d.floating_point_range = [FloatingPointRange(from_value=float(b.lower),
                                                      to_value=float(b.upper), step=0.0)]
+        d.additional_constraints = _INTEGERS_OK
     elif spec.type == 'integer' and b is not None and b.closed:
         d.integer_range = [IntegerRange(from_value=int(b.lower), to_value=int(b.upper),
                                         step=1)]
     elif spec.rule:
         d.additional_constraints = spec.rule
+        if spec.type == 'double':
+            d.additional_constraints += '; ' + _INTEGERS_OK
     return d
 
 
-def declare(node: Node, schema: Schema, names: Iterable[str] | None = None) -> dict[str, Any]:
-    """Declare the parameters of ``schema`` (or only ``names``) on ``node``; return the values.
+def declare(node: Node, schema: Schema) -> dict[str, Any]:
+    """Declare every parameter of ``schema`` on ``node``; return the start-up values.
 
-    A start-up value (command line, params file) that breaks its rule raises ValueError with
-    the rule, so that the node does not start (``run_node`` prints it as one line).
+    Start-up values come from the command line (``-p name:=value``) and params files. An
+    integer given for a double (``-p omega_q:=20``, as users type it) is taken as that double;
+    a value of another wrong type, or one that breaks its rule, raises ValueError with one
+    line naming the parameter, so that the node does not start (``run_node`` prints it). A
+    name the node does not have is reported in one warning with the closest known name
+    (:func:`warn_unknown`). Also registers :func:`add_input_checks` for later changes.
     """
-    wanted = schema.names if names is None else tuple(names)
+    overrides = node._parameter_overrides  # rclpy keeps the start-up values here
     values = {}
-    for name in wanted:
-        spec = schema[name]
+    for spec in schema:
+        name = spec.name
+        given = overrides.get(name)
+        if given is not None and spec.type == 'double' and \
+                given.type_ == Parameter.Type.INTEGER:
+            overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(given.value))
         default = _UNSET.get(spec.type) if spec.default is None else spec.default
-        values[name] = node.declare_parameter(name, default, descriptor(spec)).value
+        try:
+            values[name] = node.declare_parameter(name, default, descriptor(spec)).value
+        except InvalidParameterTypeException:
+            value = overrides[name].value
+            msg = (f'{name} = {value!r} is a {_type_name(value)}, but {name} is a '
+                   f'{spec.type.replace("_", " ")}')
+            raise ValueError(msg) from None
         why = spec.check(values[name]) if values[name] is not None else None
         if why:
             raise ValueError(why)
+    warn_unknown(node)
+    add_input_checks(node, schema)
     return values
+
+
+def _type_name(value: Any) -> str:
+    if isinstance(value, bool):
+        return 'bool'
+    if isinstance(value, (list, tuple)) or hasattr(value, 'tolist'):
+        return 'list'
+    return {int: 'integer', float: 'double', str: 'string'}.get(type(value), type(value).__name__)
+
+
+def _closest(name: str, known: Iterable[str]) -> str:
+    """' (did you mean X?)' for the closest known name, '' if none is close."""
+    match = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6) or \
+        difflib.get_close_matches(name.lower(), [k.lower() for k in known], n=1, cutoff=0.6)
+    if not match:
+        return ''
+    hit = next((k for k in known if k == match[0] or k.lower() == match[0]), match[0])
+    return f' (did you mean {hit}?)'
+
+
+def _wildcard_keys(argv: Sequence[str]) -> set[str]:
+    """Keys that params files give every node (``/**`` sections): not this node's to judge."""
+    keys: set[str] = set()
+    files = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == '--params-file']
+    for path in files:
+        try:
+            with open(path, encoding='utf-8') as f:
+                data = yaml.safe_load(f) or {}
+        except (OSError, yaml.YAMLError):
+            continue  # rcl has read the file already; whatever it objected to, it said
+        for section, body in data.items() if isinstance(data, dict) else ():
+            if '*' in str(section) and isinstance(body, dict):
+                keys.update((body.get('ros__parameters') or {}).keys())
+    return keys
+
+
+def warn_unknown(node: Node, argv: Sequence[str] | None = None) -> None:
+    """Warn once per start-up value whose name ``node`` does not declare.
+
+    A misspelt ``-p Jr:=0.2`` or params-file key would otherwise be ignored silently and the
+    default run. Keys of a ``/**`` section of a params file are meant for every node, so the
+    ones this node does not have are skipped (a ROS user shares such a file between nodes).
+    """
+    shared = _wildcard_keys(sys.argv if argv is None else argv)
+    known = list(node._parameters)
+    for name in sorted(set(node._parameter_overrides) - set(known)):
+        if name in shared:
+            continue
+        node.get_logger().warn(f'unknown parameter {name!r} given at start-up, ignored'
+                               f'{_closest(name, known)}')
+
+
+class UnknownParameterError(ParameterNotDeclaredException):
+    """A change names a parameter the node does not have (rclpy's text names none)."""
+
+    def __init__(self, name: str, node: Node) -> None:
+        super().__init__([name])
+        self._text = (f'{name} is not a parameter of {node.get_fully_qualified_name()}'
+                      f'{_closest(name, list(node._parameters))}')
+
+    def __str__(self) -> str:
+        """Return the one-line reason the parameter service answers with."""
+        return self._text
+
+
+def add_input_checks(node: Node, schema: Schema) -> None:
+    """Before rclpy's own checks: take an integer for a double, name an unknown parameter.
+
+    ``ros2 param set /controller omega_q 20`` types 20 as an integer; it is set as 20.0.
+    ``ros2 param set /controller J_R 1.0`` is refused with 'J_R is not a parameter of
+    /controller (did you mean J_r?)' instead of rclpy's 'Invalid access to undeclared
+    parameter(s): []' (its generator is consumed before it is listed).
+    """
+    def pre_set(parameters: list[Parameter]) -> list[Parameter]:
+        out = []
+        for p in parameters:
+            if not node.has_parameter(p.name):
+                raise UnknownParameterError(p.name, node)
+            if p.name in schema and schema[p.name].type == 'double' and \
+                    p.type_ == Parameter.Type.INTEGER:
+                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            out.append(p)
+        return out
+
+    node.add_pre_set_parameters_callback(pre_set)
 
 
 def reason(schema: Schema, parameters: Sequence[Parameter]) -> str | None:

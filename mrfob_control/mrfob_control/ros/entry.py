@@ -1,0 +1,36 @@
+"""Console entry points of the nodes: a Ctrl-C during start-up ends quietly.
+
+Importing a node module (rclpy, numpy, scipy, the numba cache) takes a second or more; a
+SIGINT or SIGTERM in that time would print a KeyboardInterrupt traceback from deep inside an
+import. The entry point installs its own handlers first, with nothing but the standard library
+imported, and only then imports the node; :func:`mrfob_control.ros.runner.run_node` takes over
+the signals once the node is built.
+"""
+
+from __future__ import annotations
+
+import importlib
+import signal
+
+__all__ = ['controller', 'launch', 'reference']
+
+
+def _exit(signum, _frame) -> None:
+    raise SystemExit(128 + signum)
+
+
+def launch(module: str) -> None:
+    """Import ``module`` with quiet SIGINT/SIGTERM handlers, then run its ``main()``."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _exit)
+    importlib.import_module(module).main()
+
+
+def controller() -> None:
+    """``ros2 run mrfob_control controller``."""
+    launch('mrfob_control.controller_node')
+
+
+def reference() -> None:
+    """``ros2 run mrfob_control reference``."""
+    launch('mrfob_control.reference_node')
