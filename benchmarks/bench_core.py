@@ -2,7 +2,8 @@
 
 Targets: warm run >= 300x real time (<= 0.1 s), cold first run incl. compilation
 < 5 s, 1000 parameter sets < 60 s on 2 cores; plus scipy.integrate.solve_ivp on the same model
-in the same process, and the ratio.
+in the same process, and the ratio; and the controller's tick cost for 1, 2 and 7 joints in
+one kernel call against as many single-joint objects.
 
 Run from the repository root:
     PYTHONPATH=mrfob_sim:mrfob_control:mrfob_tools python benchmarks/bench_core.py
@@ -76,13 +77,44 @@ def _solve_ivp_run(sc, params, seconds: float):
     return tau_e
 
 
+def _joint_tick_costs(counts=(1, 2, 7), ticks: int = 20000) -> None:
+    """Print the controller tick cost for N joints: one kernel call vs N objects."""
+    from mrfob_control.core.compensation import ControllerParams, ForceController
+    from mrfob_control.core.joints import JointControllers
+
+    p = ControllerParams(compensation='mrfob', J_r=0.154, f_r=0.26, omega_q=125.7,
+                         tau_max=50.0)
+    for n in counts:
+        joints = JointControllers([p] * n)
+        singles = [ForceController(p) for _ in range(n)]
+        joints.inputs[:] = 0.1
+        joints.inputs[:, -1] = 1.0  # valid
+        t0 = time.perf_counter()
+        for _ in range(ticks):
+            joints.step(5e-4)
+        vec = (time.perf_counter() - t0) / ticks
+        t0 = time.perf_counter()
+        for _ in range(ticks):
+            for c in singles:
+                c.update(0.1, 0.1, 0.1, 0.1, 5e-4)
+        loop = (time.perf_counter() - t0) / ticks
+        print(f'controller tick, {n} joint(s): {vec * 1e6:.1f} us in one kernel call '
+              f'(JointControllers), {loop * 1e6:.1f} us as {n} ForceController objects '
+              f'({loop / vec:.1f}x)')
+
+
 def main() -> int:
     """Print the benchmark figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--batch', type=int, default=1000, help='parameter sets in the sweep')
     parser.add_argument('--ivp-seconds', type=float, default=30.0,
                         help='simulated seconds for the solve_ivp comparison [s]')
+    parser.add_argument('--only-joints', action='store_true',
+                        help='only the per-tick cost of 1, 2 and 7 joint controllers')
     args = parser.parse_args()
+    _joint_tick_costs()
+    if args.only_joints:
+        return 0
 
     with tempfile.TemporaryDirectory() as cache:
         wall, inner = _cold(cache)

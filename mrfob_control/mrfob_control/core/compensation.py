@@ -45,10 +45,14 @@ from mrfob_control.core.validation import choice, quantity, validate_fields
 
 __all__ = [
     'COMPENSATIONS',
+    'N_JOINT_INPUTS',
     'VELOCITY_SOURCES',
     'ControllerParams',
     'ForceController',
+    'controller_hold',
+    'controller_retune',
     'controller_step',
+    'controller_step_joints',
 ]
 
 COMPENSATIONS = ('none', 'model', 'mrfob', 'dob')
@@ -58,7 +62,8 @@ COMP_NONE, COMP_MODEL, COMP_MRFOB, COMP_DOB = 0, 1, 2, 3
 # Controller parameter vector layout.
 C_P, C_D, C_OMEGA_D, C_COMP, C_J_R, C_F_R, C_OMEGA_Q, C_TAU_MAX = 0, 1, 2, 3, 4, 5, 6, 7
 C_VEL_EST, C_OMEGA_V, C_M_F_M, C_M_F_C, C_M_F_S, C_M_V_S, C_M_V_EPS = 8, 9, 10, 11, 12, 13, 14
-N_CTRL_PARAMS = 15
+C_TAU_RATE = 15
+N_CTRL_PARAMS = 16
 
 # Controller state vector layout.
 S_PD = 0  # PD derivative filter (N_FILTER_STATE)
@@ -86,6 +91,9 @@ class ControllerParams:
     velocity_params: VelocityParams = field(default_factory=VelocityParams)  # estimator
     tau_max: float = quantity(math.inf, 'N m', 'clamp of the commanded torque |tau_m|',
                               gt=0.0, allow_inf=True)
+    tau_rate_max: float = quantity(math.inf, 'N m/s', 'largest change of the command per '
+                                   'second |d tau_m/dt| (inf: no limit)', gt=0.0,
+                                   allow_inf=True)
 
     def __post_init__(self) -> None:
         """Validate names and values (ValueError naming the field and the rule)."""
@@ -108,6 +116,7 @@ class ControllerParams:
         m = self.model
         p[C_M_F_M], p[C_M_F_C], p[C_M_F_S], p[C_M_V_S], p[C_M_V_EPS] = (
             m.f_m, m.f_c, m.f_s, m.v_s, m.v_eps)
+        p[C_TAU_RATE] = self.tau_rate_max
         return p
 
 
@@ -135,6 +144,15 @@ def controller_step(cp, cs, tau_ref, tau_e, theta, theta_dot, has_theta_dot, dt,
     else:
         hat = 0.0
     tau_m = saturate(u + hat, cp[C_TAU_MAX])
+    if cp[C_TAU_RATE] < math.inf:
+        # Rate limit |d tau_m / dt| (a step would trip a robot's torque reflexes); the
+        # observer then sees the limited command it really sent.
+        step = cp[C_TAU_RATE] * dt
+        change = tau_m - cs[S_TAU_M]
+        if change > step:
+            tau_m = cs[S_TAU_M] + step
+        elif change < -step:
+            tau_m = cs[S_TAU_M] - step
     if comp == COMP_MRFOB:
         observer_commit(cs, S_OBS, cp[C_J_R], cp[C_F_R], cp[C_OMEGA_Q], tau_m, tau_e, v)
     elif comp == COMP_DOB:
@@ -163,8 +181,35 @@ def controller_retune(cs, cp_old, cp_new):
 
 @njit(cache=True)
 def controller_hold(cs):
-    """Skip a tick (stale input): the observer drops its pending update."""
+    """Skip a tick (stale input, 0 N m commanded): the observer drops its pending update."""
     observer_hold(cs, S_OBS)
+    cs[S_TAU_M] = 0.0
+
+
+# Input columns of controller_step_joints: one row per joint.
+I_TAU_REF, I_TAU_E, I_THETA, I_THETA_DOT, I_APPLIED, I_USE_APPLIED, I_VALID = range(7)
+N_JOINT_INPUTS = 7
+
+
+@njit(cache=True)
+def controller_step_joints(cp, cs, inputs, has_theta_dot, dt, out):
+    """One tick of N independent joint controllers in one call; tau_m into ``out`` [N m].
+
+    Row i of cp, cs and ``inputs`` belongs to joint i; the input columns (``I_*``) are
+    tau_ref, tau_e [N m], theta [rad], theta_dot [rad/s], tau_applied [N m], use_applied and
+    valid (0/1), as the arguments of :func:`controller_step` (one packed array: numba checks
+    each argument's type on every call). A joint whose valid entry is 0 (its input is missing
+    or broken this tick) commands 0 N m and holds its observer; the others run as usual.
+    """
+    for i in range(cp.shape[0]):
+        row = inputs[i]
+        if row[I_VALID] != 0.0:
+            out[i] = controller_step(cp[i], cs[i], row[I_TAU_REF], row[I_TAU_E], row[I_THETA],
+                                     row[I_THETA_DOT], has_theta_dot, dt, row[I_APPLIED],
+                                     row[I_USE_APPLIED] != 0.0)
+        else:
+            controller_hold(cs[i])
+            out[i] = 0.0
 
 
 class ForceController:
