@@ -88,7 +88,7 @@ def _joint_tick_costs(counts=(1, 2, 7), ticks: int = 20000) -> None:
         joints = JointControllers([p] * n)
         singles = [ForceController(p) for _ in range(n)]
         joints.inputs[:] = 0.1
-        joints.inputs[:, -1] = 1.0  # valid
+        joints.inputs[:, 6] = 1.0  # valid (column I_VALID)
         t0 = time.perf_counter()
         for _ in range(ticks):
             joints.step(5e-4)

@@ -1,36 +1,43 @@
-"""Force controller node: PD plus the selected friction compensation, on timer callbacks.
+"""Force controller node: PD plus the selected friction compensation, per joint, on a timer.
 
     tau_m = sat(u + tau_frc_hat),   u = tau_ref + P tau_err + D d_f(tau_err),
     tau_err = tau_ref - tau_e
 
 with tau_frc_hat from the MR-FOB of eq. (2) (``mode = mrfob``), the model-based feed-forward of
-eq. (21) (``model``), a conventional DOB (``dob``) or nothing (``none``); the maths is
-:class:`mrfob_control.core.compensation.ForceController`, the same code the offline runner uses.
-Parameters: :data:`mrfob_control.schemas.CONTROLLER` (``docs/parameters.md``).
+eq. (21) (``model``), a conventional DOB (``dob``) or nothing (``none``), for each joint of
+``joints`` (:class:`mrfob_control.core.joints.JointControllers`: the kernel the offline runner
+uses, one call per tick for all joints). Parameters: :func:`mrfob_control.schemas.
+controller_schema` (``docs/parameters.md``); per-joint ones are ``<joint>.<name>`` with more
+than one joint, plain names with one. Interface profiles (``interface``): the mrfob messages
+(one joint) or the ros2_control conventions (``joint_state``), :mod:`mrfob_control.interfaces`.
 
-Live tuning: ``mode``, ``J_r``, ``f_r``, ``omega_q``, ``P``, ``D`` (and the others not marked
-read-only) can be changed with ``ros2 param set`` while the loop runs; a change takes effect on
-the next tick, bumplessly for the observer (no torque jump beyond what the new parameters
-imply). A change is validated as a whole parameter set: non-finite or out-of-range values are
-rejected with the rule they break, and an MR-FOB setting that breaks the paper's passivity
-conditions at the environment and control ports (Lemmas 1, 3, 4, checked by
-:func:`mrfob_control.core.passivity.check_mrfob_parameters` for the nominal ``J_m`` and ``k``
-declared here) is rejected with the violated condition, unless ``allow_non_passive`` is true
-(then accepted with a warning). A rejected change leaves the previous values in force.
+Managed node (``rclpy.lifecycle``): configure builds the controllers from the parameters and
+checks them; activate starts from zero (observers and filters empty) and starts the output;
+deactivate sends 0 N m for every joint once, then nothing; cleanup forgets the controllers.
+``autostart`` (default true) configures and activates at start, as a plain node.
+
+Live tuning: the per-joint parameters not marked read-only can be changed with
+``ros2 param set`` while the loop runs; a change takes effect on the next tick, bumplessly for
+the observer. A change is validated as a whole parameter set, joint by joint: out-of-range
+values are rejected with the rule they break, and an MR-FOB setting that breaks the paper's
+passivity conditions at the environment and control ports (Lemmas 1, 3, 4, checked by
+:func:`mrfob_control.core.passivity.check_mrfob_parameters` for that joint's nominal ``J_m``
+and ``k``) is rejected with the violated condition, unless ``allow_non_passive`` is true (then
+accepted with a warning). A change refused for one joint changes nothing.
 
 Timing (``timing``, :mod:`mrfob_control.ros.timing`):
 
 - ``realtime``: wall-clock timer at ``rate_hz`` (``trigger = timer``), or a tick on each new
-  actuator state with the timer as watchdog (``trigger = state``: no wait for the timer's
-  phase, see docs/realtime.md); no actuator state for ``stale_periods``
-  periods gives zero torque and ``stale_input`` in the controller state; an actuator state
-  flagged ``environment_lost`` gives zero torque and ``environment_lost`` (observer held);
-  a state stamped earlier than the newest one received (delayed) is dropped.
+  state with the timer as watchdog (``trigger = state``); each tick integrates the time that
+  really elapsed since that joint's last update (a missed timer period is not one period); no
+  state for ``stale_periods`` periods gives zero torque and ``stale_input``; a joint whose
+  input is missing or broken gets 0 N m that tick (named in one throttled warning), the
+  others run on; an actuator state flagged ``environment_lost`` gives zero torque (observer
+  held); a state stamped earlier than the newest one received (delayed) is dropped.
 - ``lockstep``: ``use_sim_time`` on; the timer runs on simulation time (``/clock`` from the
   actuator node). The tick at t_k is computed once both the timer for t_k has fired and the
-  actuator state stamped t_k (and, with ``wait_for_reference``, tau_ref stamped t_k) are in;
-  a re-sent state is answered with the same command. The sample at t = 0, before the first
-  timer expiry, is computed when its inputs arrive.
+  state stamped t_k (and, with ``wait_for_reference``, the reference of step k) are in; a
+  re-sent state is answered with the same command.
 """
 
 from __future__ import annotations
@@ -38,36 +45,47 @@ from __future__ import annotations
 import math
 import time
 
-from mrfob_control.core.compensation import ControllerParams, ForceController
+from mrfob_control.controller_io import ControllerOutputs
+from mrfob_control.core.compensation import (
+    ControllerParams,
+    I_DT,
+    I_TAU_REF,
+    I_THETA_DOT,
+    I_VALID,
+)
+from mrfob_control.core.joints import JointControllers
 from mrfob_control.core.passivity import check_mrfob_parameters, sampled_guard_cases
-from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
+from mrfob_control.interfaces import make_io
+from mrfob_control.ros.diagnostics import Diagnostics, ERROR, OK, RateMeter, Status, WARN
+from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
+    rejected
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
 from mrfob_control.ros.timing import (
-    publisher_qos,
     LastReply,
     NewestSample,
     ns_from_stamp,
-    set_stamp,
+    publisher_qos,
     state_qos,
     StepClock,
     StepMailbox,
 )
-from mrfob_control.schema import build
-from mrfob_control.schemas import CONTROLLER
-from mrfob_interfaces.msg import ActuatorState, ControllerState, TorqueCommand, TorqueReference
+from mrfob_control.schema import build, check_joint_names, joint_parameter, Schema
+from mrfob_control.schemas import CONTROLLER_JOINT, controller_schema
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 
-# Parameters that make up ControllerParams (all live), and those the passivity guard judges.
-_CORE = tuple(p.name for p in CONTROLLER.feeding())
+_JOINT = Schema('joint', CONTROLLER_JOINT)
+# Per-joint parameters that make up ControllerParams (all live), and what the guard judges.
+_CORE = tuple(p.name for p in _JOINT.feeding())
 _GUARDED = ('mode', 'J_r', 'f_r', 'omega_q', 'allow_non_passive')
 _MIN_DT = 1e-6  # [s] two ticks closer than this (a burst of states) count as this far apart
+_WARN_EVERY = 1.0  # [s] per joint, at most one warning about its input
 
 
-class ControllerNode(Node):
-    """Subscribe ``actuator_state``, ``tau_ref``; publish ``tau_m_cmd``, ``controller_state``."""
+class ControllerNode(LifecycleNode):
+    """Joint states and references in, torque commands and controller states out."""
 
     def __init__(self, **kwargs) -> None:
         overrides = list(kwargs.pop('parameter_overrides', None) or [])
@@ -75,133 +93,259 @@ class ControllerNode(Node):
         if timing == 'lockstep' and not any(p.name == 'use_sim_time' for p in overrides):
             overrides.append(Parameter('use_sim_time', value=True))
         super().__init__('controller', parameter_overrides=overrides, **kwargs)
-        p = declare(self, CONTROLLER)
+        base = controller_schema(['joint1'])
+        joints = self.declare_parameter('joints', base['joints'].default,
+                                        descriptor(base['joints'])).value
+        self.joints = check_joint_names(joints, reserved=base.names)
+        self.schema = controller_schema(self.joints)
+        p = declare(self, self.schema)
         self.timing = p['timing']
         if self.timing == 'lockstep' and not self.get_parameter('use_sim_time').value:
             msg = 'timing = lockstep needs use_sim_time = true'
             raise ValueError(msg)
         self.clock = StepClock.from_rate(p['rate_hz'])
         self.period = self.clock.period
-        self.J_m, self.k_spring = p['J_m'], p['k']
+        self.interface = p['interface']
         self.stale_periods = p['stale_periods']
         self.trigger = p['trigger']
         self.wait_for_reference = p['wait_for_reference']
-        self.core = ForceController(self._core_params({}))
-        self._check_passivity(self.core.params, p['allow_non_passive'], at_start=True)
-
-        qos = state_qos(self.timing)
-        out_qos = publisher_qos(self.timing)
-        lockstep = self.timing == 'lockstep'
-        self._cmd_pub = self.create_publisher(TorqueCommand, 'tau_m_cmd', out_qos)
-        self._state_pub = self.create_publisher(ControllerState, 'controller_state', out_qos)
-        self.create_subscription(
-            ActuatorState, 'actuator_state',
-            self._on_state_lockstep if lockstep else self._on_state_realtime, qos)
-        self.create_subscription(
-            TorqueReference, 'tau_ref',
-            self._on_reference_lockstep if lockstep else self._on_reference_realtime, qos)
-        apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
+        self.core: JointControllers | None = None
+        self._active = False
+        self._io = None
+        self._entities = []  # subscriptions, publishers, timers of the configured node
+        self._verdicts: dict[str, tuple] = {}
+        self._rate = RateMeter()
+        self._warned = dict.fromkeys(self.joints, -math.inf)
+        self._counts = {'stale': 0, 'faults': 0, 'saturated': 0}
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
-
+        Diagnostics(self, self._diagnostics)
         self.tick = 0
-        self._tau_ref = 0.0
-        self._out, self._cmd = ControllerState(), TorqueCommand()  # realtime: reused
-        if lockstep:
-            self._states = StepMailbox()  # k -> ActuatorState
-            self._refs = StepMailbox()  # k -> tau_ref
-            self._due = {0}  # ticks whose timer fired (t = 0: before the first expiry)
-            self._done = LastReply()  # the last tick: (TorqueCommand, ControllerState)
-        else:
-            self._state = NewestSample()  # newest ActuatorState
-            self._last_update_ns = None  # when the core last ran [ns, node clock]
-            self._last_state_ns = -1  # stamp of the state it ran with [ns]
-        self.create_timer(self.period, self._on_timer_lockstep if lockstep
-                          else self._on_timer_realtime)
-        c = self.core.params
-        gains = (f'J_r {c.J_r:g} kg m^2, f_r {c.f_r:g} N m s/rad, omega_q {c.omega_q:g} rad/s, '
-                 if c.compensation in ('mrfob', 'dob') else '')
-        self.get_logger().info(
-            f'ready: {self.timing} at {p["rate_hz"]:g} Hz, mode {c.compensation} ({gains}'
-            f'P {c.pd.P:g}, D {c.pd.D:g} s), tau_max {c.tau_max:g} N m, trigger '
-            f'{self.trigger}, passivity guard J_m {self.J_m:g} kg m^2, k {self.k_spring:g} '
-            'N m/rad')
+        self._autostarting = p['autostart']
+        if p['autostart']:
+            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                raise ValueError(self._configure_error)  # run_node prints it as one line
+            self.trigger_activate()
+        self._autostarting = False
+        # Last: the passivity check of configure runs numpy/scipy, whose BLAS threads must
+        # not start under SCHED_FIFO (see mrfob_control.ros.entry).
+        apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
 
     @property
     def last_step(self) -> int:
         """Lockstep: index k of the last computed tick (-1 before the first)."""
         return self._done.step if self.timing == 'lockstep' else self.tick - 1
 
-    # ---------------------------------------------------------------- parameters
-    def _core_params(self, changes: dict) -> ControllerParams:
-        values = {n: self.get_parameter(n).value for n in _CORE}
-        values.update({n: val for n, val in changes.items() if n in _CORE})
-        return build(ControllerParams, CONTROLLER, values)
+    @property
+    def active(self) -> bool:
+        """Whether the node is active (commands go out)."""
+        return self._active
 
-    def _check_passivity(self, params: ControllerParams, allow: bool,
+    # ---------------------------------------------------------------- parameters
+    def _name(self, joint: str, name: str) -> str:
+        return joint_parameter(self.joints, joint, name)
+
+    def _joint_values(self, joint: str, changes: dict) -> dict:
+        """Return the per-joint values of ``joint`` by plain name, ``changes`` applied."""
+        out = {}
+        for spec in CONTROLLER_JOINT:
+            full = self._name(joint, spec.name)
+            out[spec.name] = changes[full] if full in changes else \
+                self.get_parameter(full).value
+        return out
+
+    def _params(self, joint: str, changes: dict) -> ControllerParams:
+        return build(ControllerParams, _JOINT, self._joint_values(joint, changes))
+
+    def _check_passivity(self, joint: str, params: ControllerParams, allow: bool,
                          at_start: bool = False) -> str | None:
         """Return a rejection reason, or None (warn when allowed or only sampled-data fails)."""
-        if params.compensation != 'mrfob':
+        verdict = self._verdict(joint, params)
+        self._verdicts[joint] = verdict
+        passive, why, sampled, sampled_why = verdict
+        prefix = f'{joint}: ' if len(self.joints) > 1 else ''
+        if passive is None:
             return None
-        report = check_mrfob_parameters(self.J_m, self.k_spring, params.J_r, params.f_r,
-                                        params.omega_q)
-        if not report.passive:
-            why = f'passivity: {report.reason}'
+        if not passive:
+            text = f'{prefix}passivity: {why}'
             if not allow:
-                if at_start:
-                    raise ValueError(why + ' (set allow_non_passive to run anyway)')
-                return why + ' (set allow_non_passive to override)'
+                return text + (' (set allow_non_passive to run anyway)' if at_start else
+                               ' (set allow_non_passive to override)')
             self.get_logger().warn(f'allow_non_passive: accepting a non-passive MR-FOB '
-                                   f'setting; {why}')
+                                   f'setting; {text}')
             return None
-        # Sampled-data check at this controller's period: a warning only, since the paper's
-        # guarantee is continuous-time.
-        sampled = check_mrfob_parameters(
-            self.J_m, self.k_spring, params.J_r, params.f_r, params.omega_q,
-            sample_period=self.period, cases=sampled_guard_cases())
-        if not sampled.passive:
-            self.get_logger().warn(f'passive in continuous time, but not at {1 / self.period:g}'
-                                   f' Hz sampled-data: {sampled.reason}')
+        if not sampled:
+            # A warning only: the paper's guarantee is continuous-time.
+            self.get_logger().warn(f'{prefix}passive in continuous time, but not at '
+                                   f'{1 / self.period:g} Hz sampled-data: {sampled_why}')
         return None
 
+    def _verdict(self, joint: str, params: ControllerParams) -> tuple:
+        """Return (passive, reason, passive sampled, reason sampled) of a joint's setting."""
+        if params.compensation != 'mrfob':
+            return None, 'not an MR-FOB', None, ''
+        J_m = self.get_parameter(self._name(joint, 'J_m')).value
+        k = self.get_parameter(self._name(joint, 'k')).value
+        report = check_mrfob_parameters(J_m, k, params.J_r, params.f_r, params.omega_q)
+        sampled = check_mrfob_parameters(J_m, k, params.J_r, params.f_r, params.omega_q,
+                                         sample_period=self.period,
+                                         cases=sampled_guard_cases())
+        return report.passive, report.reason, sampled.passive, sampled.reason
+
     def _validate(self, parameters) -> SetParametersResult:
-        why = reason(CONTROLLER, parameters)
+        why = reason(self.schema, parameters)
         if why:
             return rejected(why)
         changes = {p.name: p.value for p in parameters}
-        if not any(n in changes for n in (*_CORE, 'allow_non_passive')):
-            return rejected(None)
-        try:
-            candidate = self._core_params(changes)
-        except ValueError as exc:
-            return rejected(str(exc))
-        if any(n in changes for n in _GUARDED):
-            allow = changes.get('allow_non_passive',
-                                self.get_parameter('allow_non_passive').value)
-            return rejected(self._check_passivity(candidate, allow))
+        for joint in self.joints:
+            touched = {n for n in changes if n in {self._name(joint, c) for c in
+                                                   (*_CORE, 'allow_non_passive')}}
+            if not touched:
+                continue
+            try:
+                candidate = self._params(joint, changes)
+            except ValueError as exc:
+                return rejected(f'{joint}: {exc}' if len(self.joints) > 1 else str(exc))
+            if any(n in touched for n in (self._name(joint, g) for g in _GUARDED)):
+                allow = self._joint_values(joint, changes)['allow_non_passive']
+                why = self._check_passivity(joint, candidate, allow)
+                if why:
+                    return rejected(why)
         return rejected(None)
 
     def _apply(self, parameters) -> None:
-        if any(p.name in _CORE for p in parameters):
-            # Between two ticks (one executor thread): the next tick uses the new values.
-            self.core.set_params(self._core_params({}))
+        names = {p.name for p in parameters}
+        for i, joint in enumerate(self.joints):
+            if self.core is not None and names & {self._name(joint, c) for c in _CORE}:
+                # Between two ticks (one executor thread): the next tick uses the new values.
+                self.core.set_params(i, self._params(joint, {}))
         for p in parameters:
             if p.name == 'stale_periods':
                 self.stale_periods = p.value
 
-    # ---------------------------------------------------------------- realtime
-    def _on_reference_realtime(self, msg: TorqueReference) -> None:
-        self._tau_ref = msg.tau_ref
+    # ---------------------------------------------------------------- lifecycle
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        """Build the joint controllers, check them, create the topics and the timer."""
+        try:
+            params = [self._params(j, {}) for j in self.joints]
+            for joint, prm in zip(self.joints, params, strict=True):
+                why = self._check_passivity(
+                    joint, prm, self.get_parameter(self._name(joint, 'allow_non_passive'))
+                    .value, at_start=True)
+                if why:
+                    raise ValueError(why)
+            settings = {j: {n: self.get_parameter(self._name(j, n)).value
+                            for n in ('theta_source', 'tau_e_source')} for j in self.joints}
+            settings['commands_topic'] = self.get_parameter('commands_topic').value
+            settings['clock'] = self.clock
+            out_qos = publisher_qos(self.timing)
+            self._io = make_io(self.interface, self, self.joints, out_qos, settings)
+        except ValueError as exc:
+            self._configure_error = str(exc)
+            if not self._autostarting:  # a lifecycle request: its answer carries no reason
+                self.get_logger().error(f'configure failed: {exc}')
+            return TransitionCallbackReturn.FAILURE
+        self.core = JointControllers(params)
+        self._outputs = ControllerOutputs(self, self.joints, publisher_qos(self.timing))
+        qos = state_qos(self.timing)
+        lockstep = self.timing == 'lockstep'
+        self._entities = [
+            self.create_subscription(self._io.state_type, self._io.state_topic,
+                                     self._on_state_lockstep if lockstep
+                                     else self._on_state_realtime, qos),
+            self.create_subscription(self._io.reference_type, self._io.reference_topic,
+                                     self._on_reference_lockstep if lockstep
+                                     else self._on_reference_realtime, qos),
+            self.create_timer(self.period, self._on_timer_lockstep if lockstep
+                              else self._on_timer_realtime)]
+        self._tau_ref = [0.0] * len(self.joints)
+        self._reset_timing()
+        self._log_ready(params)
+        return TransitionCallbackReturn.SUCCESS
 
-    def _on_state_realtime(self, msg: ActuatorState) -> None:
+    def _reset_timing(self) -> None:
+        if self.timing == 'lockstep':
+            self._states = StepMailbox()  # k -> state message
+            self._refs = StepMailbox()  # k -> reference values
+            self._due = {0}  # ticks whose timer fired (t = 0: before the first expiry)
+            self._done = LastReply()  # the last tick: (command, controller states)
+        else:
+            self._state = NewestSample()  # newest state message
+            self._last_update_ns = [None] * len(self.joints)  # per joint [ns, node clock]
+            self._last_state_ns = -1  # stamp of the newest state used [ns]
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        """Start from zero (observers and filters empty) and start the output."""
+        self.core.reset()
+        self._reset_timing()
+        self._active = True
+        self.get_logger().info('active: commands go out')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        """Send 0 N m for every joint once, then nothing."""
+        self._active = False
+        self._io.publish([0.0] * len(self.joints), self.get_clock().now().nanoseconds, None,
+                         None, reuse=False)
+        self.get_logger().info('inactive: sent 0 N m for every joint, no more commands')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        """Forget the controllers and their topics."""
+        self._teardown()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        """Stop: 0 N m once if active, then release everything."""
+        if self._active:
+            self.on_deactivate(state)
+        self._teardown()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _teardown(self) -> None:
+        for entity in self._entities:
+            if hasattr(entity, 'cancel'):
+                self.destroy_timer(entity)
+            else:
+                self.destroy_subscription(entity)
+        self._entities = []
+        if self._io is not None:
+            self._io.destroy(self)
+            self._outputs.destroy(self)
+        self._io = self.core = None
+
+    def _log_ready(self, params: list[ControllerParams]) -> None:
+        parts = []
+        for joint, c in zip(self.joints, params, strict=True):
+            gains = (f'J_r {c.J_r:g} kg m^2, f_r {c.f_r:g} N m s/rad, omega_q {c.omega_q:g} '
+                     'rad/s, ' if c.compensation in ('mrfob', 'dob') else '')
+            parts.append(f'{joint + ": " if len(self.joints) > 1 else ""}mode '
+                         f'{c.compensation} ({gains}P {c.pd.P:g}, D {c.pd.D:g} s), tau_max '
+                         f'{c.tau_max:g} N m')
+        self.get_logger().info(
+            f'ready: {self.timing} at {1 / self.period:g} Hz, interface {self.interface}, '
+            f'{"; ".join(parts)}, trigger {self.trigger}')
+
+    # ---------------------------------------------------------------- realtime
+    def _on_reference_realtime(self, msg) -> None:
+        _, values = self._io.reference(msg)
+        if len(values) == len(self.joints):
+            self._tau_ref = list(values)
+
+    def _on_state_realtime(self, msg) -> None:
         # A delayed state (older stamp than the newest) must not replace a newer one: the
-        # jump back in tau_e would kick the D term (no torque spike from a burst).
-        if not self._state.offer(msg.header.stamp, msg, time.monotonic()):
-            return
-        if self.trigger == 'state':
+        # jump back in tau_e would kick the D term (no torque spike from a burst). The
+        # joint_state profile flags it instead (a robot's states must not go backwards).
+        if not self._state.offer(self._io.stamp(msg), msg, time.monotonic()):
+            if self.interface != 'joint_state':
+                return
+            self._state.value = msg
+        if self.trigger == 'state' and self._active:
             self._compute(self._tau_ref, msg, self.get_clock().now().nanoseconds, stale=False)
 
     def _on_timer_realtime(self) -> None:
+        if not self._active:
+            return
         stale = (not self._state.received
                  or self._state.age(time.monotonic()) > self.stale_periods * self.period)
         if self.trigger == 'state' and not stale:
@@ -210,21 +354,22 @@ class ControllerNode(Node):
                       stale)
 
     # ---------------------------------------------------------------- lockstep
-    def _on_reference_lockstep(self, msg: TorqueReference) -> None:
-        k = self.clock.step(msg.header.stamp)
-        if self._refs.put(k, msg.tau_ref, first=self._done.step + 1):
+    def _on_reference_lockstep(self, msg) -> None:
+        k, values = self._io.reference(msg)
+        if k is not None and self._refs.put(k, list(values), first=self._done.step + 1):
             self._try_tick(k)
 
-    def _on_state_lockstep(self, msg: ActuatorState) -> None:
-        k = self.clock.step(msg.header.stamp)
+    def _on_state_lockstep(self, msg) -> None:
+        k = self.clock.step(self._io.stamp(msg))
         if self._done.is_repeat(k):
-            cmd, out = self._done.reply
-            self._cmd_pub.publish(cmd)  # the actuator re-sent: answer again
-            if msg.environment_lost and not out.environment_lost:
+            cmd, outs = self._done.reply
+            self._io.republish(cmd)  # the actuator re-sent: answer again
+            if self._io.environment_lost(msg) and not outs[0].environment_lost:
                 # The actuator waits for a lost environment; say so once in controller_state
                 # (same stamp and values, the flag set).
-                out.environment_lost = True
-                self._state_pub.publish(out)
+                for out in outs:
+                    out.environment_lost = True
+                self._outputs.publish(outs)
                 self.get_logger().warn('lockstep: the actuator reports environment_lost')
         elif self._states.put(k, msg, first=self._done.step + 1):
             self._try_tick(k)
@@ -236,7 +381,7 @@ class ControllerNode(Node):
             self._try_tick(k)
 
     def _try_tick(self, k: int) -> None:
-        if k not in self._due or k not in self._states:
+        if not self._active or k not in self._due or k not in self._states:
             return
         if self.wait_for_reference and k not in self._refs:
             return
@@ -244,76 +389,108 @@ class ControllerNode(Node):
         self._tau_ref = tau_ref
         state = self._states.pop(k)
         self._due.discard(k)
-        self._done.set(k, self._compute(tau_ref, state, self.clock.ns(k), stale=False))
+        self._done.set(k, self._compute(tau_ref, state, self.clock.ns(k), stale=False, step=k))
 
     # ---------------------------------------------------------------- ticking
-    def _elapsed(self, state: ActuatorState, now_ns: int) -> tuple[float, float | None]:
-        """Return (time since the core last ran [s], torque applied meanwhile or None).
+    def _compute(self, tau_ref, state, stamp_ns: int, stale: bool, step: int | None = None):
+        """One tick for every joint: fill the core's inputs, run it, publish; return the output.
 
-        Lockstep: the period, and the core's own command (the exact offline loop). Realtime:
-        the time that really elapsed (a missed timer period is not one period), and the
-        actuator's applied torque when a new state says it did not apply the command
-        (clamped, timed out, environment lost), so that it is not read as friction.
+        Realtime fills reused messages (publish() serializes at once; building one costs more
+        than filling it); lockstep keeps each tick's messages to answer a re-sent state.
+        """
+        realtime = self.timing == 'realtime'
+        core, io = self.core, self._io
+        x = core.inputs
+        n = len(self.joints)
+        lost = state is not None and io.environment_lost(state)
+        if stale or state is None:
+            x[:, I_VALID] = 0.0
+            faults = ['stale input'] * n
+            self._counts['stale'] += 1
+        else:
+            fresh = False
+            if realtime:
+                stamp = ns_from_stamp(io.stamp(state))
+                fresh, self._last_state_ns = stamp > self._last_state_ns, \
+                    max(stamp, self._last_state_ns)
+            io.fill(state, x, fresh)
+            faults = list(io.faults)
+            for i, c in enumerate(core.params):
+                if x[i, I_VALID] and c.velocity == 'given' and \
+                        not math.isfinite(x[i, I_THETA_DOT]):
+                    x[i, I_VALID], faults[i] = 0.0, 'no velocity (velocity = given)'
+            if lost and realtime:
+                # The actuator applies 0 N m while the environment is lost: command the same
+                # and hold the observers (as for stale input) so that they resume cleanly.
+                x[:, I_VALID] = 0.0
+                faults = ['environment lost'] * n
+        x[:, I_TAU_REF] = tau_ref
+        self._elapsed(x, stamp_ns)
+        taus = core.step(None, True)
+        if any(faults) and not (stale or state is None or lost):
+            self._warn_faults(faults)
+        outs = self._outputs.fill(self, tau_ref, x, faults, stamp_ns, state is None, lost,
+                                  reuse=realtime)
+        cmd = io.publish(taus, stamp_ns, None if (stale or state is None) else state, step,
+                         reuse=realtime)
+        self._outputs.publish(outs)
+        self.tick += 1
+        self._rate.tick()
+        return cmd, outs
+
+    def _elapsed(self, x, now_ns: int) -> None:
+        """Write each joint's time since its last update [s] into ``x`` (column I_DT).
+
+        Lockstep: the period (the exact offline loop). Realtime: the time that really
+        elapsed since that joint last ran (a missed timer period is not one period).
         """
         if self.timing == 'lockstep':
-            return self.period, None
-        last, self._last_update_ns = self._last_update_ns, now_ns
-        dt = self.period if last is None else max((now_ns - last) * 1e-9, _MIN_DT)
-        stamp = ns_from_stamp(state.header.stamp)
-        fresh, self._last_state_ns = stamp > self._last_state_ns, max(stamp, self._last_state_ns)
-        deviated = state.command_timeout or state.environment_lost or state.saturated
-        return dt, (state.tau_m if fresh and deviated else None)
+            x[:, I_DT] = self.period
+            return
+        last = self._last_update_ns
+        for i in range(len(last)):
+            if x[i, I_VALID]:
+                x[i, I_DT] = self.period if last[i] is None else \
+                    max((now_ns - last[i]) * 1e-9, _MIN_DT)
+                last[i] = now_ns
 
-    def _compute(self, tau_ref: float, state: ActuatorState | None, stamp_ns: int,
-                 stale: bool) -> tuple[TorqueCommand, ControllerState]:
-        # Realtime fills two reused messages (publish() serializes at once; building one costs
-        # more than filling it); lockstep keeps each tick's pair to answer a re-sent state.
-        realtime = self.timing == 'realtime'
-        out = self._out if realtime else ControllerState()
-        cmd = self._cmd if realtime else TorqueCommand()
-        set_stamp(out.header.stamp, stamp_ns)
-        params = self.core.params
-        lost = state is not None and state.environment_lost
-        out.environment_lost = lost
-        out.stale_input = out.saturated = False
-        out.u = out.tau_frc_hat = out.theta_dot = 0.0
-        if stale or not (math.isfinite(state.tau_e) and math.isfinite(state.theta)):
-            tau_m = 0.0  # fail safe: never command from stale or broken data
-            self.core.hold()
-            out.stale_input = True
-            out.tau_e = float('nan') if state is None else state.tau_e
-        elif lost and realtime:
-            # The actuator applies 0 N m while the environment is lost: command the same and
-            # hold the observer and PD states (as for stale input) so that it resumes cleanly.
-            tau_m = 0.0
-            self.core.hold()
-            out.tau_e = state.tau_e
-        else:
-            theta_dot = state.theta_dot if params.velocity == 'given' else None
-            dt, applied = self._elapsed(state, stamp_ns)
-            tau_m = self.core.update(tau_ref, state.tau_e, state.theta, theta_dot, dt,
-                                     tau_applied=applied)
-            out.tau_e = state.tau_e
-            out.u, out.tau_frc_hat, out.theta_dot = (self.core.u, self.core.tau_frc_hat,
-                                                     self.core.theta_dot)
-            out.saturated = abs(self.core.u + self.core.tau_frc_hat) > params.tau_max
-        out.tau_ref = tau_ref
-        out.tau_err = tau_ref - out.tau_e
-        out.tau_m = tau_m
-        out.mode = params.compensation
-        out.j_r, out.f_r, out.omega_q = params.J_r, params.f_r, params.omega_q
-        out.tick = self.tick
-        self.tick += 1
-        set_stamp(cmd.header.stamp, stamp_ns)
-        cmd.tau_m = tau_m
-        if out.stale_input:
-            cmd.state_stamp.sec = cmd.state_stamp.nanosec = 0
-        else:  # lets the actuator time the loop
-            cmd.state_stamp.sec = state.header.stamp.sec
-            cmd.state_stamp.nanosec = state.header.stamp.nanosec
-        self._cmd_pub.publish(cmd)
-        self._state_pub.publish(out)
-        return cmd, out
+    def _warn_faults(self, faults) -> None:
+        now = time.monotonic()
+        for joint, fault in zip(self.joints, faults, strict=True):
+            if fault:
+                self._counts['faults'] += 1
+                if now - self._warned[joint] >= _WARN_EVERY:
+                    self._warned[joint] = now
+                    self.get_logger().warn(f'{joint}: {fault}; commanding 0 N m for it')
+
+    # ---------------------------------------------------------------- diagnostics
+    def _diagnostics(self) -> list[Status]:
+        rate, ticks, _ = self._rate.take()
+        counts, self._counts = self._counts, dict.fromkeys(self._counts, 0)
+        values = {'lifecycle': 'active' if self._active else
+                  ('inactive' if self.core is not None else 'unconfigured'),
+                  'ticks per second': rate, 'nominal rate [Hz]': 1.0 / self.period,
+                  'stale ticks': counts['stale'], 'joint input faults': counts['faults'],
+                  'saturated': self._outputs.take_saturated() if self.core is not None else 0}
+        level, message = OK, 'running' if self._active else values['lifecycle']
+        for joint in self.joints:
+            if joint not in self._verdicts:
+                self._verdicts[joint] = self._verdict(joint, self._params(joint, {}))
+            passive, why, sampled, sampled_why = self._verdicts[joint]
+            values[f'{joint} passive (continuous)'] = _yes(passive)
+            values[f'{joint} passive (sampled {1 / self.period:g} Hz)'] = _yes(sampled)
+            if passive is False:
+                level, message = ERROR, f'{joint}: runs a non-passive MR-FOB setting ({why})'
+            elif sampled is False and level == OK:
+                level, message = WARN, f'{joint}: not passive sampled-data ({sampled_why})'
+        if level == OK and (counts['stale'] or counts['faults']):
+            level, message = WARN, (f'{counts["stale"]} stale ticks, {counts["faults"]} joint '
+                                    'input faults in the last second')
+        return [Status(level, 'controller', message, values)]
+
+
+def _yes(flag) -> str:
+    return 'n/a' if flag is None else ('yes' if flag else 'no')
 
 
 def main(args=None) -> None:

@@ -19,19 +19,26 @@ from collections.abc import Iterable, Iterator, Mapping
 import dataclasses
 from dataclasses import dataclass
 import math
+import re
 import typing
 from typing import Any
 
 from mrfob_control.core.validation import Bounds, FINITE
 
 __all__ = [
+    'ENTRY_NAME',
     'SCHEDULING',
+    'TOPIC_NAME',
     'TIMINGS',
     'TYPES',
     'ParameterSpec',
     'Schema',
     'build',
+    'check_joint_names',
+    'for_joints',
     'from_field',
+    'joint_parameter',
+    'joints_spec',
     'rate_spec',
     'spec',
     'timing_spec',
@@ -55,6 +62,8 @@ class ParameterSpec:
     read_only: bool = False  # fixed at start-up
     feeds: str | None = None  # core field fed, dotted for nested dataclasses ('pd.P')
     optional: bool = False  # NaN stands for "not given" (the value then comes from elsewhere)
+    pattern: str | None = None  # rule for free-form strings: a regular expression ...
+    pattern_doc: str = ''  # ... and what it means ('a topic name: ...')
 
     def __post_init__(self) -> None:
         """Check the spec itself (a wrong schema is a programming error)."""
@@ -70,6 +79,8 @@ class ParameterSpec:
         """The rule as one line: bounds, choices or nothing."""
         if self.choices is not None:
             return 'one of: ' + ', '.join(self.choices)
+        if self.pattern is not None:
+            return self.pattern_doc
         if self.bounds is not None:
             return self.bounds.describe(self.name)
         return ''
@@ -93,6 +104,8 @@ class ParameterSpec:
                     return str(exc)
             if self.choices is not None and v not in self.choices:
                 return f'{self.name} {v!r} is not one of {", ".join(self.choices)}'
+            if self.pattern is not None and not re.fullmatch(self.pattern, str(v)):
+                return f'{self.name} {v!r} is not {self.pattern_doc}'
         return None
 
 
@@ -100,15 +113,21 @@ def spec(name: str, type: str, default: Any, description: str, unit: str = '', *
          gt: float | None = None, ge: float | None = None, lt: float | None = None,
          le: float | None = None, allow_inf: bool = False,
          choices: Iterable[str] | None = None, read_only: bool = False,
-         feeds: str | None = None) -> ParameterSpec:
-    """Declare a parameter that feeds no core field (or states its own rule)."""
+         feeds: str | None = None, pattern: tuple[str, str] | None = None) -> ParameterSpec:
+    """Declare a parameter that feeds no core field (or states its own rule).
+
+    ``pattern`` = (regular expression, what it means) rules a free-form string (names only:
+    a topic, a JointState entry), which is never a path or a command.
+    """
     bounds = None
     if any(b is not None for b in (gt, ge, lt, le)) or allow_inf:
         bounds = Bounds(lower=gt if gt is not None else ge, upper=lt if lt is not None else le,
                         lower_open=gt is not None, upper_open=lt is not None,
                         allow_inf=allow_inf)
+    regex, doc = pattern if pattern is not None else (None, '')
     return ParameterSpec(name, type, default, description, unit, bounds,
-                         None if choices is None else tuple(choices), read_only, feeds)
+                         None if choices is None else tuple(choices), read_only, feeds,
+                         pattern=regex, pattern_doc=doc)
 
 
 def _field(cls: type, path: str) -> dataclasses.Field:
@@ -228,6 +247,9 @@ def build(cls: type, schema: Schema, values: Mapping[str, Any]) -> Any:
 # Parameters every node has
 # --------------------------------------------------------------------------------------------
 TIMINGS = ('realtime', 'lockstep')  # see mrfob_control.ros.timing
+TOPIC_NAME = (r'[~/]?[A-Za-z_][A-Za-z0-9_/]*', "a topic name: letters, digits, '_' and '/'")
+ENTRY_NAME = (r'[A-Za-z0-9_./-]*', "a JointState entry name: letters, digits, '_', '.', '/' "
+              "and '-'")
 
 
 def timing_spec(description: str) -> ParameterSpec:
@@ -251,3 +273,61 @@ SCHEDULING = (
     spec('cpu_affinity', 'cpu_list', '', "CPUs this process (all its threads) may run on, as "
          "taskset -c takes them ('1', '0,2-3'); '' = any", read_only=True),
 )
+
+
+
+# --------------------------------------------------------------------------------------------
+# Joints
+# --------------------------------------------------------------------------------------------
+_JOINT_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
+
+
+def joints_spec(description: str) -> ParameterSpec:
+    """Declare ``joints``: the joint names, in the order of every per-joint array."""
+    return spec('joints', 'string_array', ['joint1'], description, read_only=True)
+
+
+def check_joint_names(joints, reserved: Iterable[str] = ()) -> list[str]:
+    """Return ``joints`` as a list if they are usable names, else raise ValueError naming one.
+
+    A name must start with a letter and hold letters, digits and '_' only (it prefixes
+    parameter and topic names), must be unique and must not be a node-level parameter.
+    """
+    names = [str(j) for j in joints]
+    if not names:
+        msg = 'joints is empty: name at least one joint'
+        raise ValueError(msg)
+    reserved = set(reserved)
+    for j in names:
+        if not _JOINT_NAME.match(j):
+            msg = (f'joints: {j!r} is not a usable joint name (a letter, then letters, '
+                   "digits or '_')")
+            raise ValueError(msg)
+        if j in reserved:
+            msg = f'joints: {j!r} is also a parameter of this node; rename the joint'
+            raise ValueError(msg)
+    dup = sorted({j for j in names if names.count(j) > 1})
+    if dup:
+        msg = f'joints: {", ".join(dup)} given more than once'
+        raise ValueError(msg)
+    return names
+
+
+def joint_parameter(joints, joint: str, name: str) -> str:
+    """Return the name of ``joint``'s parameter ``name``: plain for one joint, else prefixed.
+
+    The ros2_controllers habit (``joint2.J_r``) for several joints, while a single-joint node
+    keeps the plain names (``J_r``).
+    """
+    return name if len(joints) == 1 else f'{joint}.{name}'
+
+
+def for_joints(node: str, node_specs: Iterable[ParameterSpec],
+               joint_specs: Iterable[ParameterSpec], joints) -> Schema:
+    """Return a node's schema: its own parameters, then every joint's (:func:`joint_parameter`)."""
+    joint_specs = tuple(joint_specs)
+    specs = list(node_specs)
+    for j in joints:
+        specs += [dataclasses.replace(p, name=joint_parameter(joints, j, p.name))
+                  for p in joint_specs]
+    return Schema(node, tuple(specs))

@@ -12,18 +12,30 @@ from mrfob_control.core.compensation import ControllerParams
 from mrfob_control.core.reference import ReferenceProfile
 from mrfob_control.core.table_i import TABLE_I
 from mrfob_control.schema import (
+    ENTRY_NAME,
+    for_joints,
     from_field,
+    joints_spec,
     ParameterSpec,
     rate_spec,
     SCHEDULING,
     Schema,
     spec,
     timing_spec,
+    TOPIC_NAME,
 )
 
-__all__ = ['CONTROLLER', 'REFERENCE']
+__all__ = [
+    'CONTROLLER',
+    'CONTROLLER_JOINT',
+    'INTERFACES',
+    'REFERENCE',
+    'controller_schema',
+    'reference_schema',
+]
 
 _VAL = TABLE_I['validation']
+INTERFACES = ('mrfob', 'joint_state')
 
 
 def _model(name: str) -> ParameterSpec:
@@ -31,10 +43,40 @@ def _model(name: str) -> ParameterSpec:
         f'model-based compensation: identified {name} of eq. (21)'))
 
 
-CONTROLLER = Schema('controller', (
+def _interface(description: str) -> ParameterSpec:
+    return spec('interface', 'string', 'mrfob', description, choices=INTERFACES,
+                read_only=True)
+
+
+_CONTROLLER_NODE = (
     timing_spec('realtime: wall-clock timer; lockstep: timer on simulation time, one tick per '
                 'actuator step'),
     rate_spec(2000.0, 'controller rate'),
+    joints_spec("joints this controller drives, in the order of the joint_state profile's "
+                'command and reference arrays; with more than one, per-joint parameters are '
+                'named <joint>.<name> (joint2.J_r)'),
+    _interface('mrfob: mrfob_interfaces messages (one joint: actuator_state, tau_ref -> '
+               'tau_m_cmd); joint_state: the ros2_control conventions (sensor_msgs/JointState '
+               'on joint_states, std_msgs/Float64MultiArray reference on ~/reference and '
+               'effort commands on commands_topic)'),
+    spec('commands_topic', 'string', '/effort_controller/commands', 'joint_state: topic of '
+         'the effort commands (a ForwardCommandController with interface_name effort)',
+         read_only=True, pattern=TOPIC_NAME),
+    spec('stale_periods', 'integer', 4, 'realtime: zero torque when the newest actuator state '
+         'is older than this many periods', '1', ge=1, le=100000),
+    spec('trigger', 'string', 'timer', 'realtime: timer = tick on the rate_hz timer with the '
+         "newest actuator state (the paper's sampled controller; the state waits up to one "
+         'period for the timer); state = tick on each new actuator state (no wait; the timer '
+         'then only flags stale input); lockstep ignores it', choices=('timer', 'state'),
+         read_only=True),
+    spec('wait_for_reference', 'bool', True, 'lockstep: wait for tau_ref stamped t_k before '
+         'ticking', read_only=True),
+    spec('autostart', 'bool', True, 'configure and activate at start (a managed node left '
+         'unconfigured waits for ros2 lifecycle set)', read_only=True),
+    *SCHEDULING,
+)
+
+CONTROLLER_JOINT = (
     from_field(ControllerParams, 'compensation', name='mode'),
     from_field(ControllerParams, 'J_r', le=1e6),
     from_field(ControllerParams, 'f_r', le=1e6),
@@ -48,6 +90,7 @@ CONTROLLER = Schema('controller', (
                allow_inf=False, description='velocity estimator cut-off omega_v'),
     # The node always clamps: "no limit" is not offered to a robot (default 50 N m).
     from_field(ControllerParams, 'tau_max', le=1e6, allow_inf=False, default=50.0),
+    from_field(ControllerParams, 'tau_rate_max', le=1e9),
     *(_model(n) for n in ('f_m', 'f_c', 'f_s', 'v_s', 'v_eps')),
     spec('J_m', 'double', _VAL['J_m'], 'nominal actuator inertia J_m the passivity guard '
          'checks J_r against', 'kg m^2', gt=0.0, le=1e6, read_only=True),
@@ -55,20 +98,31 @@ CONTROLLER = Schema('controller', (
          'N m/rad', gt=0.0, le=1e9, read_only=True),
     spec('allow_non_passive', 'bool', False, 'accept MR-FOB settings that break the passivity '
          'conditions (warns)'),
-    spec('stale_periods', 'integer', 4, 'realtime: zero torque when the newest actuator state '
-         'is older than this many periods', '1', ge=1, le=100000),
-    spec('trigger', 'string', 'timer', 'realtime: timer = tick on the rate_hz timer with the '
-         "newest actuator state (the paper's sampled controller; the state waits up to one "
-         'period for the timer); state = tick on each new actuator state (no wait; the timer '
-         'then only flags stale input); lockstep ignores it', choices=('timer', 'state'),
-         read_only=True),
-    spec('wait_for_reference', 'bool', True, 'lockstep: wait for tau_ref stamped t_k before '
-         'ticking', read_only=True),
-    *SCHEDULING,
-))
+    spec('theta_source', 'string', '', "joint_state: the JointState entry whose position and "
+         "velocity are this joint's motor angle theta and theta' ('': the joint's own name)",
+         read_only=True, pattern=ENTRY_NAME),
+    spec('tau_e_source', 'string', '', 'joint_state: the JointState entry whose effort is this '
+         "joint's spring torque tau_e ('': the joint's own name)", read_only=True,
+         pattern=ENTRY_NAME),
+)
 
-REFERENCE = Schema('reference', (
+
+def controller_schema(joints) -> Schema:
+    """Return the controller's parameters for ``joints`` (plain names for one joint)."""
+    return for_joints('controller', _CONTROLLER_NODE, CONTROLLER_JOINT, joints)
+
+
+_REFERENCE_NODE = (
     timing_spec('realtime: own timer; lockstep: one sample per /clock step'),
+    joints_spec('joints the reference is for (joint_state: the order of its array)'),
+    _interface('mrfob: mrfob_interfaces/TorqueReference on tau_ref (one joint); joint_state: '
+               'std_msgs/Float64MultiArray on controller/reference, one value per joint'),
+    rate_spec(100.0, 'publication rate of tau_ref; lockstep: the controller rate',
+              read_only=False),
+    *SCHEDULING,
+)
+
+REFERENCE_JOINT = (
     from_field(ReferenceProfile, 'kind', name='profile'),
     from_field(ReferenceProfile, 'offset', ge=-1e3, le=1e3),
     from_field(ReferenceProfile, 'amplitude', ge=-1e3, le=1e3),
@@ -76,7 +130,13 @@ REFERENCE = Schema('reference', (
     from_field(ReferenceProfile, 'frequency_end', le=1e4),
     from_field(ReferenceProfile, 't_end', le=1e6),
     from_field(ReferenceProfile, 't_step', le=1e6),
-    rate_spec(100.0, 'publication rate of tau_ref; lockstep: the controller rate',
-              read_only=False),
-    *SCHEDULING,
-))
+)
+
+
+def reference_schema(joints) -> Schema:
+    """Return the reference node's parameters for ``joints``."""
+    return for_joints('reference', _REFERENCE_NODE, REFERENCE_JOINT, joints)
+
+
+CONTROLLER = controller_schema(['joint1'])  # the default: one joint, plain names
+REFERENCE = reference_schema(['joint1'])

@@ -19,3 +19,6 @@ bool stale_input     # true when no actuator state arrived for too long (tau_m f
 bool saturated       # true when tau_m was clamped to the torque limit
 uint64 tick          # controller tick counter since start [1]
 bool environment_lost # the actuator state in use flags environment_lost (realtime: tau_m forced to 0)
+string fault         # why this tick commanded 0 N m without using its input: 'stale input',
+                     # 'environment lost', or what was wrong with this joint's input ('' when
+                     # the input was used)

@@ -87,7 +87,7 @@ def test_open_bounds_are_stated_as_rules_not_closed_ranges():
 
     j_r = descriptor(CONTROLLER['J_r'])
     assert list(j_r.floating_point_range) == []
-    assert j_r.additional_constraints == '0 < J_r <= 1e+06'
+    assert j_r.additional_constraints == '0 < J_r <= 1e+06; an integer is taken as this double'
     assert CONTROLLER['J_r'].check(0.0) == 'J_r = 0.0 must be > 0'
     assert CONTROLLER['J_r'].check(1e-300) is None
     p = descriptor(CONTROLLER['P'])

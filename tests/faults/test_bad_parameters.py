@@ -106,7 +106,8 @@ def _bad_values(node_name: str, name: str, descriptor, current):
     if kind == ParameterType.PARAMETER_DOUBLE:
         assert bounds is not None, f'{node_name}.{name}: settable double without a rule'
         for v in (math.nan, math.inf, -math.inf, 1e300, -1e300):
-            yield v, ''
+            if not (v == math.inf and bounds.allow_inf):  # inf: 'no limit', a valid value
+                yield v, ''
         yield 'fast', 'type'
         yield True, 'type'
         yield [1.0], 'type'
@@ -136,7 +137,7 @@ def _snapshot(node):
                                      getattr(node, 'environment_timeout', None),
                                      node.lockstep_resend, node.lockstep_timeout),
                 'environment': lambda: node.sim.active(node.period),
-                'controller': lambda: (node.core.params, node.stale_periods),
+                'controller': lambda: (list(node.core.params), node.stale_periods),
                 'reference': lambda: node._profile,
                 'mrfob_recorder': lambda: None}[node.get_name()]()
     return repr(values), repr(in_force)
@@ -223,7 +224,7 @@ def test_bad_values_over_the_parameter_service_are_refused_with_the_name(ros):
     for p, r in zip(bad, results, strict=True):
         assert not r.successful, p.name
         assert p.name in r.reason or r.reason.startswith('Wrong parameter type'), r.reason
-    assert ctl.core.params.J_r == pytest.approx(0.154)
+    assert ctl.core.params[0].J_r == pytest.approx(0.154)
     n = len(states)
     assert ros.spin_until(lambda: len(states) >= n + 5, timeout=20.0)
     assert all(m.j_r == pytest.approx(0.154) for _, m in states)

@@ -155,8 +155,11 @@ def test_no_node_takes_a_free_form_string_parameter(factory):
         assert strings
         for n in strings:
             d = node.describe_parameter(n)
-            # A choice, or cpu_affinity: a CPU list parsed into integers (hostile text below).
-            assert d.additional_constraints.startswith(('one of: ', 'CPU list: ')), n
+            # A choice, cpu_affinity (a CPU list parsed into integers, hostile text below), or
+            # a read-only name ruled by a pattern (a topic, a JointState entry).
+            assert d.additional_constraints.startswith(('one of: ', 'CPU list: ')) or (
+                d.read_only and d.additional_constraints.startswith(('a topic name: ',
+                                                                     'a JointState entry'))), n
             if not d.read_only:
                 r = node.set_parameters([Parameter(n, value='/etc/passwd')])[0]
                 assert not r.successful and n in r.reason

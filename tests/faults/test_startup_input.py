@@ -109,4 +109,4 @@ def test_runtime_set_of_an_undeclared_name_and_of_an_integer(ros):
     assert results[0].reason == 'J_R is not a parameter of /controller (did you mean J_r?)'
     assert results[1].successful, results[1].reason
     assert ctl.get_parameter('omega_q').value == 20.0
-    assert ctl.core.params.omega_q == 20.0
+    assert ctl.core.params[0].omega_q == 20.0

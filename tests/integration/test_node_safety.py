@@ -104,7 +104,7 @@ def test_controller_rejects_bad_values_and_keeps_previous(ros, name, value, reas
     assert not result.successful
     assert reason in result.reason
     assert node.get_parameter(name).value == before
-    assert node.core.params.J_r == pytest.approx(0.154)
+    assert node.core.params[0].J_r == pytest.approx(0.154)
 
 
 def test_allow_non_passive_accepts_with_warning(ros):
@@ -112,7 +112,7 @@ def test_allow_non_passive_accepts_with_warning(ros):
     node = ros.add(ControllerNode(context=ros.context))
     assert node.set_parameters([Parameter('allow_non_passive', value=True)])[0].successful
     assert node.set_parameters([Parameter('J_r', value=0.1)])[0].successful
-    assert node.core.params.J_r == 0.1
+    assert node.core.params[0].J_r == 0.1
     # Switching the override off again while J_r = 0.1 is itself refused.
     result = node.set_parameters([Parameter('allow_non_passive', value=False)])[0]
     assert not result.successful and 'Lemma 1' in result.reason

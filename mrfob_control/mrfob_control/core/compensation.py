@@ -187,26 +187,27 @@ def controller_hold(cs):
 
 
 # Input columns of controller_step_joints: one row per joint.
-I_TAU_REF, I_TAU_E, I_THETA, I_THETA_DOT, I_APPLIED, I_USE_APPLIED, I_VALID = range(7)
-N_JOINT_INPUTS = 7
+I_TAU_REF, I_TAU_E, I_THETA, I_THETA_DOT, I_APPLIED, I_USE_APPLIED, I_VALID, I_DT = range(8)
+N_JOINT_INPUTS = 8
 
 
 @njit(cache=True)
-def controller_step_joints(cp, cs, inputs, has_theta_dot, dt, out):
+def controller_step_joints(cp, cs, inputs, has_theta_dot, out):
     """One tick of N independent joint controllers in one call; tau_m into ``out`` [N m].
 
     Row i of cp, cs and ``inputs`` belongs to joint i; the input columns (``I_*``) are
     tau_ref, tau_e [N m], theta [rad], theta_dot [rad/s], tau_applied [N m], use_applied and
-    valid (0/1), as the arguments of :func:`controller_step` (one packed array: numba checks
-    each argument's type on every call). A joint whose valid entry is 0 (its input is missing
-    or broken this tick) commands 0 N m and holds its observer; the others run as usual.
+    valid (0/1) and dt [s] (the time since that joint's last update), as the arguments of
+    :func:`controller_step` (one packed array: numba checks each argument's type on every
+    call). A joint whose valid entry is 0 (its input is missing or broken this tick) commands
+    0 N m and holds its observer; the others run as usual.
     """
     for i in range(cp.shape[0]):
         row = inputs[i]
         if row[I_VALID] != 0.0:
             out[i] = controller_step(cp[i], cs[i], row[I_TAU_REF], row[I_TAU_E], row[I_THETA],
-                                     row[I_THETA_DOT], has_theta_dot, dt, row[I_APPLIED],
-                                     row[I_USE_APPLIED] != 0.0)
+                                     row[I_THETA_DOT], has_theta_dot, row[I_DT],
+                                     row[I_APPLIED], row[I_USE_APPLIED] != 0.0)
         else:
             controller_hold(cs[i])
             out[i] = 0.0

@@ -21,6 +21,7 @@ from mrfob_control.core.compensation import (
     controller_retune,
     controller_step_joints,
     I_APPLIED,
+    I_DT,
     I_TAU_E,
     I_TAU_REF,
     I_THETA,
@@ -54,8 +55,9 @@ class JointControllers:
         # Filled in place by the caller (columns I_*), or by update(): the tick's inputs.
         self.inputs = np.zeros((n, N_JOINT_INPUTS))
         # Compile (or load from the numba cache) the kernel now, not in the first real tick.
-        controller_step_joints(self._cp, np.zeros_like(self._cs), self.inputs.copy(), False,
-                               1.0, np.zeros(n))
+        scratch = self.inputs.copy()
+        scratch[:, I_DT] = 1.0
+        controller_step_joints(self._cp, np.zeros_like(self._cs), scratch, False, np.zeros(n))
 
     @property
     def n(self) -> int:
@@ -73,18 +75,18 @@ class JointControllers:
         self._cp[i] = cp_new
         self.params[i] = params
 
-    def step(self, dt: float, has_theta_dot: bool = True) -> np.ndarray:
+    def step(self, dt: float | None = None, has_theta_dot: bool = True) -> np.ndarray:
         """Run one tick on :attr:`inputs`; return tau_m [N m] of every joint (a view).
 
-        dt [s] is the time since the last tick; with ``has_theta_dot`` false every joint
+        ``dt`` [s], the time since the last tick, is written into every row (None: each row
+        carries its own in column ``I_DT``); with ``has_theta_dot`` false every joint
         estimates theta_dot from theta. The cheapest call: the caller fills ``inputs`` in
-        place (columns ``I_TAU_REF`` ... ``I_VALID`` of :mod:`compensation`).
+        place (columns ``I_TAU_REF`` ... ``I_DT`` of :mod:`compensation`; dt > 0 where valid,
+        which :meth:`update` checks).
         """
-        if not dt > 0.0:
-            msg = f'dt = {dt} s must be > 0'
-            raise ValueError(msg)
-        controller_step_joints(self._cp, self._cs, self.inputs, has_theta_dot, float(dt),
-                               self._out)
+        if dt is not None:
+            self.inputs[:, I_DT] = dt
+        controller_step_joints(self._cp, self._cs, self.inputs, has_theta_dot, self._out)
         return self._out
 
     def update(self, tau_ref: np.ndarray, tau_e: np.ndarray, theta: np.ndarray,
@@ -99,6 +101,9 @@ class JointControllers:
         :meth:`ForceController.update`); a joint whose ``valid`` entry is false commands
         0 N m and holds its observer.
         """
+        if not dt > 0.0:
+            msg = f'dt = {dt} s must be > 0'
+            raise ValueError(msg)
         x = self.inputs
         x[:, I_TAU_REF], x[:, I_TAU_E], x[:, I_THETA] = tau_ref, tau_e, theta
         x[:, I_THETA_DOT] = 0.0 if theta_dot is None else theta_dot
@@ -110,7 +115,7 @@ class JointControllers:
     def hold(self) -> None:
         """Skip a tick for every joint (no input): 0 N m, observers hold."""
         self.inputs[:, I_VALID] = 0.0
-        self.step(1.0)
+        controller_step_joints(self._cp, self._cs, self.inputs, True, self._out)
 
     @property
     def u(self) -> np.ndarray:

@@ -10,6 +10,7 @@ the signals once the node is built.
 from __future__ import annotations
 
 import importlib
+import os
 import signal
 
 __all__ = ['controller', 'launch', 'reference']
@@ -20,7 +21,15 @@ def _exit(signum, _frame) -> None:
 
 
 def launch(module: str) -> None:
-    """Import ``module`` with quiet SIGINT/SIGTERM handlers, then run its ``main()``."""
+    """Import ``module`` with quiet SIGINT/SIGTERM handlers, then run its ``main()``.
+
+    BLAS runs single-threaded in a node (set before numpy loads it, unless the user chose):
+    the nodes' matrices are 4 to 7 states, and OpenBLAS's worker threads spin-wait, which
+    under ``sched_priority`` (SCHED_FIFO) on one CPU starves the very thread they wait for
+    (seen: a controller pinned with SCHED_FIFO hung in its passivity check).
+    """
+    for var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
+        os.environ.setdefault(var, '1')
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _exit)
     importlib.import_module(module).main()

@@ -93,6 +93,9 @@ def declare(node: Node, schema: Schema) -> dict[str, Any]:
     values = {}
     for spec in schema:
         name = spec.name
+        if node.has_parameter(name):  # declared ahead (joints: the schema depends on it)
+            values[name] = node.get_parameter(name).value
+            continue
         given = overrides.get(name)
         if given is not None and spec.type == 'double' and \
                 given.type_ == Parameter.Type.INTEGER:
