@@ -1,18 +1,22 @@
-"""Reference source node: publishes the torque reference tau_ref(t) on ``tau_ref``.
+"""Reference source node: the torque reference tau_ref(t) of every joint.
 
-The profile (constant, step, the paper's square wave, sine, chirp) comes from parameters
-(:data:`mrfob_control.schemas.REFERENCE`) and can be changed while the node runs with
-``ros2 param set``; a change is validated as a whole profile
-(:class:`mrfob_control.core.reference.ReferenceProfile`) and rejected with its reason if invalid.
+One profile per joint (constant, step, the paper's square wave, sine, chirp) from parameters
+(:func:`mrfob_control.schemas.reference_schema`: plain names for one joint, ``<joint>.<name>``
+for several); a profile can be changed while the node runs with ``ros2 param set``, validated
+as a whole (:class:`mrfob_control.core.reference.ReferenceProfile`) and rejected with its
+reason if invalid. Published (``interface``) as ``mrfob_interfaces/TorqueReference`` on
+``tau_ref`` (one joint) or as ``std_msgs/Float64MultiArray`` on ``controller/reference`` (the
+controller's ``~/reference`` in the joint_state profile), one value per joint.
+
 Timing (``timing``):
 
 - ``realtime``: t [s] is measured on the node's clock from the first tick, so a profile
   always starts at its t = 0. Continuous profiles (sine, chirp) are published at ``rate_hz``;
-  piecewise-constant ones (constant, step, square) when they change, just after the change,
-  and every ``HEARTBEAT`` otherwise (the controller holds the last value): the paper's 0.2 Hz
-  square wave needs 2 messages a second, not 2000.
+  when every joint's profile is piecewise constant (constant, step, square) the reference goes
+  out just after each change and every ``HEARTBEAT`` otherwise (the controller holds the last
+  value): the paper's 0.2 Hz square wave needs 2 messages a second, not 2000.
 - ``lockstep``: one sample per simulation step: every ``/clock`` message t_k (from the
-  actuator node) is answered with tau_ref(t_k) stamped t_k, where t_k = k / ``rate_hz`` is
+  actuator node) is answered with tau_ref(t_k) of step k, where t_k = k / ``rate_hz`` is
   computed exactly as the offline runner does (``rate_hz`` = the controller rate), so a
   lockstep run and an offline run see bit-identical references. A repeated clock message is
   answered with the same sample.
@@ -21,42 +25,61 @@ Timing (``timing``):
 from __future__ import annotations
 
 from mrfob_control.core.reference import evaluate, next_change, ReferenceProfile
-from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
+from mrfob_control.interfaces import set_array
+from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
+    rejected
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
 from mrfob_control.ros.timing import (
-    publisher_qos,
     LastReply,
+    publisher_qos,
+    set_stamp,
     state_qos,
     StepClock,
 )
-from mrfob_control.schema import build
-from mrfob_control.schemas import REFERENCE
+from mrfob_control.schema import build, check_joint_names, joint_parameter, Schema
+from mrfob_control.schemas import REFERENCE_JOINT, reference_schema
 from mrfob_interfaces.msg import TorqueReference
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
 
-_PROFILE = tuple(p.name for p in REFERENCE.feeding())
+_JOINT = Schema('joint', REFERENCE_JOINT)
+_PROFILE = tuple(p.name for p in _JOINT.feeding())
 HEARTBEAT = 0.05  # [s] longest gap between two realtime messages of a constant tau_ref
 _AFTER_CHANGE = 1e-5  # [s] publish this long after a change: sgn(sin) is 0 at the crossing
 _SOON = 1e-4  # [s]
 
 
 class ReferenceNode(Node):
-    """Publish ``mrfob_interfaces/TorqueReference`` at ``rate_hz`` from a live-tunable profile."""
+    """Publish the reference of every joint from live-tunable profiles."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('reference', **kwargs)
-        p = declare(self, REFERENCE)
+        base = reference_schema(['joint1'])
+        joints = self.declare_parameter('joints', base['joints'].default,
+                                        descriptor(base['joints'])).value
+        self.joints = check_joint_names(joints, reserved=base.names)
+        self.schema = reference_schema(self.joints)
+        p = declare(self, self.schema)
         self.timing = p['timing']
-        self._profile = self._candidate({})
+        self.interface = p['interface']
+        if self.interface == 'mrfob' and len(self.joints) != 1:
+            msg = (f'interface mrfob publishes one joint, got joints = {self.joints}; use '
+                   'interface joint_state for several')
+            raise ValueError(msg)
+        self._profiles = [self._candidate(j, {}) for j in self.joints]
         qos = state_qos(self.timing)
         out_qos = publisher_qos(self.timing)
-        self._publisher = self.create_publisher(TorqueReference, 'tau_ref', out_qos)
+        if self.interface == 'mrfob':
+            self._publisher = self.create_publisher(TorqueReference, 'tau_ref', out_qos)
+        else:
+            self._publisher = self.create_publisher(Float64MultiArray, 'controller/reference',
+                                                    out_qos)
         self._t0 = None
         self._timer = None
-        self._msg = TorqueReference()  # reused: one message object per node, not per tick
+        self._msg = self._new_msg()  # reused in real time: one message object, not per tick
         if self.timing == 'lockstep':
             self._last = LastReply()
             self.create_subscription(Clock, '/clock', self._on_clock, qos)
@@ -65,33 +88,59 @@ class ReferenceNode(Node):
         apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
-        pr = self._profile
+        parts = [f'{j + ": " if len(self.joints) > 1 else ""}profile {pr.kind} (offset '
+                 f'{pr.offset:g} N m, amplitude {pr.amplitude:g} N m, frequency '
+                 f'{pr.frequency:g} Hz)' for j, pr in zip(self.joints, self._profiles,
+                                                          strict=True)]
         self.get_logger().info(
-            f'ready: {self.timing}, profile {pr.kind} (offset {pr.offset:g} N m, amplitude '
-            f'{pr.amplitude:g} N m, frequency {pr.frequency:g} Hz)'
+            f'ready: {self.timing}, interface {self.interface}, ' + '; '.join(parts)
             + (f' at {p["rate_hz"]:g} Hz steps' if self.timing == 'lockstep' else ''))
 
-    def _candidate(self, changes: dict) -> ReferenceProfile:
-        """Profile from the current parameters overridden by ``changes`` (raises ValueError)."""
-        values = {n: changes.get(n, self.get_parameter(n).value) for n in _PROFILE}
-        return build(ReferenceProfile, REFERENCE, values)
+    @property
+    def _profile(self) -> ReferenceProfile:
+        """The first joint's profile (the single-joint node's)."""
+        return self._profiles[0]
+
+    def _candidate(self, joint: str, changes: dict) -> ReferenceProfile:
+        """Profile of ``joint`` from its parameters overridden by ``changes`` (ValueError)."""
+        values = {}
+        for n in _PROFILE:
+            full = joint_parameter(self.joints, joint, n)
+            values[n] = changes[full] if full in changes else self.get_parameter(full).value
+        return build(ReferenceProfile, _JOINT, values)
 
     def _validate(self, parameters) -> SetParametersResult:
-        why = reason(REFERENCE, parameters)
+        why = reason(self.schema, parameters)
         if why:
             return rejected(f'invalid reference: {why}')
+        changes = {p.name: p.value for p in parameters}
         try:
-            self._candidate({p.name: p.value for p in parameters})
+            for joint in self.joints:
+                self._candidate(joint, changes)
         except (TypeError, ValueError) as exc:
             names = ', '.join(p.name for p in parameters)
             return rejected(f'invalid reference: {names}: {exc}')
         return rejected(None)
 
     def _apply(self, parameters) -> None:
-        self._profile = self._candidate({})
+        self._profiles = [self._candidate(j, {}) for j in self.joints]
         if self.timing == 'realtime':
             self._reschedule(_SOON)  # publish the changed profile now
 
+    def _new_msg(self):
+        return TorqueReference() if self.interface == 'mrfob' else Float64MultiArray()
+
+    def _fill(self, msg, stamp, t: float, step: int | None):
+        values = [evaluate(pr, t) for pr in self._profiles]
+        if self.interface == 'mrfob':
+            if stamp is not None:
+                msg.header.stamp = stamp
+            msg.tau_ref = values[0]
+        else:
+            set_array(msg, values, step)
+        return msg
+
+    # ---------------------------------------------------------------- realtime
     def _start_timer(self) -> None:
         self._timer = self.create_timer(1.0 / self.get_parameter('rate_hz').value, self._tick)
 
@@ -104,16 +153,18 @@ class ReferenceNode(Node):
         if self._t0 is None:
             self._t0 = now
         t = (now - self._t0).nanoseconds * 1e-9
-        self._msg.header.stamp = now.to_msg()
-        self._msg.tau_ref = evaluate(self._profile, t)
-        self._publisher.publish(self._msg)
-        change = next_change(self._profile, t)
-        if change is None:
+        msg = self._fill(self._msg, None, t, None)
+        if self.interface == 'mrfob':
+            set_stamp(msg.header.stamp, now.nanoseconds)
+        self._publisher.publish(msg)
+        changes = [next_change(pr, t) for pr in self._profiles]
+        if any(c is None for c in changes):
             delay = 1.0 / self.get_parameter('rate_hz').value
         else:  # just after the next change, or the heartbeat
-            delay = min(HEARTBEAT, change - t + _AFTER_CHANGE)
+            delay = min(HEARTBEAT, min(changes) - t + _AFTER_CHANGE)
         self._reschedule(delay)
 
+    # ---------------------------------------------------------------- lockstep
     def _on_clock(self, clock: Clock) -> None:
         step_clock = StepClock.from_rate(self.get_parameter('rate_hz').value)
         k = step_clock.step(clock.clock)
@@ -122,9 +173,8 @@ class ReferenceNode(Node):
             return
         if k < self._last.step:
             return
-        msg = TorqueReference()
-        msg.header.stamp = clock.clock
-        msg.tau_ref = evaluate(self._profile, k * step_clock.period)  # as the offline runner
+        # As the offline runner: tau_ref(k T).
+        msg = self._fill(self._new_msg(), clock.clock, k * step_clock.period, k)
         self._last.set(k, msg)
         self._publisher.publish(msg)
 

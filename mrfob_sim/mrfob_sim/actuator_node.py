@@ -2,22 +2,31 @@
 
     J_m theta'' = tau_m - tau_e - tau_frc,   tau_e = k (theta - q)
 
-The node integrates theta, theta' (RK4 sub-steps of ``h`` per control period, the latest torque
-command held), forms the spring torque from the environment's published q, q' (split coupling,
-see :mod:`mrfob_sim.core.integrator`), clamps the command to +-``tau_max`` and falls back to
-zero torque when commands stop. It publishes ``actuator_state`` at every period and
-``sim_ground_truth`` (true friction torque and dissipated energy, eq. 19) for each period.
+One SEA per joint of ``joints`` (:mod:`mrfob_sim.sim_joint`): the node integrates theta, theta'
+(RK4 sub-steps of ``h``, the latest torque command held), forms the spring torque from the
+environment's published q, q' (split coupling, see :mod:`mrfob_sim.core.integrator`), clamps
+the command to +-``tau_max`` and falls back to zero torque when commands stop. Each joint
+publishes ``actuator_state`` and ``sim_ground_truth`` (true friction torque and dissipated
+energy, eq. 19) at every period. Commands (``interface``): ``mrfob_interfaces/TorqueCommand``
+on ``tau_m_cmd`` (one joint), or the ros2_control conventions (``joint_state``): the node then
+also publishes ``sensor_msgs/JointState`` on ``joint_states`` (position theta, velocity
+theta', effort tau_e) and takes ``std_msgs/Float64MultiArray`` effort commands on
+``commands_topic`` in ``joints`` order; a command of the wrong length or with a non-finite
+value is dropped (as a ForwardCommandController drops it), with a warning.
 
 Timing (parameter ``timing``):
 
-- ``realtime``: a wall-clock timer at ``rate_hz``; a command older than ``command_timeout``
-  is replaced by zero torque (flagged ``command_timeout``); once the environment has been
-  heard from, an environment state older than ``environment_timeout`` also gives zero torque
-  (flagged ``environment_lost``). Commands and environment states stamped earlier than the
-  newest one received (delayed) are dropped.
+- ``realtime``: a wall-clock timer at ``rate_hz``; each tick integrates the wall time elapsed
+  since the plant's time (:mod:`mrfob_sim.plant_clock`), so the plant keeps wall time however
+  late the timer fires. Over that interval the newest command is applied until
+  ``command_timeout`` after its arrival (and, once the environment has been heard from, until
+  ``environment_timeout`` after its newest state), then 0 N m, flagged ``command_timeout`` /
+  ``environment_lost``: the cut falls where a watchdog would cut, on arrival time, whenever
+  the callback runs. Commands and environment states stamped earlier than the newest one
+  received (delayed) are dropped.
 - ``lockstep``: the node owns ``/clock``. It publishes the state at t_k and ``/clock`` = t_k,
-  then advances to t_(k+1) only once the controller's command stamped t_k and the
-  environment's state stamped t_(k+1) have arrived. Waiting longer than ``lockstep_resend``
+  then advances to t_(k+1) only once the controller's command for step k and every joint's
+  environment state stamped t_(k+1) have arrived. Waiting longer than ``lockstep_resend``
   re-sends the state (a lost message costs time, never a different result); no command
   within ``lockstep_timeout`` (wall time) runs that period at zero torque, flagged — once a
   controller has been heard from; before its first command the run waits (start-up of the
@@ -33,100 +42,94 @@ from __future__ import annotations
 import math
 import time
 
-from mrfob_control.core.friction import friction_from_preset
-from mrfob_control.core.limits import saturate
+from mrfob_control.interfaces import array_step, COMMAND_QOS
 from mrfob_control.ros.diagnostics import Diagnostics, OK, RateMeter, Status, WARN
-from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
+from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
+    rejected
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
 from mrfob_control.ros.timing import (
-    publisher_qos,
-    NewestSample,
     ns_from_stamp,
+    NewestSample,
+    publisher_qos,
     set_stamp,
+    stamp_from_ns,
     state_qos,
     StepClock,
     StepMailbox,
-    stamp_from_ns,
 )
-from mrfob_interfaces.msg import ActuatorState, EnvironmentState, SimGroundTruth, TorqueCommand
-from mrfob_sim.core.actuator import ActuatorParams
-from mrfob_sim.core.integrator import COUPLING_SPLIT_EXTRAPOLATE, X_E_FRC, X_THETA, \
-    X_THETA_DOT, X_Z
-from mrfob_sim.core.plant import ActuatorSim
-from mrfob_sim.plant_clock import MAX_EXTRAPOLATION, PlantClock
-from mrfob_sim.schemas import ACTUATOR, FRICTION_OVERRIDES
+from mrfob_control.schema import check_joint_names, joint_parameter
+from mrfob_interfaces.msg import TorqueCommand
+from mrfob_sim.plant_clock import PlantClock
+from mrfob_sim.schemas import ACTUATOR_JOINT, actuator_schema
+from mrfob_sim.sim_joint import SimJoint
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 # Settable parameters the node reads on each period.
-_LIVE = ('tau_max', 'command_timeout', 'environment_timeout', 'catch_up_limit',
-         'lockstep_resend', 'lockstep_timeout')
-
+_LIVE = ('command_timeout', 'environment_timeout', 'catch_up_limit', 'lockstep_resend',
+         'lockstep_timeout')
 
 
 class ActuatorNode(Node):
-    """Publish ``actuator_state``, ``sim_ground_truth`` (and ``/clock`` in lockstep)."""
+    """Publish each joint's ``actuator_state``, ``sim_ground_truth`` (and ``/clock``)."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('actuator', **kwargs)
-        p = declare(self, ACTUATOR)
+        base = actuator_schema(['joint1'])
+        joints = self.declare_parameter('joints', base['joints'].default,
+                                        descriptor(base['joints'])).value
+        self.joint_names = check_joint_names(joints, reserved=base.names)
+        self.schema = actuator_schema(self.joint_names)
+        p = declare(self, self.schema)
         self.timing = p['timing']
+        self.interface = p['interface']
+        if self.interface == 'mrfob' and len(self.joint_names) != 1:
+            msg = (f'interface mrfob drives one joint, got joints = {self.joint_names}; use '
+                   'interface joint_state for several')
+            raise ValueError(msg)
         for name in _LIVE:
             setattr(self, name, p[name])
         self.publish_ground_truth = p['publish_ground_truth']
         self.wait_for_subscribers = p['wait_for_subscribers']
         self.start_delay = p['start_delay']
         self.duration = p['duration']
-        overrides = {n: p['friction.' + n] for n in FRICTION_OVERRIDES
-                     if not math.isnan(p['friction.' + n])}
-        # Raises ValueError naming an override that does not apply to the model.
-        self.friction = friction_from_preset(p['friction_model'], p['friction_preset'],
-                                             **overrides)
-        self.params = ActuatorParams(J_m=p['J_m'], k=p['k'])
-        self.sim = ActuatorSim(self.params, self.friction, coupling=p['coupling'], h=p['h'])
         self.clock = StepClock.from_rate(p['rate_hz'])
         self.period = self.clock.period
 
         qos = state_qos(self.timing)
         out_qos = publisher_qos(self.timing)
         lockstep = self.timing == 'lockstep'
-        self._state_pub = self.create_publisher(ActuatorState, 'actuator_state', out_qos)
-        self._truth_pub = self.create_publisher(SimGroundTruth, 'sim_ground_truth', out_qos)
-        self.create_subscription(TorqueCommand, 'tau_m_cmd', self._on_command_lockstep
-                                 if lockstep else self._on_command_realtime, qos)
-        self.create_subscription(EnvironmentState, 'environment_state',
-                                 self._on_environment_lockstep if lockstep
-                                 else self._on_environment_realtime, qos)
-        apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
+        on_env = self._on_environment_lockstep if lockstep else self._on_environment_realtime
+        self.joints = [SimJoint(self, self.joint_names, j, self._joint_values(j),
+                               p['coupling'], p['h'], qos, out_qos, on_env)
+                       for j in self.joint_names]
+        if self.interface == 'joint_state':
+            self._joint_state_pub = self.create_publisher(JointState, 'joint_states', out_qos)
+            self._joint_state = JointState(name=list(self.joint_names))
+            self.create_subscription(Float64MultiArray, p['commands_topic'],
+                                     self._on_command_lockstep if lockstep
+                                     else self._on_command_realtime,
+                                     qos if lockstep else COMMAND_QOS)
+        else:
+            self._joint_state_pub = None
+            self.create_subscription(TorqueCommand, 'tau_m_cmd', self._on_command_lockstep
+                                     if lockstep else self._on_command_realtime, qos)
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
-        self.get_logger().info(
-            f'ready: {self.timing} at {p["rate_hz"]:g} Hz, friction {p["friction_model"]} '
-            f'({p["friction_preset"]} preset'
-            f'{", overrides " + str(overrides) if overrides else ""})'
-            f', J_m {p["J_m"]:g} kg m^2, k {p["k"]:g} N m/rad, tau_max {self.tau_max:g} N m, '
-            + (f'command_timeout {self.command_timeout:g} s, environment_timeout '
-               f'{self.environment_timeout:g} s' if not lockstep else
-               f'lockstep_timeout {self.lockstep_timeout:g} s'
-               + (f', duration {self.duration:g} s' if self.duration else '')))
 
-        # Published message objects are reused where nothing keeps them (building one costs
-        # more than filling it); publish() serializes at once.
-        self._truth_out = SimGroundTruth()
-        self._state_out = ActuatorState()
         self.step = 0  # index k of the current sample t_k = k T
         self.finished = False  # the run is over: the process may exit
         self._at_end = False  # t_k = duration published; waiting for its command
-        self._applied = 0.0  # torque applied over the last period [N m]
         self._timed_out = False
-        self._saturated = False
         self._env_lost = False
         if lockstep:
             self._clock_pub = self.create_publisher(Clock, '/clock', qos)
-            self._env = StepMailbox()  # step index -> (q, q_dot)
-            self._cmd = StepMailbox()  # step index -> commanded tau_m
+            self._env = StepMailbox()  # step index -> {joint: (q, q_dot)}
+            self._cmd = StepMailbox()  # step index -> commanded tau_m per joint
             self._started = False
             self._ready_at = None
             self._controller_seen = False
@@ -136,20 +139,37 @@ class ActuatorNode(Node):
                               self._watchdog)
         else:
             # Arrival times on this node's clock [ns] (system time in real time).
-            self._env_in = NewestSample()  # (q, q_dot) and their stamp [ns]
-            self._env_in.value = (0.0, 0.0, None)
-            self._cmd_in = NewestSample()  # commanded tau_m
-            self._cmd_in.value = 0.0
+            self._cmd_in = NewestSample()  # commanded tau_m per joint
+            self._cmd_in.value = (0.0,) * len(self.joints)
             self._loop_latency = math.nan  # of the newest command this period [s]
             self.plant_clock = PlantClock(p['h'], self.catch_up_limit)
             self._rate = RateMeter()
             self._behind_warned = False
             self.create_timer(self.period, self._tick_realtime)
             Diagnostics(self, self._diagnostics)
+        apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
+        joints_text = '; '.join(f'{j.name}: {j.description}, tau_max {j.tau_max:g} N m'
+                                for j in self.joints)
+        self.get_logger().info(
+            f'ready: {self.timing} at {p["rate_hz"]:g} Hz, interface {self.interface}, '
+            f'{joints_text}, '
+            + (f'command_timeout {self.command_timeout:g} s, environment_timeout '
+               f'{self.environment_timeout:g} s' if not lockstep else
+               f'lockstep_timeout {self.lockstep_timeout:g} s'
+               + (f', duration {self.duration:g} s' if self.duration else '')))
 
     # ---------------------------------------------------------------- parameters
+    def _joint_values(self, joint: str) -> dict:
+        return {s.name: self.get_parameter(joint_parameter(self.joint_names, joint, s.name))
+                .value for s in ACTUATOR_JOINT}
+
+    @property
+    def tau_max(self) -> float:
+        """The first joint's torque limit [N m] (the single-joint node's ``tau_max``)."""
+        return self.joints[0].tau_max
+
     def _validate(self, parameters) -> SetParametersResult:
-        return rejected(reason(ACTUATOR, parameters))
+        return rejected(reason(self.schema, parameters))
 
     def _apply(self, parameters) -> None:
         for p in parameters:
@@ -157,80 +177,59 @@ class ActuatorNode(Node):
                 setattr(self, p.name, p.value)
             if p.name == 'catch_up_limit' and self.timing == 'realtime':
                 self.plant_clock.set_limit(p.value)
+            for j in self.joints:
+                if p.name == joint_parameter(self.joint_names, j.name, 'tau_max'):
+                    j.tau_max = p.value
 
-    # ---------------------------------------------------------------- shared stepping
-    def _clamp(self, tau: float) -> float:
-        if not math.isfinite(tau):
-            self.get_logger().error(f'non-finite torque command {tau}; applying 0 N m',
-                                    throttle_duration_sec=1.0)
-            return 0.0
-        self._saturated = abs(tau) > self.tau_max
-        return saturate(tau, self.tau_max)
+    # ---------------------------------------------------------------- commands
+    def _command_values(self, msg) -> tuple[float, ...] | None:
+        """Return the per-joint torques of a command message, or None (dropped, warned)."""
+        if self.interface == 'mrfob':
+            return (msg.tau_m,)
+        values = tuple(msg.data)
+        if len(values) != len(self.joints):
+            self.get_logger().warn(f'command with {len(values)} values for '
+                                   f'{len(self.joints)} joints {self.joint_names}; dropped',
+                                   throttle_duration_sec=1.0)
+            return None
+        if not all(math.isfinite(v) for v in values):
+            self.get_logger().warn(f'command {list(values)} is not finite; dropped',
+                                   throttle_duration_sec=1.0)
+            return None
+        return values
 
-    def _publish_truth(self, tau: float, q: float, stamp_ns: int) -> None:
-        """Publish the friction torque and energy at t_k for the torque applied from t_k."""
-        if not self.publish_ground_truth:
+    def _publish_joint_state(self, stamp_ns: int) -> None:
+        if self._joint_state_pub is None:
             return
-        x = self.sim.x
-        tau_e = self.params.k * (x[X_THETA] - q)
-        truth = self._truth_out
-        set_stamp(truth.header.stamp, stamp_ns)
-        truth.tau_frc = float(self.friction.torque(x[X_THETA_DOT], x[X_Z], tau - tau_e))
-        truth.z = float(x[X_Z])
-        truth.e_frc = float(x[X_E_FRC])
-        self._truth_pub.publish(truth)
-
-    def _advance(self, tau: float, q: float, q_dot: float, stamp_ns: int) -> None:
-        """Apply tau over one period from t_k (partner state q, q_dot at t_k); publish truth."""
-        self._publish_truth(tau, q, stamp_ns)
-        self.sim.step(tau, q, q_dot, self.period)
-        self._applied = tau
-
-    def _state_msg(self, stamp_ns: int, q: float, msg: ActuatorState | None = None
-                   ) -> ActuatorState:
-        """Fill ``msg`` (a new one if None) with the state at ``stamp_ns``."""
-        x = self.sim.x
-        msg = ActuatorState() if msg is None else msg
-        set_stamp(msg.header.stamp, stamp_ns)
-        msg.theta, msg.theta_dot = float(x[X_THETA]), float(x[X_THETA_DOT])
-        msg.tau_e = float(self.params.k * (x[X_THETA] - q))
-        msg.tau_m = float(self._applied)
-        msg.command_timeout = self._timed_out
-        msg.saturated = self._saturated
-        msg.environment_lost = self._env_lost
-        msg.loop_latency = math.nan
-        return msg
+        js = self._joint_state
+        set_stamp(js.header.stamp, stamp_ns)
+        js.position = [j.last_state.theta for j in self.joints]
+        js.velocity = [j.last_state.theta_dot for j in self.joints]
+        js.effort = [j.last_state.tau_e for j in self.joints]
+        self._joint_state_pub.publish(js)
 
     # ---------------------------------------------------------------- realtime
-    def _on_command_realtime(self, msg: TorqueCommand) -> None:
-        # A delayed command (stamp older than the newest one) must not replace a newer one:
-        # a burst of late messages would otherwise replay old torques.
-        now_ns = self.get_clock().now().nanoseconds
-        if not self._cmd_in.offer(msg.header.stamp, msg.tau_m, now_ns):
+    def _on_command_realtime(self, msg) -> None:
+        values = self._command_values(msg)
+        if values is None:
             return
-        source = ns_from_stamp(msg.state_stamp)
-        if source:
-            self._loop_latency = (now_ns - source) * 1e-9
+        now_ns = self.get_clock().now().nanoseconds
+        if self.interface == 'mrfob':
+            # A delayed command (stamp older than the newest one) must not replace a newer
+            # one: a burst of late messages would otherwise replay old torques.
+            if not self._cmd_in.offer(msg.header.stamp, values, now_ns):
+                return
+            source = ns_from_stamp(msg.state_stamp)
+            if source:
+                self._loop_latency = (now_ns - source) * 1e-9
+        else:  # no stamp: reliable and in order, the newest received is the newest sent
+            self._cmd_in.value, self._cmd_in.arrival = values, now_ns
 
-    def _on_environment_realtime(self, msg: EnvironmentState) -> None:
-        # A delayed state (older stamp than the newest) keeps the newer environment state.
-        self._env_in.offer(msg.header.stamp, (msg.q, msg.q_dot, ns_from_stamp(msg.header.stamp)),
-                           self.get_clock().now().nanoseconds)
-
-    def _partner(self, t_ns: int) -> tuple[float, float]:
-        """Return the environment's (q, q_dot) at plant time t_ns, extrapolated from its stamp.
-
-        With split_extrapolate the spring end moves on at q_dot between the environment's
-        states, for at most MAX_EXTRAPOLATION (a lost environment is then held, not run away).
-        """
-        q, q_dot, stamp_ns = self._env_in.value
-        if stamp_ns is None or self.sim.coupling != COUPLING_SPLIT_EXTRAPOLATE:
-            return q, q_dot
-        age = min(max(t_ns - stamp_ns, 0) * 1e-9, MAX_EXTRAPOLATION)
-        return q + q_dot * age, q_dot
+    def _on_environment_realtime(self, joint: SimJoint, msg) -> None:
+        joint.offer_environment(msg, self.get_clock().now().nanoseconds)
 
     def _tick_realtime(self) -> None:
-        """Integrate the wall time elapsed since the plant's time; publish the state.
+        """Integrate the wall time elapsed since the plant's time; publish the states.
 
         The torque over that interval is the newest command until command_timeout after its
         arrival (and, once the environment was heard from, until environment_timeout after its
@@ -245,39 +244,46 @@ class ActuatorNode(Node):
         n = clock.due(now_ns)
         if n == 0:
             return
-        t0 = clock.t_ns
-        h_ns = clock.h_ns
+        t0, h_ns = clock.t_ns, clock.h_ns
         cut_cmd = self._cmd_in.arrival + self.command_timeout * 1e9
-        cut_env = (self._env_in.arrival + self.environment_timeout * 1e9
-                   if self._env_in.received else math.inf)
-        cut = min(cut_cmd, cut_env)
-        n_on = 0 if cut <= t0 else min(n, math.ceil((cut - t0) / h_ns))
-        tau = self._clamp(self._cmd_in.value) if n_on else 0.0
         # The flags say the whole interval ran at 0 N m (ActuatorState): the first interval
         # after a cut still applied the command up to the cut (its mean is tau_m).
         self._timed_out = cut_cmd <= t0
-        self._env_lost = cut_env <= t0
-        if self._env_lost:
+        any_lost = False
+        latency, self._loop_latency = self._loop_latency, math.nan
+        for joint, tau_cmd in zip(self.joints, self._cmd_in.value, strict=True):
+            cut_env = (joint.env_in.arrival + self.environment_timeout * 1e9
+                       if joint.env_in.received else math.inf)
+            lost = cut_env <= t0
+            any_lost |= lost
+            cut = min(cut_cmd, cut_env)
+            n_on = 0 if cut <= t0 else min(n, math.ceil((cut - t0) / h_ns))
+            tau = joint.clamp(tau_cmd, self.get_logger()) if n_on else 0.0
+            if not n_on:
+                joint.saturated = False
+            q, q_dot = joint.partner(t0)
+            joint.publish_truth(self.publish_ground_truth, tau if n_on else 0.0, q, t0)
+            if n_on:
+                joint.sim.advance(tau, q, q_dot, n_on)
+            if n > n_on:
+                q_cut, _ = joint.partner(t0 + n_on * h_ns)
+                joint.sim.advance(0.0, q_cut, q_dot, n - n_on)
+            joint.applied = tau * n_on / n  # the mean torque over the interval
+            q_end, _ = joint.partner(t0 + n * h_ns)
+            state = joint.state_msg(t0 + n * h_ns, q_end, (self._timed_out, lost),
+                                    joint.state_out)
+            state.loop_latency = latency
+            joint.state_pub.publish(state)
+            joint.last_state = state
+        clock.advance(n)
+        self._env_lost = any_lost
+        if any_lost:
             self.get_logger().warn('no environment state for more than '
                                    f'{self.environment_timeout} s; applying 0 N m',
                                    throttle_duration_sec=1.0)
-        if not n_on:
-            self._saturated = False
-        q, q_dot = self._partner(t0)
-        self._publish_truth(tau if n_on else 0.0, q, t0)
-        if n_on:
-            self.sim.advance(tau, q, q_dot, n_on)
-        if n > n_on:
-            q_cut, _ = self._partner(t0 + n_on * h_ns)
-            self.sim.advance(0.0, q_cut, q_dot, n - n_on)
-        clock.advance(n)
-        self._applied = tau * n_on / n  # the mean torque over the interval
+        self._publish_joint_state(clock.t_ns)
         self.step += 1
         self._rate.tick()
-        q_end, _ = self._partner(clock.t_ns)
-        state = self._state_msg(clock.t_ns, q_end, self._state_out)
-        state.loop_latency, self._loop_latency = self._loop_latency, math.nan
-        self._state_pub.publish(state)
 
     def _diagnostics(self) -> list[Status]:
         rate, _, _ = self._rate.take()
@@ -306,30 +312,50 @@ class ActuatorNode(Node):
         return [Status(level, 'plant', message, values)]
 
     # ---------------------------------------------------------------- lockstep
-    def _on_command_lockstep(self, msg: TorqueCommand) -> None:
+    def _on_command_lockstep(self, msg) -> None:
         self._controller_seen = True
-        if self._cmd.put(self.clock.step(msg.header.stamp), msg.tau_m, first=self.step):
+        values = self._command_values(msg)
+        k = self.clock.step(msg.header.stamp) if self.interface == 'mrfob' else array_step(msg)
+        if values is not None and k is not None and self._cmd.put(k, values, first=self.step):
             self._try_advance()
 
-    def _on_environment_lockstep(self, msg: EnvironmentState) -> None:
-        if self._env.put(self.clock.step(msg.header.stamp), (msg.q, msg.q_dot),
-                         first=self.step):
+    def _on_environment_lockstep(self, joint: SimJoint, msg) -> None:
+        k = self.clock.step(msg.header.stamp)
+        if k < self.step:
+            return
+        slot = self._env.get(k)
+        if slot is None:
+            slot = {}
+            self._env.put(k, slot, first=self.step)
+        slot[joint.name] = (msg.q, msg.q_dot)
+        if len(slot) == len(self.joints):
             self._maybe_start()
             self._try_advance()
 
+    def _env_complete(self, k: int) -> bool:
+        slot = self._env.get(k)
+        return slot is not None and len(slot) == len(self.joints)
+
     def _publish_state(self) -> None:
         stamp_ns = self.clock.ns(self.step)
-        self._state_pub.publish(self._state_msg(stamp_ns, self._env.get(self.step)[0]))
+        env = self._env.get(self.step)
+        for joint in self.joints:
+            state = joint.state_msg(stamp_ns, env[joint.name][0],
+                                    (self._timed_out, self._env_lost))
+            joint.state_pub.publish(state)
+            joint.last_state = state
+        self._publish_joint_state(stamp_ns)
         clock = Clock()
         clock.clock = stamp_from_ns(stamp_ns)
         self._clock_pub.publish(clock)
         self._last_sent = time.monotonic()
 
     def _maybe_start(self) -> None:
-        """Start the run: environment state 0 in, enough subscribers, start delay over."""
-        if self._started or 0 not in self._env:
+        """Start the run: environment states 0 in, enough subscribers, start delay over."""
+        if self._started or not self._env_complete(0):
             return
-        if self._state_pub.get_subscription_count() < self.wait_for_subscribers:
+        subscribers = min(j.state_pub.get_subscription_count() for j in self.joints)
+        if subscribers < self.wait_for_subscribers:
             return
         now = time.monotonic()
         if self._ready_at is None:
@@ -345,15 +371,21 @@ class ActuatorNode(Node):
             # The controller answered the last state: it has it, and its last tick is out.
             self.finished = self.finished or k in self._cmd
             return
-        if not self._started or k + 1 not in self._env or k not in self._cmd:
+        if not self._started or not self._env_complete(k + 1) or k not in self._cmd:
             return
         self._timed_out = self._env_lost = False
-        self._step_lockstep(self._clamp(self._cmd.get(k)))
+        taus = self._cmd.get(k)
+        self._step_lockstep([j.clamp(t, self.get_logger())
+                             for j, t in zip(self.joints, taus, strict=True)])
 
-    def _step_lockstep(self, tau: float) -> None:
+    def _step_lockstep(self, taus) -> None:
         k = self.step
-        q, q_dot = self._env.get(k)
-        self._advance(tau, q, q_dot, self.clock.ns(k))
+        env = self._env.get(k)
+        for joint, tau in zip(self.joints, taus, strict=True):
+            q, q_dot = env[joint.name]
+            joint.publish_truth(self.publish_ground_truth, tau, q, self.clock.ns(k))
+            joint.sim.step(tau, q, q_dot, self.period)
+            joint.applied = tau
         self.step = k + 1
         self._env.pop(k)
         self._cmd.pop(k)
@@ -383,15 +415,17 @@ class ActuatorNode(Node):
                 self._publish_state()
             return
         if self._controller_seen and self.step not in self._cmd \
-                and waited > self.lockstep_timeout and self.step + 1 in self._env:
+                and waited > self.lockstep_timeout and self._env_complete(self.step + 1):
             self.get_logger().warn(f'lockstep: no command for t = {t_k:.4f} s '
                                    f'within {self.lockstep_timeout} s; applying 0 N m')
-            self._timed_out, self._saturated, self._env_lost = True, False, False
-            self._step_lockstep(0.0)
+            self._timed_out, self._env_lost = True, False
+            for j in self.joints:
+                j.saturated = False
+            self._step_lockstep([0.0] * len(self.joints))
         elif now - self._last_sent > self.lockstep_resend:
             # No environment state t_(k+1) within lockstep_timeout: flag it on the re-sent
             # state; simulation time stands still until the environment answers.
-            if self.step + 1 not in self._env and waited > self.lockstep_timeout:
+            if not self._env_complete(self.step + 1) and waited > self.lockstep_timeout:
                 if not self._env_lost:
                     self.get_logger().warn(
                         f'lockstep: no environment state for t = '

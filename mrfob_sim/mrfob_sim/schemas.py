@@ -12,12 +12,31 @@ import math
 
 from mrfob_control.core.friction import FRICTION_MODELS, LuGreFriction, StribeckFriction
 from mrfob_control.core.table_i import PRESETS
-from mrfob_control.schema import from_field, rate_spec, SCHEDULING, Schema, spec, timing_spec
+from mrfob_control.schema import (
+    for_joints,
+    from_field,
+    joints_spec,
+    rate_spec,
+    SCHEDULING,
+    Schema,
+    spec,
+    timing_spec,
+    TOPIC_NAME,
+)
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.environment import EnvironmentParams
 from mrfob_sim.core.integrator import COUPLINGS, DEFAULT_DT
 
-__all__ = ['ACTUATOR', 'ENVIRONMENT', 'FRICTION_OVERRIDES']
+__all__ = [
+    'ACTUATOR',
+    'ACTUATOR_JOINT',
+    'ENVIRONMENT',
+    'ENVIRONMENT_JOINT',
+    'FRICTION_OVERRIDES',
+    'SCHEDULE',
+    'actuator_schema',
+    'environment_schema',
+]
 
 _SPLIT = tuple(c for c in COUPLINGS if c != 'monolithic')
 # friction.<name> overrides one value of the friction_preset; NaN: from the preset.
@@ -41,19 +60,21 @@ def _coupling(description: str):
                 read_only=True)
 
 
-ACTUATOR = Schema('actuator', (
+_ACTUATOR_NODE = (
     timing_spec('realtime: wall-clock timer; lockstep: owns /clock and steps when command and '
                 'environment state arrived'),
     rate_spec(2000.0, 'control period rate'),
+    joints_spec('the simulated series-elastic actuators, one per joint (each with its own '
+                'parameters: <joint>.<name> with more than one); in the joint_state profile '
+                'the order of the command array'),
+    spec('interface', 'string', 'mrfob', 'mrfob: TorqueCommand on tau_m_cmd (one joint); '
+         'joint_state: publishes sensor_msgs/JointState on joint_states (position theta, '
+         "velocity theta', effort tau_e) and takes std_msgs/Float64MultiArray effort commands "
+         'on commands_topic, as a ros2_control robot with joint_state_broadcaster and an '
+         'effort ForwardCommandController', choices=('mrfob', 'joint_state'), read_only=True),
+    spec('commands_topic', 'string', '/effort_controller/commands', 'joint_state: topic of '
+         'the effort commands', read_only=True, pattern=TOPIC_NAME),
     _h('RK4 integration step; the control period must be a multiple of it'),
-    from_field(ActuatorParams, 'J_m', le=1e6, read_only=True, feeds=False),
-    from_field(ActuatorParams, 'k', le=1e9, read_only=True, feeds=False),
-    from_field(ActuatorParams, 'tau_max', le=1e6, allow_inf=False, default=50.0, feeds=False),
-    spec('friction_model', 'string', 'stribeck', 'friction model of the simulated motor',
-         choices=FRICTION_MODELS, read_only=True),
-    spec('friction_preset', 'string', 'validation', 'Table I column the friction parameters '
-         'come from', choices=PRESETS, read_only=True),
-    *(_override(n) for n in FRICTION_OVERRIDES),
     _coupling('how the spring torque is formed from the partner value (must match the '
               'environment node)'),
     spec('command_timeout', 'double', 0.01, 'realtime: zero torque when the newest command is '
@@ -85,7 +106,24 @@ ACTUATOR = Schema('actuator', (
     spec('duration', 'double', 0.0, 'lockstep: stop at this simulation time; 0 = run until '
          'stopped', 's', ge=0.0, le=1e7, read_only=True),
     *SCHEDULING,
-))
+)
+
+ACTUATOR_JOINT = (
+    from_field(ActuatorParams, 'J_m', le=1e6, read_only=True, feeds=False),
+    from_field(ActuatorParams, 'k', le=1e9, read_only=True, feeds=False),
+    from_field(ActuatorParams, 'tau_max', le=1e6, allow_inf=False, default=50.0, feeds=False),
+    spec('friction_model', 'string', 'stribeck', 'friction model of the simulated motor',
+         choices=FRICTION_MODELS, read_only=True),
+    spec('friction_preset', 'string', 'validation', 'Table I column the friction parameters '
+         'come from', choices=PRESETS, read_only=True),
+    *(_override(n) for n in FRICTION_OVERRIDES),
+)
+
+
+def actuator_schema(joints) -> Schema:
+    """Return the actuator node's parameters for ``joints`` (plain names for one joint)."""
+    return for_joints('actuator', _ACTUATOR_NODE, ACTUATOR_JOINT, joints)
+
 
 _SCHEDULE_DOC = {
     'schedule_t': ('switch times, increasing, > 0', 's'),
@@ -96,14 +134,22 @@ _SCHEDULE_DOC = {
 }
 SCHEDULE = tuple(_SCHEDULE_DOC)
 
-ENVIRONMENT = Schema('environment', (
+_ENVIRONMENT_NODE = (
     timing_spec('realtime: wall-clock timer; lockstep: one step per actuator state, on '
                 'simulation time'),
     rate_spec(2000.0, 'control (exchange) rate'),
+    joints_spec("the joints whose environments this node renders (as the actuator's joints)"),
     _h('RK4 integration step'),
+    _coupling('how the spring torque is formed from the partner value'),
+    spec('catch_up_limit', 'double', 0.1, 'realtime: the environment integrates the wall time '
+         'elapsed since its last step, but at most this much per tick (overruns counted on '
+         '/diagnostics, warned)', 's', ge=1e-3, le=10.0),
+    *SCHEDULING,
+)
+
+ENVIRONMENT_JOINT = (
     from_field(ActuatorParams, 'k', le=1e9, read_only=True, feeds=False,
                description='series spring stiffness k (as the actuator)'),
-    _coupling('how the spring torque is formed from the partner value'),
     from_field(EnvironmentParams, 'J_e', le=1e6, default=1.0, feeds=False),
     from_field(EnvironmentParams, 'k_e', le=1e9, default=100.0, feeds=False),
     from_field(EnvironmentParams, 'd_e', le=1e9, default=0.0, feeds=False,
@@ -111,12 +157,17 @@ ENVIRONMENT = Schema('environment', (
     from_field(EnvironmentParams, 'zeta', le=1e3, default=1.0, feeds=False,
                description='environment damping ratio zeta, d_e = 2 zeta sqrt(k_e J_e) (used '
                'when damping = zeta; 1 = critically damped)'),
-    spec('catch_up_limit', 'double', 0.1, 'realtime: the environment integrates the wall time '
-         'elapsed since its last step, but at most this much per tick (overruns counted on '
-         '/diagnostics, warned)', 's', ge=1e-3, le=10.0),
     spec('damping', 'string', 'zeta', 'which parameter gives the damping: zeta (ratio) or d_e '
          '(direct)', choices=('zeta', 'd_e')),
     *(spec(name, 'double_array', None, doc, unit, read_only=True)
       for name, (doc, unit) in _SCHEDULE_DOC.items()),
-    *SCHEDULING,
-))
+)
+
+
+def environment_schema(joints) -> Schema:
+    """Return the environment node's parameters for ``joints``."""
+    return for_joints('environment', _ENVIRONMENT_NODE, ENVIRONMENT_JOINT, joints)
+
+
+ACTUATOR = actuator_schema(['joint1'])  # the default: one joint, plain names
+ENVIRONMENT = environment_schema(['joint1'])
