@@ -508,7 +508,7 @@ def _passivity(params: dict, period: float, J_m: float, k: float, cache: dict) -
         return cache[key]
     kwargs = {}
     if params.get('P') is not None and params.get('D') is not None:
-        kwargs['pd'] = pas.PDController(P=params['P'], D=params['D'])
+        kwargs['pd'] = pas.PDClosed(P=params['P'], D=params['D'])
     result = {'available': True, 'J_m': J_m, 'k': k}
     for name, T in (('continuous', None), ('sampled', period)):
         try:

@@ -28,14 +28,14 @@ from mrfob_control.core.passivity import (
     ControlOpen,
     EnvironmentImpedance,
     EnvironmentLocked,
-    MrfobParameters,
-    NoFriction,
-    PDController,
+    FrictionFree,
+    PDClosed,
     Report,
     Sampling,
     SpringEndFree,
-    is_passive,
+    SystemParams,
     check_port,
+    is_passive,
     port_model,
     standard_cases,
 )
@@ -138,9 +138,9 @@ def _settings(args: argparse.Namespace) -> dict:
         raise UsageError('missing ' + ', '.join(f'--{k}' for k in missing)
                          + ' (or give them in --preset)')
     try:
-        s['params'] = MrfobParameters(J_m=s['J_m'], k=s['k'], J_r=s['J_r'], f_r=s['f_r'],
-                                      omega_q=s['omega_q'])
-        s['pd'] = PDController(s['P'], s['D'], s['omega_d'])
+        s['params'] = SystemParams(J_m=s['J_m'], k=s['k'], J_r=s['J_r'], f_r=s['f_r'],
+                                   omega_q=s['omega_q'])
+        s['pd'] = PDClosed(s['P'], s['D'], s['omega_d'])
         s['env'] = None if s['J_e'] is None else EnvironmentImpedance(s['J_e'], s['d_e'],
                                                                         s['k_e'])
         f_m = s['f_m']
@@ -234,11 +234,11 @@ def _run_map(argv: list[str]) -> int:
     return 0
 
 
-def _map_cases(pd: PDController) -> tuple[Case, ...]:
+def _map_cases(pd: PDClosed) -> tuple[Case, ...]:
     return (
-        Case('environment', control=ControlOpen(), friction=NoFriction()),
-        Case('environment', control=pd, friction=NoFriction()),
-        Case('control', environment=EnvironmentLocked(), friction=NoFriction()),
+        Case('environment', control=ControlOpen(), friction=FrictionFree()),
+        Case('environment', control=pd, friction=FrictionFree()),
+        Case('control', environment=EnvironmentLocked(), friction=FrictionFree()),
         Case('friction', environment=SpringEndFree(), control=ControlOpen()),
         Case('friction', environment=EnvironmentLocked(), control=ControlOpen()),
     )

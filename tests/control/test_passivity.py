@@ -14,11 +14,11 @@ from mrfob_control.core.passivity import (
     Case,
     ControlOpen,
     EnvironmentLocked,
-    MrfobParameters,
-    NoFriction,
-    PDController,
+    FrictionFree,
+    FrictionViscous,
+    PDClosed,
     SpringEndFree,
-    ViscousFriction,
+    SystemParams,
     check_mrfob_parameters,
     check_port,
     jr_margin,
@@ -28,12 +28,12 @@ from mrfob_control.core.passivity import (
 )
 
 J_M, K, WQ = 0.14, 58.0, 2 * math.pi * 100
-ENV_OPEN = Case('environment', control=ControlOpen(), friction=NoFriction())
-CTRL_LOCKED = Case('control', environment=EnvironmentLocked(), friction=NoFriction())
+ENV_OPEN = Case('environment', control=ControlOpen(), friction=FrictionFree())
+CTRL_LOCKED = Case('control', environment=EnvironmentLocked(), friction=FrictionFree())
 
 
 def verdict(case, J_r, f_r=0.0, omega_q=WQ, **kw):
-    return check_port(port_model(MrfobParameters(J_M, K, J_r, f_r, omega_q), case), **kw)
+    return check_port(port_model(SystemParams(J_M, K, J_r, f_r, omega_q), case), **kw)
 
 
 @pytest.mark.parametrize('case', [ENV_OPEN, CTRL_LOCKED], ids=['environment', 'control'])
@@ -61,9 +61,9 @@ def test_lemma4_boundary_on_both_sides(J_r):
     f_crit = (J_M - J_r) * WQ
     for port_case in (ENV_OPEN, CTRL_LOCKED):
         ok = Case(port_case.port, environment=port_case.environment, control=port_case.control,
-                  friction=ViscousFriction(f_crit * (1 + 1e-6)))
+                  friction=FrictionViscous(f_crit * (1 + 1e-6)))
         bad = Case(port_case.port, environment=port_case.environment,
-                   control=port_case.control, friction=ViscousFriction(f_crit * (1 - 1e-3)))
+                   control=port_case.control, friction=FrictionViscous(f_crit * (1 - 1e-3)))
         assert verdict(ok, J_r).passive
         v = verdict(bad, J_r)
         assert not v.passive and 'Lemma 4, eq. 17' in v.reason
@@ -72,7 +72,7 @@ def test_lemma4_boundary_on_both_sides(J_r):
 def test_lemma3_fr_does_not_relax_the_bound():
     """With f_r > 0 passivity still needs J_r >= J_m: margin equals J_m to 1e-8 for f_r = 0.3."""
     for case in (ENV_OPEN, CTRL_LOCKED):
-        m = jr_margin(MrfobParameters(J_M, K, J_M, 0.3, WQ), case)
+        m = jr_margin(SystemParams(J_M, K, J_M, 0.3, WQ), case)
         assert m.J_r_max is None and m.interval
         assert m.J_r_min == pytest.approx(J_M, rel=1e-8)
         assert verdict(case, 1.05 * J_M, f_r=0.3).passive
@@ -80,15 +80,15 @@ def test_lemma3_fr_does_not_relax_the_bound():
 
 def test_margin_matches_closed_form_with_viscous_friction():
     """Margin of the environment port with tau_frc = f_m theta_dot is J_m - f_m / w_q."""
-    case = Case('environment', control=ControlOpen(), friction=ViscousFriction(2.0))
-    m = jr_margin(MrfobParameters(J_M, K, J_M, 0.0, WQ), case)
+    case = Case('environment', control=ControlOpen(), friction=FrictionViscous(2.0))
+    m = jr_margin(SystemParams(J_M, K, J_M, 0.0, WQ), case)
     assert m.J_r_min == pytest.approx(J_M - 2.0 / WQ, rel=1e-8)
 
 
 def test_friction_port_spring_free_passive_for_any_jr():
     """Spring end free: Y = 1/(J_m s + J_r w_q) is passive for J_r = J_m/100 up to 100 J_m."""
     for ratio in (0.01, 0.5, 1.0, 1.1, 100.0):
-        for ctrl in (ControlOpen(), PDController()):
+        for ctrl in (ControlOpen(), PDClosed()):
             case = Case('friction', environment=SpringEndFree(), control=ctrl)
             v = verdict(case, ratio * J_M)
             assert v.passive
@@ -104,10 +104,10 @@ def test_friction_port_environment_locked_never_passive():
         assert not v.passive and v.min_re < 0.0
         if v.stable:
             assert v.w_min < math.sqrt(K / J_r)
-        vpd = verdict(Case('friction', environment=EnvironmentLocked(), control=PDController()),
+        vpd = verdict(Case('friction', environment=EnvironmentLocked(), control=PDClosed()),
                       J_r)
         assert not vpd.passive and vpd.min_re < 0.0
-    m = jr_margin(MrfobParameters(J_M, K, J_M, 0.0, WQ),
+    m = jr_margin(SystemParams(J_M, K, J_M, 0.0, WQ),
                   Case('friction', environment=EnvironmentLocked(), control=ControlOpen()))
     assert m.J_r_min is None
 
@@ -132,8 +132,8 @@ def test_min_re_locked_friction_port_closed_form():
 
 def test_pd_closed_environment_port_allows_smaller_jr():
     """With the PD closed the environment port stays passive below J_m (margin < J_m)."""
-    case = Case('environment', control=PDController(), friction=NoFriction())
-    m = jr_margin(MrfobParameters(J_M, K, J_M, 0.0, WQ), case)
+    case = Case('environment', control=PDClosed(), friction=FrictionFree())
+    m = jr_margin(SystemParams(J_M, K, J_M, 0.0, WQ), case)
     assert m.J_r_min is not None and m.J_r_min < 0.2 * J_M
     assert verdict(case, 1.01 * m.J_r_min).passive
     assert not verdict(case, 0.99 * m.J_r_min).passive

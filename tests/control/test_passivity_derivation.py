@@ -19,11 +19,11 @@ from mrfob_control.core.passivity import (
     ControlOpen,
     EnvironmentImpedance,
     EnvironmentLocked,
-    MrfobParameters,
-    NoFriction,
-    PDController,
+    FrictionFree,
+    FrictionViscous,
+    PDClosed,
     SpringEndFree,
-    ViscousFriction,
+    SystemParams,
     port_model,
 )
 
@@ -200,24 +200,24 @@ NUM = {J_m: 0.14, k: 58.0, J_r: 0.154, w_q: 2 * math.pi * 100, f_r: 0.03, f_m: 0
        D: 0.1, w_d: 2 * math.pi * 150, J_e: 1.0, d_e: 2.0, k_e: 1000.0}
 
 CASES = [
-    (Case('environment', control=ControlOpen(), friction=NoFriction()), ('environment',)),
-    (Case('environment', control=ControlOpen(), friction=ViscousFriction(0.05)),
+    (Case('environment', control=ControlOpen(), friction=FrictionFree()), ('environment',)),
+    (Case('environment', control=ControlOpen(), friction=FrictionViscous(0.05)),
      ('environment', 'locked', 'open', 'viscous')),
-    (Case('environment', control=PDController(5.0, 0.1, 2 * math.pi * 150),
-          friction=NoFriction()), ('environment', 'locked', 'pd')),
-    (Case('control', environment=EnvironmentLocked(), friction=NoFriction()), ('control',)),
-    (Case('control', environment=EnvironmentLocked(), friction=ViscousFriction(0.05)),
+    (Case('environment', control=PDClosed(5.0, 0.1, 2 * math.pi * 150),
+          friction=FrictionFree()), ('environment', 'locked', 'pd')),
+    (Case('control', environment=EnvironmentLocked(), friction=FrictionFree()), ('control',)),
+    (Case('control', environment=EnvironmentLocked(), friction=FrictionViscous(0.05)),
      ('control', 'locked', 'open', 'viscous')),
-    (Case('control', environment=EnvironmentImpedance(1.0, 2.0, 1000.0), friction=NoFriction()),
+    (Case('control', environment=EnvironmentImpedance(1.0, 2.0, 1000.0), friction=FrictionFree()),
      ('control', 'impedance')),
     (Case('friction', environment=SpringEndFree(), control=ControlOpen()),
      ('friction', 'free', 'open')),
     (Case('friction', environment=SpringEndFree(),
-          control=PDController(5.0, 0.1, 2 * math.pi * 150)), ('friction', 'free', 'pd')),
+          control=PDClosed(5.0, 0.1, 2 * math.pi * 150)), ('friction', 'free', 'pd')),
     (Case('friction', environment=EnvironmentLocked(), control=ControlOpen()),
      ('friction', 'locked', 'open')),
     (Case('friction', environment=EnvironmentLocked(),
-          control=PDController(5.0, 0.1, 2 * math.pi * 150)), ('friction', 'locked', 'pd')),
+          control=PDClosed(5.0, 0.1, 2 * math.pi * 150)), ('friction', 'locked', 'pd')),
     (Case('friction', environment=EnvironmentImpedance(1.0, 2.0, 1000.0), control=ControlOpen()),
      ('friction', 'impedance', 'open')),
 ]
@@ -226,8 +226,8 @@ CASES = [
 @pytest.mark.parametrize(('case', 'key'), CASES, ids=[c[0].describe() for c in CASES])
 def test_implementation_equals_derivation(case, key):
     """num_impl * den_sym == num_sym * den_impl coefficient-wise to 1e-10 of the products' size."""
-    params = MrfobParameters(J_m=NUM[J_m], k=NUM[k], J_r=NUM[J_r], f_r=NUM[f_r],
-                             omega_q=NUM[w_q])
+    params = SystemParams(J_m=NUM[J_m], k=NUM[k], J_r=NUM[J_r], f_r=NUM[f_r],
+                          omega_q=NUM[w_q])
     model = port_model(params, case)
     Z = sp.together(derive(*key).subs(NUM))
     n_sym, d_sym = (np.array([float(c) for c in sp.Poly(sp.expand(p), s).all_coeffs()])

@@ -13,10 +13,10 @@ from mrfob_control.core.passivity import (
     Case,
     ControlOpen,
     EnvironmentLocked,
-    MrfobParameters,
-    NoFriction,
+    FrictionFree,
     Sampling,
     SpringEndFree,
+    SystemParams,
     check_port,
     jr_margin,
     observer_discrete_ss,
@@ -24,14 +24,14 @@ from mrfob_control.core.passivity import (
 )
 
 J_M, K, WQ = 0.14, 58.0, 2 * math.pi * 100
-ENV_OPEN = Case('environment', control=ControlOpen(), friction=NoFriction())
-CTRL_LOCKED = Case('control', environment=EnvironmentLocked(), friction=NoFriction())
+ENV_OPEN = Case('environment', control=ControlOpen(), friction=FrictionFree())
+CTRL_LOCKED = Case('control', environment=EnvironmentLocked(), friction=FrictionFree())
 FRIC_LOCKED = Case('friction', environment=EnvironmentLocked(), control=ControlOpen())
 FRIC_FREE = Case('friction', environment=SpringEndFree(), control=ControlOpen())
 
 
 def params(J_r=1.1 * J_M, f_r=0.0, omega_q=WQ):
-    return MrfobParameters(J_M, K, J_r, f_r, omega_q)
+    return SystemParams(J_M, K, J_r, f_r, omega_q)
 
 
 @pytest.mark.parametrize('delay', [False, True])

@@ -19,15 +19,15 @@ from mrfob_control.core.passivity import (
     Case,
     ControlOpen,
     EnvironmentLocked,
-    MrfobParameters,
-    NoFriction,
-    PDController,
+    FrictionFree,
+    PDClosed,
+    SystemParams,
     check_port,
     port_model,
 )
 
 J_M, K, WQ = 0.14, 58.0, 2 * math.pi * 100
-PD = PDController()
+PD = PDClosed()
 
 
 def linear_port(port: str, J_r: float, *, env: str = 'locked', pd: bool = False, f_r=0.0):
@@ -67,7 +67,7 @@ def test_non_passive_port_generates_energy_at_w_min():
     for pd in (False, True):
         case = Case('friction', environment=EnvironmentLocked(),
                     control=PD if pd else ControlOpen())
-        v = check_port(port_model(MrfobParameters(J_M, K, J_r, 0.0, WQ), case))
+        v = check_port(port_model(SystemParams(J_M, K, J_r, 0.0, WQ), case))
         assert v.stable and not v.passive and v.min_re < 0.0
         sys = linear_port('friction', J_r, pd=pd)
         t_end = 400.0 if not pd else 100.0
@@ -85,8 +85,8 @@ def test_non_passive_port_generates_energy_at_w_min():
 def test_passive_environment_port_never_supplies_energy(pd):
     """Environment port at J_r = 1.1 J_m: E(t) >= 0 for sines, a chirp and steps of q_dot."""
     J_r = 1.1 * J_M
-    case = Case('environment', control=PD if pd else ControlOpen(), friction=NoFriction())
-    v = check_port(port_model(MrfobParameters(J_M, K, J_r, 0.0, WQ), case))
+    case = Case('environment', control=PD if pd else ControlOpen(), friction=FrictionFree())
+    v = check_port(port_model(SystemParams(J_M, K, J_r, 0.0, WQ), case))
     assert v.passive
     sys = linear_port('environment', J_r, pd=pd)
     t = np.linspace(0.0, 10.0, 50001)
@@ -102,8 +102,8 @@ def test_passive_environment_port_never_supplies_energy(pd):
 def test_unstable_verdict_matches_free_response_growth():
     """J_r = 0.9 J_m: the free response grows at the rate Re(p) of the reported unstable pole."""
     J_r = 0.9 * J_M
-    v = check_port(port_model(MrfobParameters(J_M, K, J_r, 0.0, WQ),
-                              Case('environment', control=ControlOpen(), friction=NoFriction())))
+    v = check_port(port_model(SystemParams(J_M, K, J_r, 0.0, WQ),
+                              Case('environment', control=ControlOpen(), friction=FrictionFree())))
     assert not v.passive and not v.stable and 'unstable: pole' in v.reason
     rate = max(p.real for p in v.poles)
     assert rate > 0.0

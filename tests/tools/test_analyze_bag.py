@@ -174,12 +174,12 @@ def test_second_order_overshoot_matches_exp_formula(tmp_path):
 
 def test_passivity_verdict_is_the_check_of_the_parameters_in_force(run_bag):
     """Each MR-FOB segment's verdict equals check_mrfob_parameters on its J_r, f_r, omega_q."""
-    from mrfob_control.core.passivity import check_mrfob_parameters, PDController
+    from mrfob_control.core.passivity import check_mrfob_parameters, PDClosed
 
     rep = analyze_bag(run_bag[0], None, progress=False)
     for s in rep.segments:
         p = s.params
-        kw = {'pd': PDController(P=p['P'], D=p['D'])} if 'P' in p and 'D' in p else {}
+        kw = {'pd': PDClosed(P=p['P'], D=p['D'])} if 'P' in p and 'D' in p else {}
         direct = check_mrfob_parameters(J_M, K, p['J_r'], p['f_r'], p['omega_q'], **kw)
         assert s.passivity['continuous']['passive'] == direct.passive
     # J_r = 1.1 J_m before 2.5 s, 0.9 J_m after: the continuous verdicts differ

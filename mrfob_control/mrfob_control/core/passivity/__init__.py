@@ -21,7 +21,7 @@ impedances. The ports (Fig. 3) and their impedances:
 
 A port's impedance depends on how the other two ports are terminated. Terminations are explicit
 objects (:class:`EnvironmentLocked`, :class:`SpringEndFree`, :class:`EnvironmentImpedance`,
-:class:`ControlOpen`, :class:`PDController`, :class:`NoFriction`, :class:`ViscousFriction`),
+:class:`ControlOpen`, :class:`PDClosed`, :class:`FrictionFree`, :class:`FrictionViscous`),
 and each verdict prints the ones it used.
 
 Verdict (footnote 2 of the paper): a port is passive iff its transfer function has no pole with
@@ -74,7 +74,7 @@ function of cos w T); frequencies are reported as w in rad/s, w in [0, pi/T].
 
 API (all SI units), one module per section of the derivation:
 
-- :mod:`.terminations`: :class:`MrfobParameters`, the terminations, :class:`Case`,
+- :mod:`.terminations`: :class:`SystemParams`, the terminations, :class:`Case`,
   :class:`Sampling` and :func:`standard_cases` (the terminations the issue lists);
 - :mod:`.statespace`: the state-space assembly of eqs. (1)-(2), continuous and sampled-data
   (:func:`observer_discrete_ss`);
@@ -98,15 +98,15 @@ from .terminations import (
     EnvironmentImpedance,
     EnvironmentLocked,
     EnvironmentTermination,
+    FrictionFree,
     FrictionTermination,
-    MrfobParameters,
-    NoFriction,
-    PDController,
+    FrictionViscous,
+    PDClosed,
     PORTS,
     Sampling,
     SpringEndFree,
     standard_cases,
-    ViscousFriction,
+    SystemParams,
 )
 from .verdicts import check_port, is_passive, jr_margin, JrMargin, PortVerdict
 
@@ -118,18 +118,18 @@ __all__ = [
     'EnvironmentImpedance',
     'EnvironmentLocked',
     'EnvironmentTermination',
+    'FrictionFree',
     'FrictionTermination',
+    'FrictionViscous',
     'JrMargin',
-    'MrfobParameters',
-    'NoFriction',
-    'PDController',
+    'PDClosed',
     'PortModel',
     'PortVerdict',
     'Positivity',
     'Report',
     'Sampling',
     'SpringEndFree',
-    'ViscousFriction',
+    'SystemParams',
     'check_mrfob_parameters',
     'check_port',
     'is_passive',

@@ -11,12 +11,12 @@ from .port import port_model
 from .terminations import (
     Case,
     ControlOpen,
-    MrfobParameters,
-    NoFriction,
-    PDController,
+    FrictionFree,
+    PDClosed,
     PORTS,
     Sampling,
     standard_cases,
+    SystemParams,
 )
 from .verdicts import check_port, PortVerdict
 
@@ -57,12 +57,12 @@ def sampled_guard_cases() -> tuple[Case, ...]:
     fail by O(T^2) and O(T) for every J_r (docs/passivity.md), so checking them would only
     report "not passive" for every setting.
     """
-    return (Case('environment', control=ControlOpen(), friction=NoFriction()),)
+    return (Case('environment', control=ControlOpen(), friction=FrictionFree()),)
 
 
 def check_mrfob_parameters(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
                            f_m: float = 0.0, sample_period: float | None = None,
-                           delay: bool = False, pd: PDController | None = None,
+                           delay: bool = False, pd: PDClosed | None = None,
                            ports: Sequence[str] = ('environment', 'control'),
                            cases: Sequence[Case] | None = None,
                            margin: bool = False) -> Report:
@@ -88,7 +88,7 @@ def check_mrfob_parameters(J_m: float, k: float, J_r: float, f_r: float, omega_q
     Report with ``passive``, ``reason`` (the violated condition) and one verdict per case.
     Invalid numbers raise ValueError naming the value and the rule.
     """
-    params = MrfobParameters(J_m=J_m, k=k, J_r=J_r, f_r=f_r, omega_q=omega_q)
+    params = SystemParams(J_m=J_m, k=k, J_r=J_r, f_r=f_r, omega_q=omega_q)
     require_nonnegative('f_m', f_m)
     for p in ports:
         if p not in PORTS:
@@ -99,8 +99,8 @@ def check_mrfob_parameters(J_m: float, k: float, J_r: float, f_r: float, omega_q
         cases = [c for c in standard_cases(f_m, pd) if c.port in ports]
         if f_m > 0.0:  # the guard uses the friction the user claims, not also the worst case
             cases = [c for c in cases if not (c.port in ('environment', 'control')
-                                               and isinstance(c.friction, NoFriction)
-                                               and not isinstance(c.control, PDController))]
+                                               and isinstance(c.friction, FrictionFree)
+                                               and not isinstance(c.control, PDClosed))]
     verdicts = tuple(check_port(port_model(params, c, sampling), margin=margin) for c in cases)
     failed = [v for v in verdicts if not v.passive]
     if failed:

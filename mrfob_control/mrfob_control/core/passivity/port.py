@@ -18,7 +18,7 @@ from .statespace import (
     _continuous_ss,
     _discrete_ss,
 )
-from .terminations import Case, MrfobParameters, Sampling
+from .terminations import Case, Sampling, SystemParams
 
 __all__ = ['PortModel', 'Positivity', 'port_model', 'positivity']
 
@@ -69,7 +69,7 @@ class PortModel:
     when ``sampling`` is given.
     """
 
-    params: MrfobParameters
+    params: SystemParams
     case: Case
     sampling: Sampling | None
     A: np.ndarray = field(repr=False)
@@ -138,7 +138,7 @@ class PortModel:
         return out
 
 
-def port_model(params: MrfobParameters, case: Case, sampling: Sampling | None = None) -> PortModel:
+def port_model(params: SystemParams, case: Case, sampling: Sampling | None = None) -> PortModel:
     """Build the port of ``case`` from eqs. (1)-(2), continuous or sampled-data."""
     if sampling is None:
         A, B, C, D, names = _continuous_ss(params, case)

@@ -21,11 +21,11 @@ from mrfob_sim.core.validation import require_positive
 from .terminations import (
     Case,
     EnvironmentImpedance,
-    MrfobParameters,
-    PDController,
+    FrictionViscous,
+    PDClosed,
     Sampling,
     SpringEndFree,
-    ViscousFriction,
+    SystemParams,
 )
 
 __all__ = ['observer_discrete_ss']
@@ -66,7 +66,7 @@ class _Plant:
     names: tuple[str, ...]
 
 
-def _plant(params: MrfobParameters, case: Case) -> _Plant:
+def _plant(params: SystemParams, case: Case) -> _Plant:
     """Eq. (1) with the environment and friction terminations of ``case`` closed."""
     env, fr = case.environment, case.friction
     names = ['theta_dot']
@@ -80,7 +80,7 @@ def _plant(params: MrfobParameters, case: Case) -> _Plant:
     tau_e = params.k * sg.state('delta') if 'delta' in sg.index else sg.zero()
     if case.port == 'friction':
         tau_frc = -w  # port input is -tau_frc
-    elif isinstance(fr, ViscousFriction):
+    elif isinstance(fr, FrictionViscous):
         tau_frc = fr.f_m * theta_dot
     else:
         tau_frc = sg.zero()
@@ -109,12 +109,12 @@ def _plant(params: MrfobParameters, case: Case) -> _Plant:
                   tuple(names))
 
 
-def _continuous_ss(params: MrfobParameters, case: Case):
+def _continuous_ss(params: SystemParams, case: Case):
     """Return the closed continuous interconnection (A, B, C, D) from port input to output."""
     pl = _plant(params, case)
     n_p = pl.A.shape[0]
     names = [*pl.names, 'z']
-    pd = case.control if isinstance(case.control, PDController) else None
+    pd = case.control if isinstance(case.control, PDClosed) else None
     if pd is not None:
         names.append('w_d')  # derivative filter state: w_d_dot = omega_d (e - w_d)
     sg = _Signals(names, 1)
@@ -180,7 +180,7 @@ def _zoh(pl: _Plant, T: float):
     return _zoh_cached(A.tobytes(), A.shape[0], B.tobytes(), c.tobytes(), float(T))
 
 
-def _observer_step(params: MrfobParameters, T: float, z, u, tau_e, theta_dot):
+def _observer_step(params: SystemParams, T: float, z, u, tau_e, theta_dot):
     """Contract's discrete MR-FOB on linear signals: return (tau_m[k], z[k+1] - z[k]).
 
     tau_m[k] = u[k] + z[k] - J_r omega_q theta_dot[k] (no clamp in the linear analysis) and
@@ -194,7 +194,7 @@ def _observer_step(params: MrfobParameters, T: float, z, u, tau_e, theta_dot):
     return tau_m, dz
 
 
-def observer_discrete_ss(params: MrfobParameters, T: float):
+def observer_discrete_ss(params: SystemParams, T: float):
     """Return (Phi, B, C, D) of the discrete MR-FOB: state z, inputs [u, tau_e, theta_dot].
 
     Output tau_m [N m]. The same rows build the sampled-data loop, so a test that runs this
@@ -206,13 +206,13 @@ def observer_discrete_ss(params: MrfobParameters, T: float):
     return (np.array([[1.0 + dz[0]]]), dz[None, 1:], tau_m[None, :1], tau_m[None, 1:])
 
 
-def _discrete_ss(params: MrfobParameters, case: Case, sampling: Sampling):
+def _discrete_ss(params: SystemParams, case: Case, sampling: Sampling):
     """Return the closed sampled-data loop (Delta, B, C, D), Phi = I + Delta, from port input."""
     T = sampling.period
     pl = _plant(params, case)
     n_p = pl.A.shape[0]
     dPhi, Gam, c_bar, d_bar = _zoh(pl, T)
-    pd = case.control if isinstance(case.control, PDController) else None
+    pd = case.control if isinstance(case.control, PDClosed) else None
     names = [*pl.names, 'z']
     if pd is not None:
         names += ['d_prev', 'e_prev']  # filtered derivative d[k-1] and e[k-1] (core PD)

@@ -20,13 +20,13 @@ __all__ = [
     'EnvironmentImpedance',
     'EnvironmentLocked',
     'EnvironmentTermination',
+    'FrictionFree',
     'FrictionTermination',
-    'MrfobParameters',
-    'NoFriction',
-    'PDController',
+    'FrictionViscous',
+    'PDClosed',
     'Sampling',
     'SpringEndFree',
-    'ViscousFriction',
+    'SystemParams',
     'standard_cases',
 ]
 
@@ -34,14 +34,19 @@ PORTS = ('environment', 'control', 'friction')
 
 
 @dataclass(frozen=True)
-class MrfobParameters:
-    """Plant and MR-FOB parameters of eqs. (1) and (2); validated on construction."""
+class SystemParams:
+    """The system S of the paper's Fig. 3: actuator eq. (1) + MR-FOB eq. (2); validated.
+
+    Every field is required, in the order of :func:`check_mrfob_parameters`. omega_q has no
+    default: Table I gives 2 pi 100 rad/s (simulation) and 2 pi 20 rad/s (validation, the
+    default of ``core.observer.MRFOBParams``), and a silent choice would decide the verdict.
+    """
 
     J_m: float  # actuator reflected inertia J_m [kg m^2], > 0
     k: float  # series stiffness k [N m/rad], > 0
     J_r: float  # MR-FOB reference inertia J_r [kg m^2], > 0
-    f_r: float = 0.0  # MR-FOB reference viscous friction f_r [N m s/rad], >= 0
-    omega_q: float = 2.0 * math.pi * 100.0  # cut-off of Q(s) [rad/s] (not Hz), > 0
+    f_r: float  # MR-FOB reference viscous friction f_r [N m s/rad], >= 0
+    omega_q: float  # cut-off of Q(s) [rad/s] (not Hz), > 0
 
     def __post_init__(self) -> None:
         """Validate: J_m, k, J_r, omega_q finite and > 0; f_r finite and >= 0."""
@@ -98,7 +103,7 @@ class ControlOpen:
 
 
 @dataclass(frozen=True)
-class PDController:
+class PDClosed:
     """Control port termination: the PD of the contract, u = -(P + D omega_d s/(s+omega_d)) tau_e.
 
     tau_ref = 0 (linear analysis). Discrete version: the core's filtered backward difference.
@@ -120,7 +125,7 @@ class PDController:
 
 
 @dataclass(frozen=True)
-class NoFriction:
+class FrictionFree:
     """Friction port termination: tau_frc = 0 (the worst case of Lemma 1)."""
 
     def describe(self) -> str:
@@ -129,7 +134,7 @@ class NoFriction:
 
 
 @dataclass(frozen=True)
-class ViscousFriction:
+class FrictionViscous:
     """Friction port termination: tau_frc = f_m theta_dot (Lemma 4)."""
 
     f_m: float  # actuator viscous friction f_m [N m s/rad], >= 0
@@ -144,8 +149,8 @@ class ViscousFriction:
 
 
 EnvironmentTermination = EnvironmentLocked | SpringEndFree | EnvironmentImpedance
-ControlTermination = ControlOpen | PDController
-FrictionTermination = NoFriction | ViscousFriction
+ControlTermination = ControlOpen | PDClosed
+FrictionTermination = FrictionFree | FrictionViscous
 
 
 @dataclass(frozen=True)
@@ -193,7 +198,7 @@ class Sampling:
         return f'sampled T = {self.period:g} s ({1.0 / self.period:g} Hz){delay}'
 
 
-def standard_cases(f_m: float = 0.0, pd: PDController | None = None,
+def standard_cases(f_m: float = 0.0, pd: PDClosed | None = None,
                    environment: EnvironmentImpedance | None = None) -> tuple[Case, ...]:
     """Return the terminations of the issue (and Lemma 4's variant when f_m > 0).
 
@@ -202,12 +207,12 @@ def standard_cases(f_m: float = 0.0, pd: PDController | None = None,
     friction port: spring end free and environment locked, each without and with the PD.
     ``environment`` adds the control and friction ports closed by that environment.
     """
-    pd = PDController() if pd is None else pd
-    frictions: list[FrictionTermination] = [NoFriction()]
+    pd = PDClosed() if pd is None else pd
+    frictions: list[FrictionTermination] = [FrictionFree()]
     if f_m > 0.0:
-        frictions.append(ViscousFriction(f_m))
+        frictions.append(FrictionViscous(f_m))
     cases = [Case('environment', control=ControlOpen(), friction=f) for f in frictions]
-    cases.append(Case('environment', control=pd, friction=NoFriction()))
+    cases.append(Case('environment', control=pd, friction=FrictionFree()))
     envs: list[EnvironmentTermination] = [EnvironmentLocked()]
     if environment is not None:
         envs.append(environment)

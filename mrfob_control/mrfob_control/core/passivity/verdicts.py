@@ -13,9 +13,9 @@ from .terminations import (
     Case,
     ControlOpen,
     EnvironmentLocked,
-    MrfobParameters,
+    FrictionViscous,
     Sampling,
-    ViscousFriction,
+    SystemParams,
 )
 
 __all__ = ['JrMargin', 'PortVerdict', 'check_port', 'is_passive', 'jr_margin']
@@ -79,7 +79,7 @@ class PortVerdict:
         return f'{self.port} port [{self.terminations}]{samp}: {word} - {self.reason}'
 
 
-def _lemma_hint(params: MrfobParameters, case: Case, sampling: Sampling | None) -> str:
+def _lemma_hint(params: SystemParams, case: Case, sampling: Sampling | None) -> str:
     """Closed-form condition of the derivation, where one exists (continuous, no PD)."""
     if sampling is not None or case.port == 'friction':
         return ''
@@ -87,7 +87,7 @@ def _lemma_hint(params: MrfobParameters, case: Case, sampling: Sampling | None) 
         return ''
     if case.port == 'control' and not isinstance(case.environment, EnvironmentLocked):
         return ''
-    f_m = case.friction.f_m if isinstance(case.friction, ViscousFriction) else 0.0
+    f_m = case.friction.f_m if isinstance(case.friction, FrictionViscous) else 0.0
     if f_m > 0.0:
         bound = (params.J_m - params.J_r) * params.omega_q
         if f_m < bound:
@@ -230,13 +230,13 @@ def check_port(model: PortModel, *, margin: bool = False) -> PortVerdict:
     return verdict
 
 
-def is_passive(params: MrfobParameters, case: Case, sampling: Sampling | None = None) -> bool:
+def is_passive(params: SystemParams, case: Case, sampling: Sampling | None = None) -> bool:
     """Return the exact passivity decision only (stability and sign), no minimum search."""
     dec = _decide(port_model(params, case, sampling))
     return dec.stable and dec.pos.nonnegative
 
 
-def jr_margin(params: MrfobParameters, case: Case, sampling: Sampling | None = None, *,
+def jr_margin(params: SystemParams, case: Case, sampling: Sampling | None = None, *,
               ratio_range: tuple[float, float] = (1e-3, 1e3), rtol: float = 1e-9) -> JrMargin:
     """Range of J_r keeping the port passive: log grid over J_r/J_m, then bisection.
 
