@@ -18,8 +18,8 @@ splits the run into segments and reports per segment:
   where theta is missing, theta_dot[k] (t[k+1] - t[k]) stands in), and min over the segment of
   eps_frc(t) - eps_frc(t0); the whole run reports min eps_frc counted from its start;
 - the passivity verdict of the MR-FOB parameters in force (mode mrfob), from
-  ``mrfob_control.core.passivity.check_mrfob_parameters`` (continuous-time, and sampled-data at
-  the measured tick period), with J_m [kg m^2] and k [N m/rad] from ``--J-m``/``--k``
+  ``mrfob_control.core.passivity.guard`` (continuous-time, and sampled-data at the measured
+  tick period), with J_m [kg m^2] and k [N m/rad] from ``--J-m``/``--k``
   (default Table I) unless the bag's /parameter_events carry them.
 
 Segments start at environment changes (EnvironmentState j_e, d_e, k_e), at changes of the
@@ -502,24 +502,28 @@ def _passivity(params: dict, period: float, J_m: float, k: float, cache: dict) -
     try:
         from mrfob_control.core import passivity as pas
 
-        check = pas.check_mrfob_parameters
+        guard = pas.guard
     except (ImportError, AttributeError) as exc:
         cache[key] = {'available': False, 'reason': f'passivity check unavailable: {exc}'}
         return cache[key]
-    kwargs = {}
+    pd = None
     if params.get('P') is not None and params.get('D') is not None:
-        kwargs['pd'] = pas.PDClosed(P=params['P'], D=params['D'])
+        pd = pas.PDClosed(P=params['P'], D=params['D'])
+    sampled = bool(period and math.isfinite(period))
     result = {'available': True, 'J_m': J_m, 'k': k}
-    for name, T in (('continuous', None), ('sampled', period)):
-        try:
-            sampled = bool(T and math.isfinite(T))
-            # Sampled: the same case as the controller's guard (the others fail for every J_r).
-            rep = check(J_m, k, params['J_r'], params['f_r'], params['omega_q'],
-                        sample_period=T if sampled else None,
-                        **({'cases': pas.sampled_guard_cases()} if sampled else kwargs))
-            result[name] = {'passive': bool(rep.passive), 'reason': rep.reason}
-        except ValueError as exc:
-            result[name] = {'passive': None, 'reason': f'invalid parameters: {exc}'}
+    try:
+        verdict = guard(J_m, k, params['J_r'], params['f_r'], params['omega_q'],
+                        sample_period=period if sampled else None, pd=pd)
+    except ValueError as exc:
+        result['continuous'] = {'passive': None, 'reason': f'invalid parameters: {exc}'}
+        result['sampled'] = dict(result['continuous'])
+    else:
+        result['continuous'] = {'passive': bool(verdict.continuous.passive),
+                                'reason': verdict.continuous.reason}
+        # A run of one tick has no period to sample at: its sampled column repeats the
+        # continuous verdict.
+        rep = verdict.sampled or verdict.continuous
+        result['sampled'] = {'passive': bool(rep.passive), 'reason': rep.reason}
     cache[key] = result
     return result
 

@@ -32,10 +32,11 @@ def _finite(value: float) -> float:
 
 
 def _passive(actuator, c) -> bool:
-    from mrfob_control.core.passivity import check_mrfob_parameters
+    from mrfob_control.core.passivity import guard
+
     if c.compensation != 'mrfob':
         return True
-    return check_mrfob_parameters(actuator.J_m, actuator.k, c.J_r, c.f_r, c.omega_q).passive
+    return guard(actuator.J_m, actuator.k, c.J_r, c.f_r, c.omega_q).passive
 
 
 def node_parameters(scenario, spec, *, timing: str = 'lockstep',

@@ -21,9 +21,11 @@ from mrfob_control.core.passivity import (
     SystemParams,
     check_mrfob_parameters,
     check_port,
+    guard,
     jr_margin,
     port_model,
     positivity,
+    sampled_guard_cases,
     standard_cases,
 )
 
@@ -184,6 +186,25 @@ def test_guard_accepts_and_rejects_with_reason_and_is_fast():
         for i in range(20):
             check_mrfob_parameters(J_M, K, 0.154 + 1e-6 * i, 0.01 * i, WQ, sample_period=T)
         assert (time.perf_counter() - t0) / 20 < 10e-3
+
+
+def test_guard_rule_continuous_decides_and_sampled_only_warns():
+    """guard: continuous verdict decides; a failing sampled check (J_r omega_q T > 2 J_m) warns."""
+    T, fast = 5e-4, 2 * math.pi * 1000  # 0.154 * 6283 * 5e-4 = 0.48 > 2 J_m = 0.28
+    warned = guard(J_M, K, 0.154, 0.0, fast, sample_period=T)
+    assert warned.passive and warned.continuous == check_mrfob_parameters(J_M, K, 0.154, 0.0, fast)
+    assert warned.sampled == check_mrfob_parameters(J_M, K, 0.154, 0.0, fast, sample_period=T,
+                                                    cases=sampled_guard_cases())
+    assert not warned.sampled.passive
+    assert warned.warning.startswith('passive in continuous time, but not at 2000 Hz sampled-data')
+    assert warned.reason == warned.warning
+    rejected = guard(J_M, K, 0.126, 0.0, WQ, sample_period=T)
+    assert not rejected.passive and rejected.warning == ''
+    assert rejected.reason == check_mrfob_parameters(J_M, K, 0.126, 0.0, WQ).reason
+    accepted = guard(J_M, K, 0.154, 0.0, WQ, pd=PDClosed(P=7.0, D=0.2))
+    assert accepted.passive and accepted.sampled is None and accepted.warning == ''
+    assert accepted.continuous == check_mrfob_parameters(J_M, K, 0.154, 0.0, WQ,
+                                                         pd=PDClosed(P=7.0, D=0.2))
 
 
 @pytest.mark.parametrize(('kwargs', 'text'), [

@@ -82,13 +82,14 @@ API (all SI units), one module per section of the derivation:
   sign test;
 - :mod:`.verdicts`: :func:`check_port` returns a :class:`PortVerdict`, :func:`jr_margin` the
   smallest J_r that keeps a port passive, :func:`is_passive` the decision alone;
-- :mod:`.guard`: :func:`check_mrfob_parameters`, the small fast entry point used by the
-  controller's runtime guard, and :func:`sampled_guard_cases`.
+- :mod:`.guard`: :func:`check_mrfob_parameters`, the small fast entry point of the runtime
+  guard, :func:`sampled_guard_cases`, and :func:`guard`, the guard's rule (continuous time
+  decides, sampled data warns) as one :class:`GuardVerdict`.
 """
 
 from __future__ import annotations
 
-from .guard import check_mrfob_parameters, Report, sampled_guard_cases
+from .guard import check_mrfob_parameters, guard, GuardVerdict, Report, sampled_guard_cases
 from .port import port_model, PortModel, Positivity, positivity
 from .statespace import observer_discrete_ss
 from .terminations import (
@@ -121,6 +122,7 @@ __all__ = [
     'FrictionFree',
     'FrictionTermination',
     'FrictionViscous',
+    'GuardVerdict',
     'JrMargin',
     'PDClosed',
     'PortModel',
@@ -132,6 +134,7 @@ __all__ = [
     'SystemParams',
     'check_mrfob_parameters',
     'check_port',
+    'guard',
     'is_passive',
     'jr_margin',
     'observer_discrete_ss',

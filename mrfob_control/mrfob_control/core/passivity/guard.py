@@ -1,4 +1,10 @@
-"""Runtime-guard entry point: accept or reject an MR-FOB parameter set in about a millisecond."""
+"""Runtime guard: accept or reject an MR-FOB parameter set in a few milliseconds.
+
+:func:`check_mrfob_parameters` checks chosen ports and cases; :func:`guard` is the rule every
+caller applies (the controller's parameter guard, ``analyze``, ``stack``): the continuous-time
+check of the environment and control ports (Lemmas 1, 3 and 4) decides, and the sampled-data
+check at the controller period, of :func:`sampled_guard_cases` only, can only warn.
+"""
 
 from __future__ import annotations
 
@@ -20,7 +26,7 @@ from .terminations import (
 )
 from .verdicts import check_port, PortVerdict
 
-__all__ = ['Report', 'check_mrfob_parameters', 'sampled_guard_cases']
+__all__ = ['GuardVerdict', 'Report', 'check_mrfob_parameters', 'guard', 'sampled_guard_cases']
 
 
 @dataclass(frozen=True)
@@ -109,3 +115,58 @@ def check_mrfob_parameters(J_m: float, k: float, J_r: float, f_r: float, omega_q
     else:
         reason = f'all {len(verdicts)} port checks passive'
     return Report(not failed, reason, verdicts)
+
+
+@dataclass(frozen=True)
+class GuardVerdict:
+    """Verdict of :func:`guard`: ``continuous`` decides, ``sampled`` can only warn.
+
+    The paper's guarantee is continuous-time, so a set whose sampled-data check fails at the
+    controller period is accepted with :attr:`warning`.
+    """
+
+    continuous: Report  # environment and control ports, continuous time
+    sampled: Report | None  # sampled_guard_cases() at sample_period; None without a period
+    sample_period: float | None = None  # controller period T [s]
+
+    @property
+    def passive(self) -> bool:
+        """Whether the set is accepted: the continuous-time verdict."""
+        return self.continuous.passive
+
+    @property
+    def warning(self) -> str:
+        """The sampled-data failure of a set passive in continuous time, else ''."""
+        if not self.passive or self.sampled is None or self.sampled.passive:
+            return ''
+        return (f'passive in continuous time, but not at {1 / self.sample_period:g} Hz '
+                f'sampled-data: {self.sampled.reason}')
+
+    @property
+    def reason(self) -> str:
+        """Why the set is rejected; for an accepted one the warning, or the summary."""
+        return self.warning or self.continuous.reason
+
+
+def guard(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
+          sample_period: float | None = None, pd: PDClosed | None = None) -> GuardVerdict:
+    """Apply the runtime-guard rule to an MR-FOB parameter set (units as :class:`SystemParams`).
+
+    Parameters
+    ----------
+    J_m, k : nominal actuator inertia [kg m^2] and series stiffness [N m/rad].
+    J_r, f_r, omega_q : MR-FOB reference inertia [kg m^2], viscous friction [N m s/rad] and
+        Q(s) cut-off [rad/s] (not Hz).
+    sample_period : controller period T [s]; None skips the sampled-data check.
+    pd : PD gains of the PD-closed environment case (default Table I).
+
+    Returns
+    -------
+    GuardVerdict; invalid numbers raise ValueError naming the value and the rule.
+    """
+    continuous = check_mrfob_parameters(J_m, k, J_r, f_r, omega_q, pd=pd)
+    sampled = None
+    if sample_period is not None:
+        sampled = check_mrfob_parameters(J_m, k, J_r, f_r, omega_q, sample_period=sample_period,
+                                         cases=sampled_guard_cases())
+    return GuardVerdict(continuous, sampled, sample_period)
