@@ -31,6 +31,7 @@ import numpy as np
 
 from mrfob_tools.bag import decode_messages, open_bag, read_raw, write_run_bag
 from mrfob_tools.bag.decode import _flatten
+from mrfob_tools.processes import start_group
 
 TOPICS = ('actuator_state', 'sim_ground_truth', 'environment_state', 'tau_m_cmd',
           'controller_state', 'tau_ref')
@@ -43,10 +44,10 @@ def bench_recording(seconds: float, rate: float, executor: str, workdir: Path) -
     from rclpy.qos import qos_profile_sensor_data
 
     bag = workdir / f'rec_{executor}'
-    proc = subprocess.Popen(
+    proc = start_group(
         [shutil.which('ros2'), 'run', 'mrfob_tools', 'record', '-o', str(bag),
          '--executor', executor], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        start_new_session=True, env={**os.environ, 'PYTHONUNBUFFERED': '1'})
+        env={**os.environ, 'PYTHONUNBUFFERED': '1'})
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = Node('bench_publisher', context=ctx)

@@ -93,7 +93,7 @@ import time
 
 import numpy as np
 
-from mrfob_tools.processes import stop_groups
+from mrfob_tools.processes import start_group, stop_groups
 
 RATE_HZ = 2000.0
 PERIOD_NS = 500_000
@@ -133,9 +133,7 @@ def _ros_args(params: dict) -> list[str]:
 
 
 def _spawn(cmd: list[str], log: Path) -> subprocess.Popen:
-    with open(log, 'w') as fh:
-        return subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True,
-                                env={**os.environ, 'PYTHONUNBUFFERED': '1'})
+    return start_group(cmd, log=log, env={**os.environ, 'PYTHONUNBUFFERED': '1'})
 
 
 def _spawn_stack(params: dict, workdir: Path) -> list[subprocess.Popen]:
@@ -556,10 +554,9 @@ def pingpong(seconds: float, workdir: Path, fifo: bool = False) -> dict:
                             workdir / 'pong.log'))
         out = workdir / 'ping.json'
         with open(out, 'w') as fh:
-            ping = subprocess.Popen([sys.executable, __file__, '--_role', 'ping', '--_seconds',
-                                     str(seconds), *sched(0)], stdout=fh,
-                                    stderr=subprocess.DEVNULL,
-                                    start_new_session=True)  # killed in the finally below
+            ping = start_group([sys.executable, __file__, '--_role', 'ping', '--_seconds',
+                                str(seconds), *sched(0)], stdout=fh,
+                               stderr=subprocess.DEVNULL)  # killed in the finally below
         procs.append(ping)
         ping.wait(timeout=seconds + 90)
         data = json.loads(out.read_text().strip().splitlines()[-1])

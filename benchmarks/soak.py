@@ -28,14 +28,13 @@ import os
 from pathlib import Path
 import re
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
 
 import numpy as np
 
-from mrfob_tools.processes import stop_groups
+from mrfob_tools.processes import start_group, stop_groups
 
 
 def _rss_mb(pid: int) -> float:
@@ -134,9 +133,8 @@ def main(argv=None) -> int:
     from mrfob_tools.stack import run_stack
 
     rec_log = open(out / 'recorder.log', 'w')  # noqa: SIM115 (closed below)
-    recorder = subprocess.Popen(['ros2', 'run', 'mrfob_tools', 'record', '-o', str(bag)],
-                                stdout=rec_log, stderr=subprocess.STDOUT, start_new_session=True,
-                                env={**os.environ, 'PYTHONUNBUFFERED': '1'})
+    recorder = start_group(['ros2', 'run', 'mrfob_tools', 'record', '-o', str(bag)],
+                           log=rec_log, env={**os.environ, 'PYTHONUNBUFFERED': '1'})
     deadline = time.monotonic() + 60.0
     while 'recording to' not in (out / 'recorder.log').read_text() and \
             time.monotonic() < deadline and recorder.poll() is None:

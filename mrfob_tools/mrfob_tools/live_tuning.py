@@ -28,7 +28,7 @@ import subprocess
 import sys
 import time
 
-from mrfob_tools.processes import stop_groups
+from mrfob_tools.processes import start_group, stop_groups
 
 __all__ = ['CHANGES', 'main', 'run_demo']
 
@@ -66,14 +66,12 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> Path:
     transcript = []
     logs = open(out / 'nodes.log', 'w', encoding='utf-8')  # noqa: SIM115 (closed below)
     try:
-        processes.append(subprocess.Popen(['ros2', 'run', 'mrfob_tools', 'record', '-o',
-                                           str(bag)], stdout=logs, stderr=logs,
-                                          start_new_session=True))
+        processes.append(start_group(['ros2', 'run', 'mrfob_tools', 'record', '-o', str(bag)],
+                                     log=logs))
         time.sleep(1.0)
         for pkg, exe, *args in nodes:
-            processes.append(subprocess.Popen(['ros2', 'run', pkg, exe, '--ros-args', *args],
-                                              stdout=logs, stderr=logs,
-                                              start_new_session=True))
+            processes.append(start_group(['ros2', 'run', pkg, exe, '--ros-args', *args],
+                                         log=logs))
         start = time.monotonic()
         log(f'running {len(nodes)} nodes in real time for {duration:g} s, recording {bag}')
         for at, name, value in CHANGES:

@@ -1,20 +1,55 @@
-"""Stopping `ros2 run` processes that lead their own process group (plain os, no ROS).
+"""Starting and stopping `ros2 run` processes that lead their own process group (plain os).
 
 Every tool and test that starts nodes as ``ros2 run`` subprocesses starts them with
-``start_new_session=True``: a signal to the group then reaches the node itself, not only the
-``ros2 run`` wrapper (which would forward SIGINT once, but not SIGKILL).
+:func:`start_group`, i.e. ``start_new_session=True``: a signal to the group then reaches the
+node itself, not only the ``ros2 run`` wrapper (which would forward SIGINT once, but not
+SIGKILL). :func:`signal_group` and :func:`stop_groups` send those signals.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping, Sequence
 import os
+from pathlib import Path
 import shutil
 import signal
 import subprocess
 import time
+from typing import IO
 
-__all__ = ['clean_dead_dds_segments', 'signal_group', 'stop_groups']
+__all__ = ['clean_dead_dds_segments', 'signal_group', 'start_group', 'stop_groups']
+
+
+def start_group(cmd: Sequence[str], *, log: Path | str | IO | None = None,
+                env: Mapping[str, str] | None = None, **popen_kwargs) -> subprocess.Popen:
+    """Start ``cmd`` as the leader of a new session and process group; return its Popen.
+
+    Parameters
+    ----------
+    cmd : the program and its arguments (a list: never one string for a shell).
+    log : a file path (created or truncated) or an open file that gets the process's stdout
+        and stderr; None leaves them to ``popen_kwargs`` (default: this process's).
+    env : the whole environment of the process; None: this process's.
+    popen_kwargs : other :class:`subprocess.Popen` arguments (stdout, stderr, text, cwd, ...).
+    """
+    if isinstance(cmd, (str, bytes)):
+        msg = f'cmd = {cmd!r} must be a sequence of arguments, not one string'
+        raise TypeError(msg)
+    if 'start_new_session' in popen_kwargs:
+        msg = 'start_group always starts a new session; do not pass start_new_session'
+        raise TypeError(msg)
+    if log is not None and {'stdout', 'stderr'} & popen_kwargs.keys():
+        msg = 'give either log or stdout/stderr, not both'
+        raise TypeError(msg)
+    kwargs = {'env': None if env is None else dict(env), 'start_new_session': True,
+              **popen_kwargs}
+    if log is None or hasattr(log, 'write'):
+        if log is not None:
+            kwargs.update(stdout=log, stderr=subprocess.STDOUT)
+        return subprocess.Popen(list(cmd), **kwargs)
+    # A path: the child keeps its own descriptor, so the parent's copy is closed right away.
+    with open(log, 'w', encoding='utf-8') as fh:
+        return subprocess.Popen(list(cmd), stdout=fh, stderr=subprocess.STDOUT, **kwargs)
 
 
 def signal_group(process: subprocess.Popen, sig: int) -> None:

@@ -13,6 +13,7 @@ import subprocess
 from collections.abc import Iterator
 from pathlib import Path
 
+from mrfob_tools.processes import start_group
 import pytest
 
 from .helpers import REFERENCE_PACKAGE, run_ros2, wait_until
@@ -74,9 +75,8 @@ def cli_env(probe_prefix: Path) -> dict[str, str]:
 
 def start_ros2(ros2_exe: str, env: dict[str, str], *args: str) -> subprocess.Popen:
     """Start ``ros2 <args>`` in a new session with text pipes for stdout and stderr."""
-    return subprocess.Popen(
-        [ros2_exe, *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        text=True, start_new_session=True)
+    return start_group([ros2_exe, *args], env=env, stdout=subprocess.PIPE,
+                       stderr=subprocess.PIPE, text=True)
 
 
 def stop(process: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 15.0):

@@ -13,7 +13,7 @@ import subprocess
 import sys
 import time
 
-from mrfob_tools.processes import clean_dead_dds_segments, stop_groups
+from mrfob_tools.processes import clean_dead_dds_segments, start_group, stop_groups
 import pytest
 
 rclpy = pytest.importorskip('rclpy', reason='fault tests need rclpy (run: make test)')
@@ -36,9 +36,8 @@ class Processes:
     def start(self, name: str, package: str, executable: str, *args: str,
               **kwargs) -> subprocess.Popen:
         out = open(self.log_dir / f'{name}.log', 'w')  # noqa: SIM115 (closed with the process)
-        proc = subprocess.Popen([ros2(), 'run', package, executable, *args], stdout=out,
-                                stderr=subprocess.STDOUT, start_new_session=True,
-                                env={**os.environ, 'PYTHONUNBUFFERED': '1'}, **kwargs)
+        proc = start_group([ros2(), 'run', package, executable, *args], log=out,
+                           env={**os.environ, 'PYTHONUNBUFFERED': '1'}, **kwargs)
         proc.log_file = out
         self.procs[name] = proc
         return proc

@@ -9,12 +9,12 @@ repeated; this adds the end-to-end path and the inputs below.
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 
 from fault_helpers import ros2
 from mrfob_tools.bag import BagWriter, mrfob_typestore, write_run_bag
+from mrfob_tools.processes import start_group
 import numpy as np
 import pytest
 
@@ -155,9 +155,9 @@ def results(tmp_path_factory):
         case.mkdir()
         bag = build(case, good)
         out = case / 'analysis'
-        procs[name] = (bag, out, subprocess.Popen(
+        procs[name] = (bag, out, start_group(
             [ros2(), 'run', 'mrfob_tools', 'analyze', str(bag), '--out', str(out), '--quiet'],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ}))
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
     done = {}
     for name, (bag, out, proc) in procs.items():
         stdout, stderr = proc.communicate(timeout=180)

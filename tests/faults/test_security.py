@@ -12,12 +12,12 @@
 from __future__ import annotations
 
 import ast
-import os
 from pathlib import Path
 import subprocess
 
 from fault_helpers import ros2
 from mrfob_tools.bag import BagWriter, write_run_bag
+from mrfob_tools.processes import start_group
 import numpy as np
 import pytest
 
@@ -72,9 +72,8 @@ def test_no_user_string_can_reach_a_shell():
 
 
 def _record(out, cwd, *extra):
-    return subprocess.Popen([ros2(), 'run', 'mrfob_tools', 'record', '-o', out, *extra],
-                            cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ})
+    return start_group([ros2(), 'run', 'mrfob_tools', 'record', '-o', out, *extra], cwd=cwd,
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def test_hostile_output_paths_are_literal_directories(tmp_path):

@@ -16,7 +16,7 @@ from mrfob_interfaces.msg import ControllerState
 from mrfob_sim.node_utils import ns_from_stamp, state_qos
 from mrfob_tools.offline.runner import simulate
 from mrfob_tools.offline.scenario import load_scenario
-from mrfob_tools.processes import stop_groups
+from mrfob_tools.processes import start_group, stop_groups
 from mrfob_tools.stack import node_parameters
 import numpy as np
 import pytest
@@ -72,10 +72,8 @@ def test_lockstep_across_processes_matches_offline(ros):
     processes = []
     try:
         for pkg, exe, *args in commands:
-            # Own process group: a kill reaches the node itself, not only `ros2 run`.
-            processes.append(subprocess.Popen(
-                ['ros2', 'run', pkg, exe, '--ros-args', *args],
-                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
+            processes.append(start_group(['ros2', 'run', pkg, exe, '--ros-args', *args],
+                                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
             time.sleep(0.2)
         n_ticks = round(DURATION * 2000) + 1
         final_ns = round(DURATION * 1e9)

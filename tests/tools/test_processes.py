@@ -9,7 +9,8 @@ import subprocess
 import sys
 import time
 
-from mrfob_tools.processes import clean_dead_dds_segments, stop_groups
+from mrfob_tools.processes import clean_dead_dds_segments, signal_group, start_group, stop_groups
+import pytest
 
 # A parent that starts a grandchild in its own group, then waits; the ignoring variant
 # ignores SIGINT (both do, as the grandchild inherits the disposition).
@@ -24,8 +25,7 @@ time.sleep(60)
 
 
 def _start(mode: str) -> tuple[subprocess.Popen, int]:
-    p = subprocess.Popen([sys.executable, '-c', _FAMILY, mode], stdout=subprocess.PIPE,
-                         text=True, start_new_session=True)
+    p = start_group([sys.executable, '-c', _FAMILY, mode], stdout=subprocess.PIPE, text=True)
     return p, int(p.stdout.readline())
 
 
@@ -45,6 +45,31 @@ def _all_gone(pids: list[int], timeout: float = 5.0) -> bool:
     while any(_alive(pid) for pid in pids) and time.monotonic() < deadline:
         time.sleep(0.05)
     return not any(_alive(pid) for pid in pids)
+
+
+def test_start_group_leads_a_new_group_that_one_signal_stops():
+    """The child leads its own session and group, the grandchild is in it; SIGTERM ends both."""
+    p, grandchild = _start('default')
+    try:
+        assert os.getsid(p.pid) == p.pid and os.getpgid(p.pid) == p.pid
+        assert os.getpgid(p.pid) != os.getpgrp()  # not the test's group: Ctrl-C stays here
+        assert os.getpgid(grandchild) == p.pid
+        signal_group(p, signal.SIGTERM)
+        assert p.wait(timeout=10.0) == -signal.SIGTERM
+        assert _all_gone([grandchild])
+    finally:
+        stop_groups([p], grace=1.0, sig=signal.SIGKILL)
+
+
+def test_start_group_sends_output_to_a_log_and_refuses_one_string(tmp_path):
+    """log=path gets stdout and stderr; a command given as one string raises TypeError."""
+    log = tmp_path / 'out.log'
+    script = 'import sys; print("out"); print("err", file=sys.stderr)'
+    p = start_group([sys.executable, '-c', script], log=log)
+    assert p.wait(timeout=30.0) == 0
+    assert sorted(log.read_text().split()) == ['err', 'out']
+    with pytest.raises(TypeError, match='not one string'):
+        start_group('sleep 1')
 
 
 def test_sigint_stops_the_whole_group_at_once():
@@ -70,7 +95,7 @@ def test_groups_ignoring_sigint_are_killed_after_one_shared_grace():
 
 def test_a_process_already_gone_is_fine():
     """A group that exited (and was reaped) before the stop raises nothing."""
-    p = subprocess.Popen([sys.executable, '-c', 'pass'], start_new_session=True)
+    p = start_group([sys.executable, '-c', 'pass'])
     p.wait()
     stop_groups([p], grace=1.0)
     assert p.returncode == 0
@@ -88,8 +113,8 @@ def test_dead_dds_segments_are_cleaned_and_live_ones_kept():
     procs, mine = [], []
     try:
         for name in ('dead', 'live'):
-            procs.append(subprocess.Popen([sys.executable, '-c', script, name], text=True,
-                                          stdout=subprocess.PIPE, start_new_session=True))
+            procs.append(start_group([sys.executable, '-c', script, name], text=True,
+                                     stdout=subprocess.PIPE))
             assert procs[-1].stdout.readline() == 'up\n'
             # Its own segment is one it maps (other runs on the machine may add theirs), and
             # not the earlier participant's (which it maps too, to write to it).

@@ -12,6 +12,7 @@ import time
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from mrfob_tools.bag import BagWriter, decode_messages, open_bag, read_raw
+from mrfob_tools.processes import start_group
 import pytest
 
 rclpy = pytest.importorskip('rclpy', reason='recorder tests need rclpy (run: make test)')
@@ -99,9 +100,9 @@ def _ros2() -> str:
 
 
 def _start_recorder(bag, *extra):
-    proc = subprocess.Popen(
+    proc = start_group(
         [_ros2(), 'run', 'mrfob_tools', 'record', '-o', str(bag), *extra],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         env={**os.environ, 'PYTHONUNBUFFERED': '1'})
     return proc
 
