@@ -53,6 +53,7 @@ import numpy as np
 from mrfob_tools import metrics as m
 from mrfob_tools.bag import BagError, decode_messages, DecodeError, NoDataError, open_bag, \
     read_raw, stamp_ns
+from mrfob_tools.cli import CommandParser, report_error
 
 __all__ = [
     'CompareReport',
@@ -797,11 +798,6 @@ def compare_bags(paths: Sequence[Path | str], out_dir: Path | str | None = None,
 # ------------------------------------------------------------------------------------------
 # command line
 # ------------------------------------------------------------------------------------------
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # noqa: D102 (argparse API)
-        self.exit(2, f'{self.prog}: error: {message}\n')
-
-
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument('--out', default=None, metavar='DIR', help='output folder')
     p.add_argument('--recover', action='store_true',
@@ -840,7 +836,7 @@ def _default_out(bag: str, suffix: str) -> Path:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``analyze BAG [--out DIR]``: print the metrics table and the output folder."""
-    p = _Parser(prog='analyze', description='Metrics and figures of one recorded mrfob run.')
+    p = CommandParser(prog='analyze', description='Metrics and figures of one recorded mrfob run.')
     p.add_argument('bag', metavar='BAG', help='bag directory (or .mcap file)')
     _common(p)
     opts = p.parse_args(sys.argv[1:] if argv is None else list(argv))
@@ -848,11 +844,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         rep = analyze_bag(opts.bag, out, **_kwargs(opts))
     except BagError as exc:
-        print(f'analyze: error: {exc}', file=sys.stderr)
-        return 1
+        return report_error('analyze', exc, 1)
     except OSError as exc:  # e.g. --out is a file or not writable: one line, no traceback
-        print(f'analyze: error: cannot write {out}: {exc.strerror or exc}', file=sys.stderr)
-        return 1
+        return report_error('analyze', f'cannot write {out}: {exc.strerror or exc}', 1)
     print(rep.markdown())
     print(f'written to {out}')
     return 0
@@ -860,7 +854,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def compare_main(argv: Sequence[str] | None = None) -> int:
     """``compare BAG... [--out DIR]``: print the comparison table and the output folder."""
-    p = _Parser(prog='compare', description='Several recorded mrfob runs side by side.')
+    p = CommandParser(prog='compare', description='Several recorded mrfob runs side by side.')
     p.add_argument('bags', nargs='+', metavar='BAG', help='bag directories (or .mcap files)')
     p.add_argument('--labels', nargs='+', default=None, help='run names (default: bag names)')
     _common(p)
@@ -871,11 +865,9 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
     try:
         cmp = compare_bags(opts.bags, out, labels=opts.labels, **_kwargs(opts))
     except BagError as exc:
-        print(f'compare: error: {exc}', file=sys.stderr)
-        return 1
+        return report_error('compare', exc, 1)
     except OSError as exc:  # e.g. --out is a file or not writable: one line, no traceback
-        print(f'compare: error: cannot write {out}: {exc.strerror or exc}', file=sys.stderr)
-        return 1
+        return report_error('compare', f'cannot write {out}: {exc.strerror or exc}', 1)
     print(cmp.markdown())
     print(f'written to {out}')
     return 0

@@ -16,7 +16,6 @@ folder is ``reports/experiment`` (replaced on each run, being this command's own
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 import dataclasses
 import math
@@ -27,6 +26,8 @@ import sys
 import time
 
 import numpy as np
+
+from mrfob_tools.cli import CommandParser, report_error
 
 __all__ = ['main', 'run_experiment']
 
@@ -125,7 +126,7 @@ def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line entry point; see the module docstring."""
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog='experiment', description="Reproduce the paper's Fig. 7 protocol through the ROS "
         'nodes in lockstep: one recorded bag per controller, analysed and compared.')
     parser.add_argument('--out', type=Path, default=Path('reports/experiment'),
@@ -135,14 +136,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='simulated seconds per run (default: the whole protocol, 30 s)')
     args = parser.parse_args(argv)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        print(f'experiment: error: --duration {args.duration} must be > 0', file=sys.stderr)
-        return 2
+        return report_error('experiment', f'--duration {args.duration} must be > 0', 2)
     try:
         report = run_experiment(args.out, scenario_name=args.scenario, duration=args.duration,
                                 log=lambda m: print(m, file=sys.stderr, flush=True))
     except ValueError as exc:
-        print(f'experiment: error: {exc}', file=sys.stderr)
-        return 2
+        return report_error('experiment', exc, 2)
     print(report.read_text(encoding='utf-8').split('![')[0].rstrip())
     print(f'\nreport: {report.resolve()}')
     return 0

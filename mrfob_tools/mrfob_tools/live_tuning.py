@@ -19,7 +19,6 @@ change from run to run, unlike the lockstep experiment.
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 import os
 from pathlib import Path
@@ -28,6 +27,7 @@ import subprocess
 import sys
 import time
 
+from mrfob_tools.cli import CommandParser, report_error
 from mrfob_tools.processes import start_group, stop_groups
 
 __all__ = ['CHANGES', 'main', 'run_demo']
@@ -106,19 +106,17 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> Path:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line entry point; see the module docstring."""
-    parser = argparse.ArgumentParser(prog='live_tuning', description=__doc__.splitlines()[0])
+    parser = CommandParser(prog='live_tuning', description=__doc__.splitlines()[0])
     parser.add_argument('--out', type=Path, default=Path('reports/live_tuning'),
                         help='report folder, replaced if it exists (default: %(default)s)')
     parser.add_argument('--duration', type=float, default=18.0,
                         help='wall-clock run time [s] (>= 15, the last change is at 14 s)')
     args = parser.parse_args(argv)
     if not args.duration >= 15.0:
-        print('live_tuning: error: --duration must be >= 15 s', file=sys.stderr)
-        return 2
+        return report_error('live_tuning', '--duration must be >= 15 s', 2)
     if shutil.which('ros2') is None:
-        print('live_tuning: error: no ros2 command on PATH (run through scripts/in_env)',
-              file=sys.stderr)
-        return 2
+        return report_error('live_tuning',
+                            'no ros2 command on PATH (run through scripts/in_env)', 2)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     path = run_demo(args.out, duration=args.duration,
                     log=lambda m: print(m, file=sys.stderr, flush=True))

@@ -39,6 +39,7 @@ from mrfob_control.core.passivity import (
     port_model,
     standard_cases,
 )
+from mrfob_tools.cli import CommandParser, report_error
 
 __all__ = ['main']
 
@@ -48,12 +49,7 @@ PRESET_KEYS = ('J_m', 'k', 'J_r', 'f_r', 'omega_q', 'f_m', 'P', 'D', 'omega_d', 
 
 
 class UsageError(Exception):
-    """Bad command-line arguments or preset: reported as one line, exit status 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line instead of usage + error
-        raise UsageError(message)
+    """Bad values or preset found after parsing: reported as one line, exit status 2."""
 
 
 def _add_parameters(p: argparse.ArgumentParser) -> None:
@@ -173,9 +169,8 @@ def _header(s: dict) -> str:
 
 
 def _run_check(argv: list[str]) -> int:
-    parser = _Parser(prog=PROG, description=__doc__.split('\n\n')[0] + ' Subcommand: '
-                     f'"{PROG} map --out DIR" writes PNG maps.',
-                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser = CommandParser(prog=PROG, description=__doc__.split('\n\n')[0] + ' Subcommand: '
+                           f'"{PROG} map --out DIR" writes PNG maps.')
     _add_parameters(parser)
     parser.add_argument('--port', action='append', choices=PORTS,
                         help='port deciding the exit status (repeatable; default: all)')
@@ -201,17 +196,18 @@ def _run_check(argv: list[str]) -> int:
 
 
 def _run_map(argv: list[str]) -> int:
-    parser = _Parser(prog=f'{PROG} map', description='Write PNG maps of the passive region over '
-                     '(J_r/J_m, omega_q) for continuous time and, with --rate_hz, the sampled '
-                     'loop, and Re[Z(jw)] plots at the chosen point (J_r, omega_q).',
-                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser = CommandParser(prog=f'{PROG} map', error_prog=PROG,
+                           description='Write PNG maps of the passive region over (J_r/J_m, '
+                           'omega_q) for continuous time and, with --rate_hz, the sampled loop, '
+                           'and Re[Z(jw)] plots at the chosen point (J_r, omega_q).')
     parser.add_argument('--out', required=True, help='output directory (created)')
     _add_parameters(parser)
     parser.add_argument('--ratio', type=float, nargs=2, default=(0.5, 2.0),
                         metavar=('MIN', 'MAX'), help='J_r/J_m range of the map')
     parser.add_argument('--omega_q_range', type=float, nargs=2,
                         default=(2 * math.pi * 1.0, 2 * math.pi * 1000.0), metavar=('MIN', 'MAX'),
-                        help='omega_q range of the map in rad/s (log axis)')
+                        help='omega_q range of the map in rad/s (log axis; default 2 pi 1 to '
+                        '2 pi 1000 rad/s)')
     parser.add_argument('--resolution', type=int, nargs=2, default=(41, 31), metavar=('NR', 'NW'),
                         help='grid points in J_r/J_m and omega_q')
     args = parser.parse_args(argv)
@@ -323,9 +319,8 @@ def main(argv: list[str] | None = None) -> int:
             return _run_map(argv[1:])
         return _run_check(argv)
     except UsageError as exc:
-        print(f'{PROG}: error: {exc}', file=sys.stderr)
-        return 2
-    except SystemExit as exc:  # --help
+        return report_error(PROG, exc, 2)
+    except SystemExit as exc:  # --help (0) and argument errors (2, already reported)
         return exc.code if isinstance(exc.code, int) else 0
 
 

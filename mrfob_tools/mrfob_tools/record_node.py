@@ -24,7 +24,6 @@ event, where it supports it). Exit status: 0, 1 on a bag error, 2 on bad argumen
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass
 import datetime
 import functools
@@ -44,6 +43,7 @@ from rclpy.qos import (
 
 from mrfob_tools.bag import BagWriter, mrfob_typestore, STORAGES
 from mrfob_tools.bag.errors import BagError
+from mrfob_tools.cli import CommandParser, report_error
 
 __all__ = ['MRFOB_TOPICS', 'RecordNode', 'TopicCounters', 'main']
 
@@ -218,13 +218,8 @@ class RecordNode(Node):
         return '\n'.join(lines)
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # noqa: D102 (argparse API)
-        self.exit(2, f'{self.prog}: error: {message}\n')
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog='record', description='Record mrfob topics into a rosbag2 bag.')
+def _parser() -> CommandParser:
+    p = CommandParser(prog='record', description='Record mrfob topics into a rosbag2 bag.')
     p.add_argument('topics', nargs='*', metavar='TOPIC',
                    help='topics to record (default: discover the mrfob topics, '
                         '/parameter_events and /clock in lockstep)')
@@ -264,8 +259,7 @@ def main(args=None) -> int:
                            split_duration=opts.max_bag_duration,
                            split_size=opts.max_bag_size).open()
     except BagError as exc:
-        print(f'record: error: {exc}', file=sys.stderr)
-        return 1
+        return report_error('record', exc, 1)
     with stop_signals(argv) as stop:
         _record(writer, opts, stop)
     return 0

@@ -9,7 +9,6 @@ Exit status: 0 on success, 2 on bad arguments.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from pathlib import Path
@@ -19,6 +18,7 @@ import time
 import numpy as np
 
 from mrfob_tools import metrics as m
+from mrfob_tools.cli import CommandParser
 from mrfob_tools.offline.scenario import (
     Scenario,
     available_scenarios,
@@ -27,13 +27,6 @@ from mrfob_tools.offline.scenario import (
 )
 
 __all__ = ['coupling_rows', 'main', 'metric_rows']
-
-
-class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose errors are one line on stderr and exit status 2."""
-
-    def error(self, message: str) -> None:  # noqa: D102 (argparse API)
-        self.exit(2, f'{self.prog}: error: {message}\n')
 
 
 def _finite_mean(values) -> float | None:
@@ -138,7 +131,7 @@ def _figure(scenario: Scenario, results, out: Path) -> Path | None:
 def main(argv: list[str] | None = None) -> int:
     """Run the scenarios and write the metrics and figures; return the exit status."""
     names = available_scenarios()
-    parser = _Parser(prog='reproduce', description=__doc__.splitlines()[0])
+    parser = CommandParser(prog='reproduce', description=__doc__.splitlines()[0])
     parser.add_argument('--out', required=True, type=Path,
                         help='output folder for metrics.md, metrics.json and PNG figures')
     parser.add_argument('--scenario', action='append', metavar='NAME',

@@ -13,7 +13,6 @@ from the command line.
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 import math
@@ -21,6 +20,8 @@ import sys
 import time
 
 import numpy as np
+
+from mrfob_tools.cli import CommandParser, report_error
 
 __all__ = ['LockstepResult', 'main', 'node_parameters', 'run_stack']
 
@@ -251,14 +252,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``ros2 run mrfob_tools stack``: one scenario controller through the ROS nodes."""
     from mrfob_tools.offline.scenario import available_scenarios, load_scenario
 
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog='stack', description='Run the actuator, environment, reference and controller '
         'nodes of a scenario in one process (lockstep: simulation time, exact and repeatable).')
     parser.add_argument('--scenario', default='fig7',
                         help=f'scenario name ({", ".join(available_scenarios())}) or YAML path')
     parser.add_argument('--controller', type=int, default=0,
                         help='index of the controller in the scenario (0-based)')
-    parser.add_argument('--timing', choices=('lockstep', 'realtime'), default='lockstep')
+    parser.add_argument('--timing', choices=('lockstep', 'realtime'), default='lockstep',
+                        help='lockstep: simulation time, each tick waits for its inputs; '
+                        'realtime: wall-clock timers')
     parser.add_argument('--duration', type=float, default=None,
                         help='simulated (lockstep) or wall (realtime) time [s]; default: the '
                         "scenario's")
@@ -274,8 +277,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             msg = f'--duration {args.duration} must be > 0'
             raise ValueError(msg)
     except ValueError as exc:
-        print(f'stack: error: {exc}', file=sys.stderr)
-        return 2
+        return report_error('stack', exc, 2)
     spec = scenario.controllers[args.controller]
     print(f'{scenario.name}: {spec.label} ({args.timing})', file=sys.stderr)
     result = run_stack(scenario, spec, timing=args.timing, duration=args.duration,
