@@ -42,7 +42,6 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-import json
 import math
 from pathlib import Path
 import sys
@@ -53,7 +52,7 @@ import numpy as np
 from mrfob_tools import metrics as m
 from mrfob_tools.bag import BagError, decode_messages, DecodeError, NoDataError, open_bag, \
     read_raw, stamp_ns
-from mrfob_tools.cli import CommandParser, report_error
+from mrfob_tools.cli import CommandParser, format_number, report_error, to_json
 
 __all__ = [
     'CompareReport',
@@ -406,17 +405,16 @@ def _changes(run: Run) -> list[tuple[float, str]]:
                 diff = np.flatnonzero(x[1:] != x[:-1]) + 1
             for i in diff:
                 out.append((float(run.t[i]),
-                            f'{who}: {_SYMBOL[name]} {_fmt(x[i - 1])} -> {_fmt(x[i])}'))
+                            f'{who}: {_SYMBOL[name]} {_change(x[i - 1])} -> {_change(x[i])}'))
     for t_ev, node, name, value, changed in run.params:
         if changed and name != 'use_sim_time' and 0.0 < t_ev <= run.t[-1]:
-            out.append((t_ev, f'{node.lstrip("/")}.{name} := {_fmt(value)}'))
+            out.append((t_ev, f'{node.lstrip("/")}.{name} := {_change(value)}'))
     return sorted(out)
 
 
-def _fmt(v) -> str:
-    if isinstance(v, (float, np.floating)):
-        return f'{float(v):.6g}'
-    return str(v)
+def _change(v) -> str:
+    """Return a value as a change-point reason writes it: 6 digits, NaN as 'nan', text as is."""
+    return format_number(v, '.6g', missing=None)
 
 
 def _boundaries(run: Run, merge: float) -> list[tuple[float, list[str]]]:
@@ -446,7 +444,8 @@ def _step_like(r: np.ndarray) -> bool:
     return r.size > 1 and np.count_nonzero(np.diff(r)) < 0.01 * r.size
 
 
-def _finite(values, how: Callable = np.mean) -> float | None:
+def _reduce_finite(values, how: Callable = np.mean) -> float | None:
+    """``how`` over the finite values (mean by default); None when there are none."""
     a = np.asarray(values, dtype=float)
     a = a[np.isfinite(a)]
     return float(how(a)) if a.size else None
@@ -475,9 +474,10 @@ def _segment_metrics(run: Run, i0: int, i1: int, min_step: float, first_is_step:
             st = st[st >= 0.0] if st.size else st
             out.update({
                 'step_like': True, 'steps': int(sse.size),
-                'steady_state_error': _finite(np.abs(sse)),
-                'overshoot_pct': _finite(ov), 'overshoot_max_pct': _finite(ov, np.max),
-                'settling_time': _finite(st),
+                'steady_state_error': _reduce_finite(np.abs(sse)),
+                'overshoot_pct': _reduce_finite(ov),
+                'overshoot_max_pct': _reduce_finite(ov, np.max),
+                'settling_time': _reduce_finite(st),
                 'unsettled_steps': int(np.count_nonzero(np.isnan(st)))})
     if run.has_truth:
         e = run.E_frc[sl]
@@ -568,12 +568,7 @@ def _segments(run: Run, merge: float, min_step: float, J_m: float, k: float,
 # ------------------------------------------------------------------------------------------
 # outputs
 # ------------------------------------------------------------------------------------------
-def _num(v, fmt: str = '.4g') -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return '-'
-    if isinstance(v, bool):
-        return 'yes' if v else 'no'
-    return format(v, fmt) if isinstance(v, (int, float)) else str(v)
+_YES_NO = {True: 'yes', False: 'no', None: '-'}  # a passivity verdict; None: not decided
 
 
 def _verdict(p: dict | None) -> str:
@@ -581,8 +576,7 @@ def _verdict(p: dict | None) -> str:
         return 'n/a'
     if not p.get('available', True):
         return 'unavailable'
-    c, s = p['continuous']['passive'], p['sampled']['passive']
-    return f'{_num(c)} / {_num(s)}'
+    return f"{_YES_NO[p['continuous']['passive']]} / {_YES_NO[p['sampled']['passive']]}"
 
 
 _MD_COLUMNS = ('segment', 't0 [s]', 't1 [s]', 'mode', 'J_r', 'f_r', 'omega_q', 'J_e', 'd_e',
@@ -591,11 +585,12 @@ _MD_COLUMNS = ('segment', 't0 [s]', 't1 [s]', 'mode', 'J_r', 'f_r', 'omega_q', '
 
 
 def _row(name: str, t0, t1, params: dict, met: dict, passivity) -> list[str]:
-    return [name, _num(t0, '.3f'), _num(t1, '.3f'), params.get('mode', '-'),
-            *(_num(params.get(k)) for k in ('J_r', 'f_r', 'omega_q', 'J_e', 'd_e', 'k_e')),
-            _num(met.get('rmse_tau_err')), _num(met.get('steady_state_error')),
-            _num(met.get('overshoot_pct')), _num(met.get('settling_time')),
-            _num(met.get('E_frc')), _num(met.get('E_MRFOB')), _num(met.get('min_eps_frc')),
+    cell = format_number
+    return [name, cell(t0, '.3f'), cell(t1, '.3f'), params.get('mode', '-'),
+            *(cell(params.get(k)) for k in ('J_r', 'f_r', 'omega_q', 'J_e', 'd_e', 'k_e')),
+            cell(met.get('rmse_tau_err')), cell(met.get('steady_state_error')),
+            cell(met.get('overshoot_pct')), cell(met.get('settling_time')),
+            cell(met.get('E_frc')), cell(met.get('E_MRFOB')), cell(met.get('min_eps_frc')),
             passivity]
 
 
@@ -701,8 +696,7 @@ def _write_outputs(rep: Report, out: Path, figures: bool) -> None:
     tmp = Path(tempfile.mkdtemp(prefix=f'.{out.name}.', suffix='.partial', dir=out.parent))
     try:
         files = {'metrics.json': tmp / 'metrics.json', 'metrics.md': tmp / 'metrics.md'}
-        files['metrics.json'].write_text(json.dumps(rep.to_dict(), indent=2,
-                                                    default=_json_default) + '\n')
+        files['metrics.json'].write_text(to_json(rep.to_dict()) + '\n')
         files['metrics.md'].write_text(rep.markdown())
         files['signals.csv'] = _write_csv(rep.run, rep.segments, tmp / 'signals.csv')
         if figures:
@@ -712,14 +706,6 @@ def _write_outputs(rep: Report, out: Path, figures: bool) -> None:
             rep.files[key] = f.replace(out / f.name)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
-    return str(o)
 
 
 # ------------------------------------------------------------------------------------------
@@ -777,15 +763,15 @@ def compare_bags(paths: Sequence[Path | str], out_dir: Path | str | None = None,
         cmp.files['comparison.md'] = out / 'comparison.md'
         cmp.files['comparison.md'].write_text(cmp.markdown())
         cmp.files['comparison.json'] = out / 'comparison.json'
-        cmp.files['comparison.json'].write_text(json.dumps(
-            [{k: v for k, v in r.items() if k != 'cells'} for r in rows], indent=2,
-            default=_json_default) + '\n')
+        cmp.files['comparison.json'].write_text(to_json(
+            [{k: v for k, v in r.items() if k != 'cells'} for r in rows]) + '\n')
         if kwargs.get('figures', True):
             first = reports[0]
             env_cuts = [s for s in first.segments[1:] if 'environment' in s.reason]
             env_labels = []
             for s in [first.segments[0], *env_cuts]:
-                env_labels.append(f'k_e = {_num(s.params.get("k_e"))}' if 'k_e' in s.params
+                env_labels.append(f'k_e = {format_number(s.params.get("k_e"))}'
+                                  if 'k_e' in s.params
                                   else '')
             cmp.files['fig7_compare'] = figures.plot_fig7(
                 [r.run for r in reports], out / 'fig7_compare.png',

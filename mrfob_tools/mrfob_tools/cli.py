@@ -1,18 +1,27 @@
-"""What every mrfob_tools command shares: its parser and its error line.
+"""What every mrfob_tools command shares: its parser, its error line, numbers and JSON.
 
 - :class:`CommandParser`: an :class:`argparse.ArgumentParser` whose errors are one line
   ``<prog>: error: <message>`` on stderr with exit status 2 (no usage block), and whose help
   shows an option's default only where it is true and not already written by hand.
 - :func:`report_error`: the same one line for an error found after parsing; the command
   returns the status it gets back.
+- :func:`format_number`: a number for a table cell or a message, in the format of the call
+  site; a missing value (None, NaN, inf) as ``-``.
+- :func:`to_json`: JSON text of results holding numpy numbers, with NaN and inf as null (plain
+  ``json.dumps`` writes them as ``NaN``/``Infinity``, which is not JSON).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import numbers
 import sys
 
-__all__ = ['CommandParser', 'HelpFormatter', 'report_error']
+import numpy as np
+
+__all__ = ['CommandParser', 'HelpFormatter', 'format_number', 'report_error', 'to_json']
 
 
 class HelpFormatter(argparse.HelpFormatter):
@@ -52,3 +61,41 @@ def report_error(prog: str, message: object, status: int) -> int:
     """Print ``<prog>: error: <message>`` on stderr; return ``status`` for the command to exit."""
     print(f'{prog}: error: {message}', file=sys.stderr)
     return status
+
+
+def format_number(value: object, spec: str = '.4g', *, missing: str | None = '-') -> str:
+    """Return ``value`` formatted for a table or a message.
+
+    A real number (int, float, numpy; not bool) is ``format(value, spec)``; None and a
+    non-finite float are ``missing`` (with ``missing=None`` they are written like any other
+    value: 'None', 'nan'); anything else, bool and text included, is ``str(value)``.
+    """
+    if missing is not None and (value is None or (
+            isinstance(value, (float, np.floating)) and not math.isfinite(value))):
+        return missing
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        return format(value, spec)
+    return str(value)
+
+
+def _plain(obj: object) -> object:
+    """``obj`` with numpy values as Python ones and non-finite floats as None (recursively)."""
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _plain(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def to_json(obj: object, *, indent: int | None = 2) -> str:
+    """Return ``obj`` as JSON text: numpy numbers as numbers, NaN and inf as null.
+
+    Other values JSON cannot hold (a path, say) are written as their ``str``.
+    """
+    return json.dumps(_plain(obj), indent=indent, default=str, allow_nan=False)

@@ -9,7 +9,6 @@ Exit status: 0 on success, 2 on bad arguments.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 import sys
@@ -18,7 +17,7 @@ import time
 import numpy as np
 
 from mrfob_tools import metrics as m
-from mrfob_tools.cli import CommandParser
+from mrfob_tools.cli import CommandParser, format_number, to_json
 from mrfob_tools.offline.scenario import (
     Scenario,
     available_scenarios,
@@ -74,25 +73,18 @@ def coupling_rows(scenario: Scenario, results) -> list[dict]:
     return rows
 
 
-def _fmt(value, spec: str = '.4f') -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return '-'
-    if isinstance(value, str):
-        return value
-    return format(value, spec)
-
-
 def _markdown(rows: list[dict], crows: list[dict]) -> str:
     head = ('| scenario | controller | window | RMSE tau_err [N m] | paper RMSE [N m] | '
             'steady-state err [N m] | overshoot [%] | settling [s] | settled | '
             'min eps_frc [J] |')
     lines = [head, '|' + '---|' * 10]
+    cell = format_number
     for r in rows:
         lines.append('| ' + ' | '.join([
-            r['scenario'], r['controller'], r['window'], _fmt(r['rmse']),
-            _fmt(r['paper_rmse'], '.3f'), _fmt(r.get('sse')), _fmt(r.get('overshoot'), '.1f'),
-            _fmt(r.get('settling'), '.3f'), _fmt(r.get('settled')),
-            _fmt(r['min_eps'], '.4g')]) + ' |')
+            r['scenario'], r['controller'], r['window'], cell(r['rmse'], '.4f'),
+            cell(r['paper_rmse'], '.3f'), cell(r.get('sse'), '.4f'),
+            cell(r.get('overshoot'), '.1f'), cell(r.get('settling'), '.3f'),
+            cell(r.get('settled')), cell(r['min_eps'], '.4g')]) + ' |')
     if crows:
         lines += ['', '| scenario | controller | coupling | RMSE tau_e vs monolithic [N m] | '
                   'max abs diff [N m] |', '|' + '---|' * 5]
@@ -100,16 +92,6 @@ def _markdown(rows: list[dict], crows: list[dict]) -> str:
             lines.append(f"| {r['scenario']} | {r['controller']} | {r['coupling']} | "
                          f"{r['rmse_tau_e']:.3e} | {r['max_abs_diff_tau_e']:.3e} |")
     return '\n'.join(lines) + '\n'
-
-
-def _json_safe(obj):
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_json_safe(v) for v in obj]
-    return obj
 
 
 def _figure(scenario: Scenario, results, out: Path) -> Path | None:
@@ -166,8 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     (args.out / 'metrics.md').write_text(table, encoding='utf-8')
     payload = {'metrics': rows, 'couplings': crows, 'figures': figs,
                'runtime_s': time.perf_counter() - t0}
-    (args.out / 'metrics.json').write_text(json.dumps(_json_safe(payload), indent=2) + '\n',
-                                           encoding='utf-8')
+    (args.out / 'metrics.json').write_text(to_json(payload) + '\n', encoding='utf-8')
     sys.stdout.write(table)
     return 0
 

@@ -28,7 +28,8 @@ __all__ = ['LockstepResult', 'main', 'node_parameters', 'run_stack']
 _BIG = 1e6  # stands in for an infinite torque limit (ROS parameters need finite ranges) [N m]
 
 
-def _finite(value: float) -> float:
+def _big_if_infinite(value: float) -> float:
+    """Return ``value``, or _BIG for an infinite limit (a ROS parameter must be finite)."""
     return value if math.isfinite(value) else _BIG
 
 
@@ -51,7 +52,7 @@ def node_parameters(scenario, spec, *, timing: str = 'lockstep',
     preset = friction.pop('preset', 'validation')
     actuator = {
         'timing': timing, 'rate_hz': rate_hz, 'h': plant.h, 'J_m': plant.actuator.J_m,
-        'k': plant.actuator.k, 'tau_max': _finite(plant.actuator.tau_max),
+        'k': plant.actuator.k, 'tau_max': _big_if_infinite(plant.actuator.tau_max),
         'friction_model': model, 'friction_preset': preset, 'coupling': coupling,
         'duration': float(plant.duration if duration is None else duration),
     }
@@ -72,8 +73,9 @@ def node_parameters(scenario, spec, *, timing: str = 'lockstep',
     controller = {
         'timing': timing, 'rate_hz': rate_hz, 'mode': c.compensation, 'J_r': c.J_r,
         'f_r': c.f_r, 'omega_q': c.omega_q, 'P': c.pd.P, 'D': c.pd.D,
-        'omega_d': _finite(c.pd.omega_d), 'velocity': c.velocity,
-        'omega_v': _finite(c.velocity_params.omega_v), 'tau_max': _finite(c.tau_max),
+        'omega_d': _big_if_infinite(c.pd.omega_d), 'velocity': c.velocity,
+        'omega_v': _big_if_infinite(c.velocity_params.omega_v),
+        'tau_max': _big_if_infinite(c.tau_max),
         'model.f_m': c.model.f_m, 'model.f_c': c.model.f_c, 'model.f_s': c.model.f_s,
         'model.v_s': c.model.v_s, 'model.v_eps': c.model.v_eps,
         'J_m': plant.actuator.J_m, 'k': plant.actuator.k,

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
-from mrfob_tools.cli import CommandParser, report_error
+import json
+import math
+from pathlib import Path
+
+from mrfob_tools.cli import CommandParser, format_number, report_error, to_json
+import numpy as np
 import pytest
 
 
@@ -47,3 +52,34 @@ def test_report_error_prints_one_line_and_returns_the_status(capsys):
     """report_error prints '<prog>: error: <message>' on stderr and hands back the status."""
     assert report_error('analyze', ValueError('no bag'), 1) == 1
     assert capsys.readouterr().err == 'analyze: error: no bag\n'
+
+
+@pytest.mark.parametrize(('value', 'spec', 'missing', 'text'), [
+    (0.123456, '.4g', '-', '0.1235'),
+    (np.float64(2.5), '.3f', '-', '2.500'),
+    (np.float32(0.25), '.2f', '-', '0.25'),
+    (7, '.4g', '-', '7'),
+    (None, '.4g', '-', '-'),
+    (math.nan, '.4g', '-', '-'),
+    (-math.inf, '.4g', '-', '-'),
+    ('3/4', '.4f', '-', '3/4'),
+    (True, '.4g', '-', 'True'),
+    (math.nan, '.6g', None, 'nan'),
+    (None, '.6g', None, 'None'),
+    ([1.0, 2.0], '.6g', None, '[1.0, 2.0]'),
+])
+def test_format_number(value, spec, missing, text):
+    """Numbers take the call site's format; None/NaN/inf give `missing`; others are str()."""
+    assert format_number(value, spec, missing=missing) == text
+
+
+def test_to_json_writes_numpy_as_numbers_and_non_finite_as_null():
+    """Passes if numpy values become numbers and lists, NaN and inf null, and a path its text."""
+    data = {'a': np.float64(1.5), 'b': np.int64(3), 'c': math.nan, 'd': [math.inf, 2.0],
+            'e': (np.float64(-math.inf),), 'f': np.array([1.0, np.nan]), 'g': Path('/x/y'),
+            'h': np.bool_(True)}
+    text = to_json(data)
+    assert 'NaN' not in text and 'Infinity' not in text
+    assert json.loads(text) == {'a': 1.5, 'b': 3, 'c': None, 'd': [None, 2.0], 'e': [None],
+                                'f': [1.0, None], 'g': '/x/y', 'h': True}
+    assert to_json([1], indent=None) == '[1]'

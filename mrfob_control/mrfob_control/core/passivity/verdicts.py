@@ -174,13 +174,13 @@ def _decide(model: PortModel) -> _Decision:
         if p.real > axis_tol:
             kind = 'pole' if s else 'hidden mode'
             cond = f'|z| = {abs(pz):.6g} > 1' if sampled else 'Re > 0'
-            reason = f'unstable: {kind} at {where} = {_fmt(pz)} ({cond})'
+            reason = f'unstable: {kind} at {where} = {_format_pole(pz)} ({cond})'
             break
         if abs(p.real) <= axis_tol and s:
             dup = int(np.sum(np.abs(lam - p) <= 1e-6 * max(abs(p), 1.0))) > 1
             if (not ok) or dup or r.real <= 0.0 or abs(r.imag) > 1e-6 * abs(r):
-                reason = (f'pole on the stability boundary at {where} = {_fmt(pz)} that is '
-                          'not simple with a real positive residue')
+                reason = (f'pole on the stability boundary at {where} = {_format_pole(pz)} '
+                          'that is not simple with a real positive residue')
                 break
     cnum, cden = model.exact_tf
     return _Decision(not reason, reason, lam, seen, cnum, cden, positivity(cnum, cden))
@@ -194,7 +194,8 @@ def _to_z(sampling: Sampling | None, p: complex) -> complex:
     return complex((1.0 + p * h) / (1.0 - p * h))
 
 
-def _fmt(c: complex) -> str:
+def _format_pole(c: complex) -> str:
+    """Return a pole to 6 digits; a real one (imaginary part at rounding level) as a real."""
     return f'{c.real:.6g}' if abs(c.imag) <= 1e-12 * max(abs(c), 1.0) else f'{c:.6g}'
 
 
