@@ -1,0 +1,261 @@
+"""Loading a bag: the signals of a run aligned at the controller ticks by header stamp."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+import sys
+import time
+
+import numpy as np
+
+from mrfob_tools.bag import decode_messages, DecodeError, NoDataError, open_bag, read_raw, \
+    stamp_ns
+
+__all__ = ['Run', 'load_run']
+
+_CS = 'mrfob_interfaces/msg/ControllerState'
+_GT = 'mrfob_interfaces/msg/SimGroundTruth'
+_ENV = 'mrfob_interfaces/msg/EnvironmentState'
+_PE = 'rcl_interfaces/msg/ParameterEvent'
+_AS = 'mrfob_interfaces/msg/ActuatorState'
+ENV_FIELDS = ('j_e', 'd_e', 'k_e')  # EnvironmentState fields that start a segment
+
+
+@dataclass
+class Run:
+    """Signals of one bag at the controller ticks (duck-types OfflineResult for the figures).
+
+    t [s] since the first tick (stamp t_start_ns [ns]); torques [N m]; theta_dot, q_dot [rad/s];
+    q [rad]; j_r, j_e [kg m^2]; f_r, d_e [N m s/rad]; omega_q [rad/s]; k_e [N m/rad];
+    E_frc, E_MRFOB, eps_frc [J] (NaN without ground truth); mode: str per tick.
+    ``params`` holds /parameter_events as (t [s], node, name, value, changed) tuples.
+    """
+
+    label: str
+    t: np.ndarray
+    t_start_ns: int
+    tau_ref: np.ndarray
+    tau_e: np.ndarray
+    tau_err: np.ndarray
+    u: np.ndarray
+    tau_frc_hat: np.ndarray
+    tau_m: np.ndarray
+    theta_dot: np.ndarray
+    mode: np.ndarray
+    j_r: np.ndarray
+    f_r: np.ndarray
+    omega_q: np.ndarray
+    j_e: np.ndarray
+    d_e: np.ndarray
+    k_e: np.ndarray
+    q: np.ndarray
+    tau_frc: np.ndarray
+    E_frc: np.ndarray
+    E_MRFOB: np.ndarray
+    eps_frc: np.ndarray
+    has_truth: bool
+    has_env: bool
+    params: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+    @property
+    def period(self) -> float:
+        """Median controller tick period T [s]."""
+        return float(np.median(np.diff(self.t))) if self.t.size > 1 else float('nan')
+
+
+def _find_topic(bag, msgtype: str, basename: str) -> str | None:
+    cands = [t for t in bag.topics.values() if t.msgtype == msgtype]
+    for t in cands:
+        if t.name.rsplit('/', 1)[-1] == basename:
+            return t.name
+    return cands[0].name if cands else None
+
+
+def _progress_printer(label: str, stream=None) -> Callable[[int, int], None]:
+    stream = stream or sys.stderr
+    last = [0.0]
+
+    def show(done: int, total: int) -> None:
+        now = time.monotonic()
+        if done < total and now - last[0] < 0.5:
+            return
+        last[0] = now
+        pct = 100.0 * done / total if total else 100.0
+        print(f'analyze: reading {label}: {pct:5.1f} % ({done}/{total} messages)',
+              file=stream, flush=True)
+
+    return show
+
+
+def _param_value(v):
+    kinds = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value',
+             5: 'byte_array_value', 6: 'bool_array_value', 7: 'integer_array_value',
+             8: 'double_array_value', 9: 'string_array_value'}
+    name = kinds.get(int(v.type))
+    if name is None:
+        return None
+    value = getattr(v, name)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return list(value) if isinstance(value, (list, tuple)) else value
+
+
+def _align(t_ref: np.ndarray, t_src: np.ndarray, values: np.ndarray, tol: float) -> np.ndarray:
+    """Value of the last source sample at or before each t_ref within ``tol`` [ns] (else NaN)."""
+    idx = np.searchsorted(t_src, t_ref, side='right') - 1
+    ok = idx >= 0
+    out = np.full(t_ref.shape, np.nan)
+    j = idx[ok]
+    good = (t_ref[ok] - t_src[j]) <= tol
+    sel = np.flatnonzero(ok)[good]
+    out[sel] = values[j[good]]
+    return out
+
+
+def _mrfob_energy(hat: np.ndarray, theta: np.ndarray, theta_dot: np.ndarray,
+                  dt: np.ndarray) -> np.ndarray:
+    """E_MR-FOB at each tick [J] (eq. 20): sum over earlier periods of tau_frc_hat dtheta.
+
+    tau_frc_hat is held over a period, so its energy is exactly tau_frc_hat[k] (theta[k+1] -
+    theta[k]); a period without both thetas uses theta_dot[k] dt[k] (dt: the n - 1 tick
+    intervals [s]).
+    """
+    step = np.diff(theta)
+    missing = np.isnan(step)
+    step[missing] = theta_dot[:-1][missing] * dt[missing]
+    return np.concatenate(([0.0], np.cumsum(hat[:-1] * step)))
+
+
+def _decode(data: list, msgtype: str, bag, topic: str, path: Path) -> dict:
+    """decode_messages, with the topic and the bag named in the error (damaged payloads)."""
+    try:
+        return decode_messages(data, msgtype, bag.typestore)
+    except DecodeError as exc:
+        msg = f'{topic} in {path}: {exc}'
+        raise DecodeError(msg) from None
+
+
+def load_run(path: Path | str, *, recover: bool = False, label: str | None = None,
+             progress: Callable[[int, int], None] | None = None) -> Run:
+    """Read a bag and return its signals aligned at the controller ticks.
+
+    Raises
+    ------
+    BagReadError : not a readable bag. NoDataError : no mrfob topics / no controller_state.
+    """
+    path = Path(path)
+    bag = open_bag(path, recover=recover)
+    notes = list(bag.notes)
+    cs_topic = _find_topic(bag, _CS, 'controller_state')
+    if cs_topic is None:
+        mrfob = sorted(t.name for t in bag.topics.values()
+                       if t.msgtype.startswith('mrfob_interfaces/'))
+        if not mrfob:
+            names = ', '.join(sorted(bag.topics)) or 'none'
+            msg = f'no mrfob topics in {path} (topics: {names})'
+        else:
+            msg = f'no controller_state topic in {path} (mrfob topics: {", ".join(mrfob)})'
+        raise NoDataError(msg)
+    gt_topic = _find_topic(bag, _GT, 'sim_ground_truth')
+    env_topic = _find_topic(bag, _ENV, 'environment_state')
+    pe_topic = '/parameter_events' if bag.topics.get('/parameter_events', None) and \
+        bag.topics['/parameter_events'].msgtype == _PE else None
+    as_topic = _find_topic(bag, _AS, 'actuator_state')
+    wanted = [t for t in (cs_topic, gt_topic, env_topic, pe_topic, as_topic) if t]
+    raw = read_raw(bag, wanted, progress=progress)
+    if not raw[cs_topic].data:
+        msg = f'{cs_topic} in {path} holds no messages'
+        raise NoDataError(msg)
+    cs = _decode(raw[cs_topic].data, _CS, bag, cs_topic, path)
+    ts = stamp_ns(cs)
+    if ts.size > 1 and not np.all(np.diff(ts) > 0):
+        order = np.argsort(ts, kind='stable')
+        keep = np.concatenate(([True], np.diff(ts[order]) > 0))
+        dropped = int(ts.size - np.count_nonzero(keep))
+        if dropped == ts.size - 1:
+            msg = f'{cs_topic} in {path}: header stamps are constant (not set by the node?)'
+            raise NoDataError(msg)
+        if dropped:
+            notes.append(f'{dropped} controller_state messages with repeated stamps ignored')
+        sel = order[keep]
+        cs = {k: v[sel] for k, v in cs.items()}
+        ts = ts[sel]
+    n = ts.size
+    period_ns = float(np.median(np.diff(ts))) if n > 1 else 1.0
+    tol = 0.5 * period_ns
+    nan = np.full(n, np.nan)
+
+    has_truth = bool(gt_topic and raw[gt_topic].data)
+    if has_truth:
+        gt = _decode(raw[gt_topic].data, _GT, bag, gt_topic, path)
+        tg = stamp_ns(gt)
+        order = np.argsort(tg, kind='stable')
+        tg = tg[order]
+        tau_frc = _align(ts, tg, gt['tau_frc'][order], tol)
+        e_frc = _align(ts, tg, gt['e_frc'][order], tol)
+        # The last tick starts no period, so it has no ground truth by design: not a gap.
+        missing = int(np.count_nonzero(np.isnan(e_frc[:-1])))
+        if missing:
+            notes.append(f'ground truth missing at {missing} of {n} ticks (energy metrics '
+                         'use the ticks where it is present)')
+    else:
+        tau_frc = e_frc = nan
+        notes.append('no sim_ground_truth in the bag: energy metrics (E_frc, E_MR-FOB, '
+                     'min eps_frc) omitted')
+
+    has_env = bool(env_topic and raw[env_topic].data)
+    if has_env:
+        env = _decode(raw[env_topic].data, _ENV, bag, env_topic, path)
+        te = stamp_ns(env)
+        order = np.argsort(te, kind='stable')
+        te = te[order]
+        # environment parameters hold until the next sample: no tolerance
+        env_at = {k: _align(ts, te, env[k][order], math.inf) for k in (*ENV_FIELDS, 'q')}
+    else:
+        env_at = dict.fromkeys((*ENV_FIELDS, 'q'), nan)
+        notes.append('no environment_state in the bag: no segmentation at environment changes')
+
+    params = []
+    if pe_topic:
+        t0 = int(ts[0])
+        for log_time, data in zip(raw[pe_topic].log_time, raw[pe_topic].data, strict=True):
+            ev = bag.deserialize(data, _PE)
+            stamp = int(ev.stamp.sec) * 1_000_000_000 + int(ev.stamp.nanosec)
+            t_ev = ((stamp or int(log_time)) - t0) * 1e-9
+            for plist, changed in ((ev.new_parameters, False), (ev.changed_parameters, True)):
+                for p in plist:
+                    params.append((t_ev, ev.node, p.name, _param_value(p.value), changed))
+
+    theta_dot = cs['theta_dot']
+    hat = cs['tau_frc_hat']
+    t = (ts - ts[0]) * 1e-9
+    if as_topic and raw[as_topic].data:
+        act = _decode(raw[as_topic].data, _AS, bag, as_topic, path)
+        ta = stamp_ns(act)
+        order = np.argsort(ta, kind='stable')
+        theta = _align(ts, ta[order], act['theta'][order], tol)
+    else:
+        theta = nan
+        notes.append('no actuator_state in the bag: E_MR-FOB from theta_dot at the ticks '
+                     '(rectangle rule) instead of the displacement of theta')
+    E_MRFOB = _mrfob_energy(hat, theta, theta_dot, np.diff(t))
+    unknown = int(np.count_nonzero(~np.isfinite(cs['tau_err'])))
+    if unknown:
+        notes.append(f'{unknown} of {n} ticks have no tau_err (stale input: no actuator state '
+                     'to use); RMSE and max |tau_err| are over the other ticks')
+    eps = e_frc - E_MRFOB if has_truth else nan
+    return Run(
+        label=label or path.name.removesuffix('.mcap'), t=t, t_start_ns=int(ts[0]),
+        tau_ref=cs['tau_ref'], tau_e=cs['tau_e'], tau_err=cs['tau_err'], u=cs['u'],
+        tau_frc_hat=hat, tau_m=cs['tau_m'], theta_dot=theta_dot, mode=cs['mode'],
+        j_r=cs['j_r'], f_r=cs['f_r'], omega_q=cs['omega_q'], j_e=env_at['j_e'],
+        d_e=env_at['d_e'], k_e=env_at['k_e'], q=env_at['q'], tau_frc=tau_frc,
+        E_frc=e_frc if has_truth else nan,
+        E_MRFOB=E_MRFOB,
+        eps_frc=eps, has_truth=has_truth, has_env=has_env, params=params, notes=notes)

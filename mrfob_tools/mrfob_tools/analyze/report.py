@@ -1,0 +1,272 @@
+"""Outputs of an analysis: Markdown tables, signals.csv, metrics.json, figures; compare."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mrfob_tools.bag import NoDataError
+from mrfob_tools.cli import format_number, to_json
+
+from .loading import _progress_printer, load_run, Run
+from .segments import J_M_DEFAULT, K_DEFAULT, Segment, segment_run
+
+__all__ = ['CSV_COLUMNS', 'CompareReport', 'Report', 'analyze_bag', 'compare_bags']
+
+CSV_COLUMNS = ('t', 'segment', 'tau_ref', 'tau_e', 'tau_err', 'u', 'tau_frc_hat', 'tau_m',
+               'theta_dot', 'j_r', 'f_r', 'omega_q', 'j_e', 'd_e', 'k_e', 'q', 'tau_frc',
+               'E_frc', 'E_MRFOB', 'eps_frc')
+
+
+@dataclass
+class Report:
+    """Result of :func:`analyze_bag`: segments, whole-run metrics, notes and written files."""
+
+    bag: Path
+    label: str
+    run: Run
+    segments: list[Segment]
+    overall: dict
+    notes: list[str]
+    files: dict[str, Path] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """Return a JSON-ready dict (without the signals)."""
+        return {'bag': str(self.bag), 'label': self.label, 'notes': self.notes,
+                'ticks': int(self.run.t.size), 'period': self.run.period,
+                'duration': float(self.run.t[-1] - self.run.t[0]) if self.run.t.size else 0.0,
+                'has_ground_truth': self.run.has_truth, 'overall': self.overall,
+                'segments': [s.to_dict() for s in self.segments],
+                'parameter_events': [
+                    {'t': t, 'node': node, 'name': name, 'value': value, 'changed': changed}
+                    for t, node, name, value, changed in self.run.params]}
+
+    def markdown(self) -> str:
+        """Return the metrics as Markdown (one table row per segment plus the whole run)."""
+        return _markdown(self)
+
+
+@dataclass
+class CompareReport:
+    """Result of :func:`compare_bags`: one :class:`Report` per bag and the comparison table."""
+
+    reports: list[Report]
+    rows: list[dict]
+    files: dict[str, Path] = field(default_factory=dict)
+
+    def markdown(self) -> str:
+        """Return the comparison table as Markdown."""
+        return _compare_markdown(self)
+
+
+_YES_NO = {True: 'yes', False: 'no', None: '-'}  # a passivity verdict; None: not decided
+
+
+def _verdict(p: dict | None) -> str:
+    if p is None:
+        return 'n/a'
+    if not p.get('available', True):
+        return 'unavailable'
+    return f"{_YES_NO[p['continuous']['passive']]} / {_YES_NO[p['sampled']['passive']]}"
+
+
+_MD_COLUMNS = ('segment', 't0 [s]', 't1 [s]', 'mode', 'J_r', 'f_r', 'omega_q', 'J_e', 'd_e',
+               'k_e', 'RMSE tau_err [N m]', 'SSE [N m]', 'overshoot [%]', 'settling [s]',
+               'E_frc [J]', 'E_MR-FOB [J]', 'min eps [J]', 'passive (cont./sampled)')
+
+
+def _row(name: str, t0, t1, params: dict, met: dict, passivity) -> list[str]:
+    cell = format_number
+    return [name, cell(t0, '.3f'), cell(t1, '.3f'), params.get('mode', '-'),
+            *(cell(params.get(k)) for k in ('J_r', 'f_r', 'omega_q', 'J_e', 'd_e', 'k_e')),
+            cell(met.get('rmse_tau_err')), cell(met.get('steady_state_error')),
+            cell(met.get('overshoot_pct')), cell(met.get('settling_time')),
+            cell(met.get('E_frc')), cell(met.get('E_MRFOB')), cell(met.get('min_eps_frc')),
+            passivity]
+
+
+def _table(header: Sequence[str], rows: list[list[str]]) -> str:
+    lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
+    lines += ['| ' + ' | '.join(r) + ' |' for r in rows]
+    return '\n'.join(lines)
+
+
+def _markdown(rep: Report) -> str:
+    rows = [_row(str(s.index), s.t0, s.t1, s.params, s.metrics, _verdict(s.passivity))
+            for s in rep.segments]
+    run = rep.run
+    rows.append(_row('all', float(run.t[0]), float(run.t[-1] + run.period),
+                     rep.segments[0].params if len(rep.segments) == 1 else {}, rep.overall,
+                     ''))
+    text = [f'# Analysis of {rep.bag}', '',
+            f'{run.t.size} controller ticks, T = {run.period * 1e3:.4g} ms, '
+            f'{float(run.t[-1]):.3f} s; units: J_r, J_e kg m^2; f_r, d_e N m s/rad; '
+            'omega_q rad/s; k_e N m/rad.', '', _table(_MD_COLUMNS, rows), '',
+            '## Segments', '']
+    text += [f'- {s.index}: {s.reason}' for s in rep.segments]
+    if rep.notes:
+        text += ['', '## Notes', ''] + [f'- {n}' for n in rep.notes]
+    return '\n'.join(text) + '\n'
+
+
+def _write_csv(run: Run, segs: list[Segment], path: Path) -> Path:
+    seg = np.zeros(run.t.size)
+    for s in segs:
+        seg[s.i0:s.i1] = s.index
+    cols = [run.t, seg] + [getattr(run, c) for c in CSV_COLUMNS[2:]]
+    data = np.column_stack(cols)
+    np.savetxt(path, data, delimiter=',', header=','.join(CSV_COLUMNS), comments='',
+               fmt=['%.9f', '%d'] + ['%.10g'] * (len(CSV_COLUMNS) - 2))
+    return path
+
+
+def _figures(rep: Report, out: Path) -> dict[str, Path]:
+    from mrfob_tools import figures
+
+    run = rep.run
+    switches = [s.t0 for s in rep.segments[1:]]
+    labels = [f'seg {s.index}' for s in rep.segments]
+    files = {'fig5': figures.plot_fig5([run], out / 'fig5.png', title=rep.label),
+             'fig7': figures.plot_fig7([run], out / 'fig7.png', switch_times=switches,
+                                       env_labels=labels, title=rep.label)}
+    if run.has_truth:
+        files['fig4'] = figures.plot_fig4(run, out / 'fig4.png', title=rep.label)
+    return files
+
+
+def analyze_bag(path: Path | str, out_dir: Path | str | None = None, *, recover: bool = False,
+                energy: bool | None = None, J_m: float = J_M_DEFAULT, k: float = K_DEFAULT,
+                merge: float = 0.02, min_step: float = 0.05, label: str | None = None,
+                figures: bool = True, progress: bool = True) -> Report:
+    """Analyse one bag; write metrics.json/.md, signals.csv and figures into ``out_dir``.
+
+    Parameters
+    ----------
+    path : bag directory (or .mcap file). out_dir : output folder; None writes nothing.
+    recover : read the storage sequentially even with metadata.yaml (truncated bag).
+    energy : True requires ground truth (NoDataError without it); False omits the energy
+        metrics; None (default) reports them when the bag has ground truth.
+    J_m : actuator inertia [kg m^2] and k : series stiffness [N m/rad] for the passivity
+        verdict, unless /parameter_events carry J_m and k.
+    merge : change points closer than this [s] form one segment boundary.
+    min_step : shortest reference step counted by the step metrics [s].
+    label : run name (default: the bag's directory name). progress : print progress on
+        stderr while reading.
+    """
+    path = Path(path)
+    show = _progress_printer(str(path)) if progress else None
+    run = load_run(path, recover=recover, label=label, progress=show)
+    if energy and not run.has_truth:
+        msg = f'no sim_ground_truth in {path}: energy metrics were requested'
+        raise NoDataError(msg)
+    segs, overall = segment_run(run, merge, min_step, J_m, k, energy is not False)
+    notes = list(run.notes)
+    if any(s.passivity and not s.passivity.get('available', True) for s in segs):
+        notes.append(next(s.passivity['reason'] for s in segs
+                          if s.passivity and not s.passivity.get('available', True)))
+    elif any(s.passivity for s in segs) and not any(
+            'J_m' in s.params or 'k' in s.params for s in segs):
+        notes.append(f'passivity verdicts use J_m = {J_m} kg m^2, k = {k} N m/rad (not in '
+                     'the bag)')
+    rep = Report(path, run.label, run, segs, overall, notes)
+    if out_dir is not None:
+        _write_outputs(rep, Path(out_dir), figures)
+    return rep
+
+
+def _write_outputs(rep: Report, out: Path, figures: bool) -> None:
+    """Write the outputs into a temporary sibling folder, then move them into ``out``.
+
+    Issue 7: nothing is written half-way; a failure while writing (disk full, a figure error)
+    leaves ``out`` as it was and removes the temporary folder.
+    """
+    import shutil
+    import tempfile
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f'.{out.name}.', suffix='.partial', dir=out.parent))
+    try:
+        files = {'metrics.json': tmp / 'metrics.json', 'metrics.md': tmp / 'metrics.md'}
+        files['metrics.json'].write_text(to_json(rep.to_dict()) + '\n')
+        files['metrics.md'].write_text(rep.markdown())
+        files['signals.csv'] = _write_csv(rep.run, rep.segments, tmp / 'signals.csv')
+        if figures:
+            files.update(_figures(rep, tmp))
+        out.mkdir(exist_ok=True)
+        for key, f in files.items():
+            rep.files[key] = f.replace(out / f.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+_CMP_COLUMNS = ('run', *_MD_COLUMNS)
+
+
+def _compare_markdown(cmp: CompareReport) -> str:
+    rows = [[r['run'], *r['cells']] for r in cmp.rows]
+    text = ['# Comparison', '', _table(_CMP_COLUMNS, rows), '']
+    for rep in cmp.reports:
+        if rep.notes:
+            text += [f'- {rep.label}: {n}' for n in rep.notes]
+    return '\n'.join(text) + '\n'
+
+
+def compare_bags(paths: Sequence[Path | str], out_dir: Path | str | None = None, *,
+                 labels: Sequence[str] | None = None, **kwargs) -> CompareReport:
+    """Analyse several bags and put them side by side (Fig. 7 panels plus one table).
+
+    ``kwargs`` go to :func:`analyze_bag`; each bag's own outputs go to ``out_dir/<label>/``.
+    """
+    if not paths:
+        msg = 'compare needs at least one bag'
+        raise NoDataError(msg)
+    labels = list(labels) if labels else []
+    names = labels + [Path(p).name for p in paths[len(labels):]]
+    seen: dict[str, int] = {}
+    for i, name in enumerate(names):  # unique folder names
+        if name in seen:
+            seen[name] += 1
+            names[i] = f'{name}_{seen[name]}'
+        else:
+            seen[name] = 0
+    out = None if out_dir is None else Path(out_dir)
+    reports = [analyze_bag(p, None if out is None else out / name, label=name, **kwargs)
+               for p, name in zip(paths, names, strict=True)]
+    rows = []
+    for rep in reports:
+        for s in rep.segments:
+            rows.append({'run': rep.label, 'segment': s.index,
+                         'cells': _row(str(s.index), s.t0, s.t1, s.params, s.metrics,
+                                       _verdict(s.passivity)),
+                         'params': s.params, 'metrics': s.metrics, 'passivity': s.passivity})
+        rows.append({'run': rep.label, 'segment': 'all',
+                     'cells': _row('all', float(rep.run.t[0]),
+                                   float(rep.run.t[-1] + rep.run.period), {}, rep.overall, ''),
+                     'params': {}, 'metrics': rep.overall, 'passivity': None})
+    cmp = CompareReport(reports, rows)
+    if out is not None:
+        from mrfob_tools import figures
+
+        out.mkdir(parents=True, exist_ok=True)
+        cmp.files['comparison.md'] = out / 'comparison.md'
+        cmp.files['comparison.md'].write_text(cmp.markdown())
+        cmp.files['comparison.json'] = out / 'comparison.json'
+        cmp.files['comparison.json'].write_text(to_json(
+            [{k: v for k, v in r.items() if k != 'cells'} for r in rows]) + '\n')
+        if kwargs.get('figures', True):
+            first = reports[0]
+            env_cuts = [s for s in first.segments[1:] if 'environment' in s.reason]
+            env_labels = []
+            for s in [first.segments[0], *env_cuts]:
+                env_labels.append(f'k_e = {format_number(s.params.get("k_e"))}'
+                                  if 'k_e' in s.params
+                                  else '')
+            cmp.files['fig7_compare'] = figures.plot_fig7(
+                [r.run for r in reports], out / 'fig7_compare.png',
+                switch_times=[s.t0 for s in env_cuts], env_labels=env_labels)
+            cmp.files['fig5_compare'] = figures.plot_fig5(
+                [r.run for r in reports], out / 'fig5_compare.png')
+    return cmp

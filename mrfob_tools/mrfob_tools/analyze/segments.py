@@ -1,0 +1,223 @@
+"""Segments of a run (at environment, controller and parameter changes) and their metrics."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from mrfob_tools import metrics as m
+from mrfob_tools.cli import format_number
+
+from .loading import ENV_FIELDS, Run
+
+__all__ = ['J_M_DEFAULT', 'K_DEFAULT', 'Segment', 'segment_run']
+
+J_M_DEFAULT = 0.14  # Table I actuator inertia J_m [kg m^2]
+K_DEFAULT = 58.0  # Table I series stiffness k [N m/rad]
+_CONTROLLER_FIELDS = ('mode', 'j_r', 'f_r', 'omega_q')
+_SYMBOL = {'j_r': 'J_r', 'f_r': 'f_r', 'omega_q': 'omega_q', 'mode': 'mode', 'j_e': 'J_e',
+           'd_e': 'd_e', 'k_e': 'k_e'}
+
+
+@dataclass
+class Segment:
+    """One segment [t0, t1) [s] of a run: why it starts, parameters in force, metrics."""
+
+    index: int
+    i0: int
+    i1: int
+    t0: float
+    t1: float
+    reason: str
+    params: dict
+    metrics: dict
+    passivity: dict | None = None
+
+    def to_dict(self) -> dict:
+        """Return a JSON-ready dict."""
+        return {'index': self.index, 't0': self.t0, 't1': self.t1, 'ticks': self.i1 - self.i0,
+                'reason': self.reason, 'params': self.params, 'metrics': self.metrics,
+                'passivity': self.passivity}
+
+
+def _changes(run: Run) -> list[tuple[float, str]]:
+    """Change points (t [s], reason) of the environment, the controller and the parameters."""
+    out = []
+    for names, who in ((_CONTROLLER_FIELDS, 'controller'), (ENV_FIELDS, 'environment')):
+        if who == 'environment' and not run.has_env:
+            continue
+        for name in names:
+            x = getattr(run, name)
+            if x.dtype.kind == 'f':
+                diff = np.flatnonzero(~((x[1:] == x[:-1]) | (np.isnan(x[1:])
+                                                              & np.isnan(x[:-1])))) + 1
+            else:
+                diff = np.flatnonzero(x[1:] != x[:-1]) + 1
+            for i in diff:
+                out.append((float(run.t[i]),
+                            f'{who}: {_SYMBOL[name]} {_change(x[i - 1])} -> {_change(x[i])}'))
+    for t_ev, node, name, value, changed in run.params:
+        if changed and name != 'use_sim_time' and 0.0 < t_ev <= run.t[-1]:
+            out.append((t_ev, f'{node.lstrip("/")}.{name} := {_change(value)}'))
+    return sorted(out)
+
+
+def _change(v) -> str:
+    """Return a value as a change-point reason writes it: 6 digits, NaN as 'nan', text as is."""
+    return format_number(v, '.6g', missing=None)
+
+
+def _boundaries(run: Run, merge: float) -> list[tuple[float, list[str]]]:
+    groups: list[list] = []
+    for t_c, reason in _changes(run):
+        if groups and t_c - groups[-1][0] <= merge:
+            groups[-1][1] = t_c
+            groups[-1][2].append(reason)
+        else:
+            groups.append([t_c, t_c, [reason]])
+    return [(t_last, reasons) for _, t_last, reasons in groups]
+
+
+def _params_at(run: Run, i: int, t_i: float) -> dict:
+    p = {_SYMBOL[k]: (str(getattr(run, k)[i]) if k == 'mode' else float(getattr(run, k)[i]))
+         for k in _CONTROLLER_FIELDS}
+    if run.has_env:
+        p.update({_SYMBOL[k]: float(getattr(run, k)[i]) for k in ENV_FIELDS})
+    for t_ev, _node, name, value, _ in run.params:
+        if t_ev <= t_i + 1e-12 and name in ('P', 'D', 'J_m', 'k') and \
+                isinstance(value, (int, float)):
+            p[name] = float(value)
+    return p
+
+
+def _step_like(r: np.ndarray) -> bool:
+    return r.size > 1 and np.count_nonzero(np.diff(r)) < 0.01 * r.size
+
+
+def _reduce_finite(values, how: Callable = np.mean) -> float | None:
+    """``how`` over the finite values (mean by default); None when there are none."""
+    a = np.asarray(values, dtype=float)
+    a = a[np.isfinite(a)]
+    return float(how(a)) if a.size else None
+
+
+def _segment_metrics(run: Run, i0: int, i1: int, min_step: float, first_is_step: bool) -> dict:
+    sl = slice(i0, i1)
+    # Ticks without an actuator state (stale input) have no tau_err: counted, not averaged.
+    err = run.tau_err[sl]
+    known = err[np.isfinite(err)]
+    out = {'rmse_tau_err': m.rmse(known),
+           'max_abs_tau_err': float(np.max(np.abs(known))) if known.size else math.nan,
+           'ticks_without_tau_err': int(err.size - known.size), 'step_like': False}
+    r = run.tau_ref[sl]
+    if _step_like(r):
+        j = 0
+        if not first_is_step:  # a segment cut mid-step: start at the first step inside it
+            ch = np.flatnonzero(np.diff(r) != 0.0)
+            j = int(ch[0]) + 1 if ch.size else r.size
+        t, rr, y = run.t[sl][j:], r[j:], run.tau_e[sl][j:]
+        if rr.size > 1:
+            sse = m.steady_state_error(t, rr, y, min_duration=min_step)
+            ov = m.overshoot(t, rr, y, min_duration=min_step)
+            st = m.settling_time(t, rr, y, min_duration=min_step)
+            st = np.where(np.isnan(ov), -1.0, st)  # zero-size steps (NaN overshoot): no settling
+            st = st[st >= 0.0] if st.size else st
+            out.update({
+                'step_like': True, 'steps': int(sse.size),
+                'steady_state_error': _reduce_finite(np.abs(sse)),
+                'overshoot_pct': _reduce_finite(ov),
+                'overshoot_max_pct': _reduce_finite(ov, np.max),
+                'settling_time': _reduce_finite(st),
+                'unsettled_steps': int(np.count_nonzero(np.isnan(st)))})
+    if run.has_truth:
+        e = run.E_frc[sl]
+        ok = np.isfinite(e)
+        if np.any(ok):
+            e_ok = e[ok]
+            em = run.E_MRFOB[sl][ok]
+            eps = run.eps_frc[sl][ok]
+            out.update({'E_frc': float(e_ok[-1] - e_ok[0]), 'E_MRFOB': float(em[-1] - em[0]),
+                        'min_eps_frc': m.min_eps(eps - eps[0])})
+    return out
+
+
+def _passivity(params: dict, period: float, J_m: float, k: float, cache: dict) -> dict | None:
+    if params.get('mode') != 'mrfob':
+        return None
+    J_m = params.get('J_m', J_m)
+    k = params.get('k', k)
+    key = (J_m, k, params['J_r'], params['f_r'], params['omega_q'], period,
+           params.get('P'), params.get('D'))
+    if key in cache:
+        return cache[key]
+    try:
+        from mrfob_control.core import passivity as pas
+
+        guard = pas.guard
+    except (ImportError, AttributeError) as exc:
+        cache[key] = {'available': False, 'reason': f'passivity check unavailable: {exc}'}
+        return cache[key]
+    pd = None
+    if params.get('P') is not None and params.get('D') is not None:
+        pd = pas.PDClosed(P=params['P'], D=params['D'])
+    sampled = bool(period and math.isfinite(period))
+    result = {'available': True, 'J_m': J_m, 'k': k}
+    try:
+        verdict = guard(J_m, k, params['J_r'], params['f_r'], params['omega_q'],
+                        sample_period=period if sampled else None, pd=pd)
+    except ValueError as exc:
+        result['continuous'] = {'passive': None, 'reason': f'invalid parameters: {exc}'}
+        result['sampled'] = dict(result['continuous'])
+    else:
+        result['continuous'] = {'passive': bool(verdict.continuous.passive),
+                                'reason': verdict.continuous.reason}
+        # A run of one tick has no period to sample at: its sampled column repeats the
+        # continuous verdict.
+        rep = verdict.sampled or verdict.continuous
+        result['sampled'] = {'passive': bool(rep.passive), 'reason': rep.reason}
+    cache[key] = result
+    return result
+
+
+def segment_run(run: Run, merge: float, min_step: float, J_m: float, k: float,
+                energy: bool) -> tuple[list[Segment], dict]:
+    """Cut ``run`` at its change points; return the segments and the whole run's metrics.
+
+    J_m [kg m^2] and k [N m/rad] are the plant of the passivity verdicts unless the bag's
+    parameter events set them; ``energy=False`` drops the energy metrics.
+    """
+    cuts = _boundaries(run, merge)
+    idx = [0]
+    reasons = ['start of run']
+    for t_b, why in cuts:
+        i = int(np.searchsorted(run.t, t_b - 1e-12, side='left'))
+        if i <= idx[-1]:
+            reasons[-1] = '; '.join([reasons[-1], *why]) if idx[-1] else reasons[-1]
+            continue
+        if i >= run.t.size:
+            continue
+        idx.append(i)
+        reasons.append('; '.join(why))
+    idx.append(run.t.size)
+    cache: dict = {}
+    period = run.period
+    segs = []
+    for s, (i0, i1) in enumerate(zip(idx[:-1], idx[1:], strict=True)):
+        first_is_step = i0 == 0 or run.tau_ref[i0] != run.tau_ref[i0 - 1]
+        params = _params_at(run, i0, float(run.t[i0]))
+        t1 = float(run.t[i1]) if i1 < run.t.size else float(run.t[-1] + period)
+        segs.append(Segment(s, i0, i1, float(run.t[i0]), t1, reasons[s], params,
+                            _segment_metrics(run, i0, i1, min_step, first_is_step),
+                            _passivity(params, period, J_m, k, cache)))
+    overall = _segment_metrics(run, 0, run.t.size, min_step, True)
+    if run.has_truth:
+        eps = run.eps_frc[np.isfinite(run.eps_frc)]
+        overall['min_eps_frc'] = m.min_eps(eps)
+    if not energy:
+        for d in [overall, *(s.metrics for s in segs)]:
+            for key in ('E_frc', 'E_MRFOB', 'min_eps_frc'):
+                d.pop(key, None)
+    return segs, overall
