@@ -6,8 +6,8 @@ import json
 import math
 import shutil
 
-from mrfob_tools.analyze import analyze_bag, compare_bags, compare_main, main
-from mrfob_tools.bag import BagWriter, NoDataError, write_run_bag
+from mrfob_tools.analyze import analyze_bag, compare_bags, compare_main, load_run, main
+from mrfob_tools.bag import BagWriter, encode_messages, NoDataError, write_run_bag
 import numpy as np
 import pytest
 
@@ -284,3 +284,54 @@ def test_progress_is_reported_on_stderr_for_long_bags(tmp_path, capsys):
     analyze_bag(tmp_path / 'long', None)
     err = capsys.readouterr().err
     assert '100.0 % (150000/150000 messages)' in err
+
+
+def _logged_in_order(path, order, repeat=()):
+    """Bag of controller, ground-truth and actuator states logged in ``order`` (log time kept).
+
+    Header stamps are t_k = k T; message k carries tau_ref = k, e_frc = 0.8 t_k, theta = t_k^2;
+    ``repeat`` lists ticks whose stamp is that of the tick before.
+    """
+    n = order.size
+    k = np.arange(n)
+    k_stamp = k.copy()
+    for i in repeat:
+        k_stamp[i] = k_stamp[i - 1]
+    stamp = 1_000_000_000 + k_stamp * 500_000
+    t = (stamp - stamp[0]) * 1e-9
+    head = {'header.stamp.sec': stamp // 1_000_000_000,
+            'header.stamp.nanosec': stamp % 1_000_000_000}
+    topics = [('/controller_state', 'mrfob_interfaces/msg/ControllerState',
+               {'tau_ref': k * 1.0, 'theta_dot': 2.0 * t, 'tau_frc_hat': 0.5 + 0 * t}),
+              ('/sim_ground_truth', 'mrfob_interfaces/msg/SimGroundTruth', {'e_frc': 0.8 * t}),
+              ('/actuator_state', 'mrfob_interfaces/msg/ActuatorState', {'theta': t * t})]
+    with BagWriter(path) as w:
+        streams = []
+        for topic, msgtype, fields in topics:
+            values = {name: v[order] for name, v in {**head, **fields}.items()}
+            streams.append((w.add_connection(topic, msgtype),
+                            encode_messages(msgtype, n, values)))
+        for i in range(n):  # arrival order; the log time increases, the stamps do not
+            for conn, datas in streams:
+                w.write(conn, 1_000_000_000 + i * 500_000, datas[i])
+    return path
+
+
+def test_messages_logged_out_of_stamp_order_are_aligned_by_stamp(tmp_path):
+    """Shuffled arrival gives the run of the sorted bag; a repeated stamp is one tick, noted."""
+    n = 600
+    shuffled = np.random.default_rng(3).permutation(n)
+    a = load_run(_logged_in_order(tmp_path / 'sorted', np.arange(n)))
+    b = load_run(_logged_in_order(tmp_path / 'shuffled', shuffled))
+    assert np.array_equal(a.tau_ref, np.arange(n)) and np.array_equal(b.tau_ref, a.tau_ref)
+    for name in ('t', 'E_frc', 'E_MRFOB', 'eps_frc', 'theta_dot'):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    # E_MR-FOB from the displacement of theta = t^2: 0.5 (t_k^2 - t_0^2)
+    assert np.allclose(a.E_MRFOB, 0.5 * a.t ** 2, rtol=1e-12, atol=1e-15)
+    c = load_run(_logged_in_order(tmp_path / 'repeated', shuffled, repeat=(10, 11, 300)))
+    assert c.t.size == n - 3
+    assert '3 controller_state messages with repeated stamps ignored' in c.notes
+    arrival = np.argsort(shuffled)  # arrival[k]: when message k was logged
+    for same in ((9, 10, 11), (299, 300)):  # of the messages of one stamp the first logged counts
+        first = min(same, key=lambda k: arrival[k])
+        assert [k for k in same if k in c.tau_ref] == [first]

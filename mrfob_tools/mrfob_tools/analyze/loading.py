@@ -141,6 +141,26 @@ def _decode(data: list, msgtype: str, bag, topic: str, path: Path) -> dict:
         raise DecodeError(msg) from None
 
 
+def _read_sorted(bag, raw: dict, path: Path, topic: str,
+                 msgtype: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Decode ``topic``; return its header stamps [ns] in order and its fields in that order.
+
+    Out-of-order stamps are sorted stably (equal stamps keep the order of the bag).
+    """
+    msgs = _decode(raw[topic].data, msgtype, bag, topic, path)
+    stamps = stamp_ns(msgs)
+    if stamps.size > 1 and np.any(np.diff(stamps) < 0):
+        order = np.argsort(stamps, kind='stable')
+        stamps, msgs = stamps[order], {k: v[order] for k, v in msgs.items()}
+    return stamps, msgs
+
+
+def _at_ticks(ticks: np.ndarray, stamps: np.ndarray, msgs: dict[str, np.ndarray],
+              names: tuple[str, ...], tol: float) -> dict[str, np.ndarray]:
+    """Fields ``names`` at each tick: the last sample at or before it, within ``tol`` [ns]."""
+    return {k: _align(ticks, stamps, msgs[k], tol) for k in names}
+
+
 def load_run(path: Path | str, *, recover: bool = False, label: str | None = None,
              progress: Callable[[int, int], None] | None = None) -> Run:
     """Read a bag and return its signals aligned at the controller ticks.
@@ -172,20 +192,16 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
     if not raw[cs_topic].data:
         msg = f'{cs_topic} in {path} holds no messages'
         raise NoDataError(msg)
-    cs = _decode(raw[cs_topic].data, _CS, bag, cs_topic, path)
-    ts = stamp_ns(cs)
-    if ts.size > 1 and not np.all(np.diff(ts) > 0):
-        order = np.argsort(ts, kind='stable')
-        keep = np.concatenate(([True], np.diff(ts[order]) > 0))
-        dropped = int(ts.size - np.count_nonzero(keep))
+    ts, cs = _read_sorted(bag, raw, path, cs_topic, _CS)
+    keep = np.concatenate(([True], np.diff(ts) > 0))  # a repeated stamp is not a new tick
+    dropped = int(ts.size - np.count_nonzero(keep))
+    if dropped:
         if dropped == ts.size - 1:
             msg = f'{cs_topic} in {path}: header stamps are constant (not set by the node?)'
             raise NoDataError(msg)
-        if dropped:
-            notes.append(f'{dropped} controller_state messages with repeated stamps ignored')
-        sel = order[keep]
-        cs = {k: v[sel] for k, v in cs.items()}
-        ts = ts[sel]
+        notes.append(f'{dropped} controller_state messages with repeated stamps ignored')
+        cs = {k: v[keep] for k, v in cs.items()}
+        ts = ts[keep]
     n = ts.size
     period_ns = float(np.median(np.diff(ts))) if n > 1 else 1.0
     tol = 0.5 * period_ns
@@ -193,12 +209,9 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
 
     has_truth = bool(gt_topic and raw[gt_topic].data)
     if has_truth:
-        gt = _decode(raw[gt_topic].data, _GT, bag, gt_topic, path)
-        tg = stamp_ns(gt)
-        order = np.argsort(tg, kind='stable')
-        tg = tg[order]
-        tau_frc = _align(ts, tg, gt['tau_frc'][order], tol)
-        e_frc = _align(ts, tg, gt['e_frc'][order], tol)
+        gt = _at_ticks(ts, *_read_sorted(bag, raw, path, gt_topic, _GT), ('tau_frc', 'e_frc'),
+                       tol)
+        tau_frc, e_frc = gt['tau_frc'], gt['e_frc']
         # The last tick starts no period, so it has no ground truth by design: not a gap.
         missing = int(np.count_nonzero(np.isnan(e_frc[:-1])))
         if missing:
@@ -211,12 +224,9 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
 
     has_env = bool(env_topic and raw[env_topic].data)
     if has_env:
-        env = _decode(raw[env_topic].data, _ENV, bag, env_topic, path)
-        te = stamp_ns(env)
-        order = np.argsort(te, kind='stable')
-        te = te[order]
         # environment parameters hold until the next sample: no tolerance
-        env_at = {k: _align(ts, te, env[k][order], math.inf) for k in (*ENV_FIELDS, 'q')}
+        env_at = _at_ticks(ts, *_read_sorted(bag, raw, path, env_topic, _ENV),
+                           (*ENV_FIELDS, 'q'), math.inf)
     else:
         env_at = dict.fromkeys((*ENV_FIELDS, 'q'), nan)
         notes.append('no environment_state in the bag: no segmentation at environment changes')
@@ -236,10 +246,8 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
     hat = cs['tau_frc_hat']
     t = (ts - ts[0]) * 1e-9
     if as_topic and raw[as_topic].data:
-        act = _decode(raw[as_topic].data, _AS, bag, as_topic, path)
-        ta = stamp_ns(act)
-        order = np.argsort(ta, kind='stable')
-        theta = _align(ts, ta[order], act['theta'][order], tol)
+        theta = _at_ticks(ts, *_read_sorted(bag, raw, path, as_topic, _AS), ('theta',),
+                          tol)['theta']
     else:
         theta = nan
         notes.append('no actuator_state in the bag: E_MR-FOB from theta_dot at the ticks '
