@@ -180,8 +180,8 @@ def analyze_bag(path: Path | str, out_dir: Path | str | None = None, *, recover:
 def _write_outputs(rep: Report, out: Path, figures: bool) -> None:
     """Write the outputs into a temporary sibling folder, then move them into ``out``.
 
-    Issue 7: nothing is written half-way; a failure while writing (disk full, a figure error)
-    leaves ``out`` as it was and removes the temporary folder.
+    Nothing is written half-way: a failure while writing (disk full, a figure error) leaves
+    ``out`` as it was and removes the temporary folder.
     """
     import shutil
     import tempfile

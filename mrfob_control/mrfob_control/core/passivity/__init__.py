@@ -75,7 +75,7 @@ function of cos w T); frequencies are reported as w in rad/s, w in [0, pi/T].
 API (all SI units), one module per section of the derivation:
 
 - :mod:`.terminations`: :class:`SystemParams`, the terminations, :class:`Case`,
-  :class:`Sampling` and :func:`standard_cases` (the terminations the issue lists);
+  :class:`Sampling` and :func:`standard_cases` (the cases the command and the guard check);
 - :mod:`.statespace`: the state-space assembly of eqs. (1)-(2), continuous and sampled-data
   (:func:`observer_discrete_ss`);
 - :mod:`.port`: :func:`port_model` builds a :class:`PortModel`; :func:`positivity` is the exact

@@ -1,9 +1,10 @@
 """Runtime guard: accept or reject an MR-FOB parameter set in a few milliseconds.
 
-:func:`check_mrfob_parameters` checks chosen ports and cases; :func:`guard` is the rule every
-caller applies (the controller's parameter guard, ``analyze``, ``stack``): the continuous-time
-check of the environment and control ports (Lemmas 1, 3 and 4) decides, and the sampled-data
-check at the controller period, of :func:`sampled_guard_cases` only, can only warn.
+:func:`check_mrfob_parameters` checks chosen ports and cases. :func:`guard` is the rule of the
+controller's parameter guard, used by ``analyze`` and ``stack`` (and written for the node): the
+continuous-time check of the environment and control ports (Lemmas 1, 3 and 4) decides, and
+the sampled-data check at the controller period, of :func:`sampled_guard_cases` only, can only
+warn.
 """
 
 from __future__ import annotations

@@ -200,7 +200,7 @@ class Sampling:
 
 def standard_cases(f_m: float = 0.0, pd: PDClosed | None = None,
                    environment: EnvironmentImpedance | None = None) -> tuple[Case, ...]:
-    """Return the terminations of the issue (and Lemma 4's variant when f_m > 0).
+    """Return the standard cases: every port under the terminations below (Lemma 4's if f_m > 0).
 
     environment port: control open, no friction; control open, viscous f_m; PD closed.
     control port: environment locked (no friction, viscous f_m).
