@@ -103,6 +103,20 @@ def _joint_tick_costs(counts=(1, 2, 7), ticks: int = 20000) -> None:
               f'({loop / vec:.1f}x)')
 
 
+def _guard_cost(repeats: int = 20) -> None:
+    """Print the time of the controller's passivity guard per parameter change."""
+    from mrfob_control.core.passivity import guard
+
+    for period in (None, 5e-4):
+        guard(0.14, 58.0, 0.154, 0.0, 125.66, sample_period=period)  # warm caches
+        t0 = time.perf_counter()
+        for i in range(repeats):
+            guard(0.14, 58.0, 0.154 + 1e-6 * i, 0.01 * i, 125.66, sample_period=period)
+        what = 'continuous' if period is None else 'continuous + sampled 2 kHz'
+        print(f'passivity guard ({what}): {(time.perf_counter() - t0) / repeats * 1e3:.2f} ms '
+              'per parameter change')
+
+
 def main() -> int:
     """Print the benchmark figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -113,6 +127,7 @@ def main() -> int:
                         help='only the per-tick cost of 1, 2 and 7 joint controllers')
     args = parser.parse_args()
     _joint_tick_costs()
+    _guard_cost()
     if args.only_joints:
         return 0
 

@@ -13,7 +13,6 @@ from the command line.
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 import math
@@ -22,20 +21,24 @@ import time
 
 import numpy as np
 
+from mrfob_tools.cli import CommandParser, report_error
+
 __all__ = ['LockstepResult', 'main', 'node_parameters', 'run_stack']
 
 _BIG = 1e6  # stands in for an infinite torque limit (ROS parameters need finite ranges) [N m]
 
 
-def _finite(value: float) -> float:
+def _big_if_infinite(value: float) -> float:
+    """Return ``value``, or _BIG for an infinite limit (a ROS parameter must be finite)."""
     return value if math.isfinite(value) else _BIG
 
 
 def _passive(actuator, c) -> bool:
-    from mrfob_control.core.passivity import check_mrfob_parameters
+    from mrfob_control.core.passivity import guard
+
     if c.compensation != 'mrfob':
         return True
-    return check_mrfob_parameters(actuator.J_m, actuator.k, c.J_r, c.f_r, c.omega_q).passive
+    return guard(actuator.J_m, actuator.k, c.J_r, c.f_r, c.omega_q).passive
 
 
 def node_parameters(scenario, spec, *, timing: str = 'lockstep',
@@ -49,7 +52,7 @@ def node_parameters(scenario, spec, *, timing: str = 'lockstep',
     preset = friction.pop('preset', 'validation')
     actuator = {
         'timing': timing, 'rate_hz': rate_hz, 'h': plant.h, 'J_m': plant.actuator.J_m,
-        'k': plant.actuator.k, 'tau_max': _finite(plant.actuator.tau_max),
+        'k': plant.actuator.k, 'tau_max': _big_if_infinite(plant.actuator.tau_max),
         'friction_model': model, 'friction_preset': preset, 'coupling': coupling,
         'duration': float(plant.duration if duration is None else duration),
     }
@@ -70,8 +73,9 @@ def node_parameters(scenario, spec, *, timing: str = 'lockstep',
     controller = {
         'timing': timing, 'rate_hz': rate_hz, 'mode': c.compensation, 'J_r': c.J_r,
         'f_r': c.f_r, 'omega_q': c.omega_q, 'P': c.pd.P, 'D': c.pd.D,
-        'omega_d': _finite(c.pd.omega_d), 'velocity': c.velocity,
-        'omega_v': _finite(c.velocity_params.omega_v), 'tau_max': _finite(c.tau_max),
+        'omega_d': _big_if_infinite(c.pd.omega_d), 'velocity': c.velocity,
+        'omega_v': _big_if_infinite(c.velocity_params.omega_v),
+        'tau_max': _big_if_infinite(c.tau_max),
         'model.f_m': c.model.f_m, 'model.f_c': c.model.f_c, 'model.f_s': c.model.f_s,
         'model.v_s': c.model.v_s, 'model.v_eps': c.model.v_eps,
         'J_m': plant.actuator.J_m, 'k': plant.actuator.k,
@@ -250,14 +254,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``ros2 run mrfob_tools stack``: one scenario controller through the ROS nodes."""
     from mrfob_tools.offline.scenario import available_scenarios, load_scenario
 
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog='stack', description='Run the actuator, environment, reference and controller '
         'nodes of a scenario in one process (lockstep: simulation time, exact and repeatable).')
     parser.add_argument('--scenario', default='fig7',
                         help=f'scenario name ({", ".join(available_scenarios())}) or YAML path')
     parser.add_argument('--controller', type=int, default=0,
                         help='index of the controller in the scenario (0-based)')
-    parser.add_argument('--timing', choices=('lockstep', 'realtime'), default='lockstep')
+    parser.add_argument('--timing', choices=('lockstep', 'realtime'), default='lockstep',
+                        help='lockstep: simulation time, each tick waits for its inputs; '
+                        'realtime: wall-clock timers')
     parser.add_argument('--duration', type=float, default=None,
                         help='simulated (lockstep) or wall (realtime) time [s]; default: the '
                         "scenario's")
@@ -273,8 +279,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             msg = f'--duration {args.duration} must be > 0'
             raise ValueError(msg)
     except ValueError as exc:
-        print(f'stack: error: {exc}', file=sys.stderr)
-        return 2
+        return report_error('stack', exc, 2)
     spec = scenario.controllers[args.controller]
     print(f'{scenario.name}: {spec.label} ({args.timing})', file=sys.stderr)
     result = run_stack(scenario, spec, timing=args.timing, duration=args.duration,
