@@ -21,8 +21,8 @@ Live tuning: the per-joint parameters not marked read-only can be changed with
 the observer. A change is validated as a whole parameter set, joint by joint: out-of-range
 values are rejected with the rule they break, and an MR-FOB setting that breaks the paper's
 passivity conditions at the environment and control ports (Lemmas 1, 3, 4, checked by
-:func:`mrfob_control.core.passivity.check_mrfob_parameters` for that joint's nominal ``J_m``
-and ``k``) is rejected with the violated condition, unless ``allow_non_passive`` is true (then
+:func:`mrfob_control.core.passivity.guard` for that joint's nominal ``J_m`` and ``k`` and
+its PD) is rejected with the violated condition, unless ``allow_non_passive`` is true (then
 accepted with a warning). A change refused for one joint changes nothing.
 
 Timing (``timing``, :mod:`mrfob_control.ros.timing`):
@@ -54,7 +54,7 @@ from mrfob_control.core.compensation import (
     I_VALID,
 )
 from mrfob_control.core.joints import JointControllers
-from mrfob_control.core.passivity import check_mrfob_parameters, sampled_guard_cases
+from mrfob_control.core.passivity import guard, GuardVerdict, PDClosed
 from mrfob_control.interfaces import make_io
 from mrfob_control.ros.diagnostics import Diagnostics, ERROR, OK, RateMeter, Status, WARN
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
@@ -160,37 +160,34 @@ class ControllerNode(LifecycleNode):
     def _check_passivity(self, joint: str, params: ControllerParams, allow: bool,
                          at_start: bool = False) -> str | None:
         """Return a rejection reason, or None (warn when allowed or only sampled-data fails)."""
-        verdict = self._verdict(joint, params)
-        self._verdicts[joint] = verdict
-        passive, why, sampled, sampled_why = verdict
-        prefix = f'{joint}: ' if len(self.joints) > 1 else ''
-        if passive is None:
+        verdict = self._verdicts[joint] = self._verdict(joint, params)
+        if verdict is None:
             return None
-        if not passive:
-            text = f'{prefix}passivity: {why}'
+        prefix = f'{joint}: ' if len(self.joints) > 1 else ''
+        if not verdict.passive:
+            text = f'{prefix}passivity: {verdict.reason}'
             if not allow:
                 return text + (' (set allow_non_passive to run anyway)' if at_start else
                                ' (set allow_non_passive to override)')
             self.get_logger().warn(f'allow_non_passive: accepting a non-passive MR-FOB '
                                    f'setting; {text}')
-            return None
-        if not sampled:
+        elif verdict.warning:
             # A warning only: the paper's guarantee is continuous-time.
-            self.get_logger().warn(f'{prefix}passive in continuous time, but not at '
-                                   f'{1 / self.period:g} Hz sampled-data: {sampled_why}')
+            self.get_logger().warn(prefix + verdict.warning)
         return None
 
-    def _verdict(self, joint: str, params: ControllerParams) -> tuple:
-        """Return (passive, reason, passive sampled, reason sampled) of a joint's setting."""
+    def _verdict(self, joint: str, params: ControllerParams) -> GuardVerdict | None:
+        """Return the passivity guard's verdict of a joint's MR-FOB setting (None: no MR-FOB).
+
+        The one rule of :func:`~mrfob_control.core.passivity.guard` (``analyze`` and the
+        ``passivity`` command apply it too), with this joint's nominal J_m, k and its PD.
+        """
         if params.compensation != 'mrfob':
-            return None, 'not an MR-FOB', None, ''
-        J_m = self.get_parameter(self._name(joint, 'J_m')).value
-        k = self.get_parameter(self._name(joint, 'k')).value
-        report = check_mrfob_parameters(J_m, k, params.J_r, params.f_r, params.omega_q)
-        sampled = check_mrfob_parameters(J_m, k, params.J_r, params.f_r, params.omega_q,
-                                         sample_period=self.period,
-                                         cases=sampled_guard_cases())
-        return report.passive, report.reason, sampled.passive, sampled.reason
+            return None
+        return guard(self.get_parameter(self._name(joint, 'J_m')).value,
+                     self.get_parameter(self._name(joint, 'k')).value, params.J_r, params.f_r,
+                     params.omega_q, sample_period=self.period,
+                     pd=PDClosed(P=params.pd.P, D=params.pd.D, omega_d=params.pd.omega_d))
 
     def _validate(self, parameters) -> SetParametersResult:
         why = reason(self.schema, parameters)
@@ -476,13 +473,15 @@ class ControllerNode(LifecycleNode):
         for joint in self.joints:
             if joint not in self._verdicts:
                 self._verdicts[joint] = self._verdict(joint, self._params(joint, {}))
-            passive, why, sampled, sampled_why = self._verdicts[joint]
-            values[f'{joint} passive (continuous)'] = _yes(passive)
-            values[f'{joint} passive (sampled {1 / self.period:g} Hz)'] = _yes(sampled)
-            if passive is False:
-                level, message = ERROR, f'{joint}: runs a non-passive MR-FOB setting ({why})'
-            elif sampled is False and level == OK:
-                level, message = WARN, f'{joint}: not passive sampled-data ({sampled_why})'
+            verdict = self._verdicts[joint]
+            values[f'{joint} passive (continuous)'] = _yes(verdict and verdict.passive)
+            values[f'{joint} passive (sampled {1 / self.period:g} Hz)'] = _yes(
+                verdict and verdict.sampled.passive)
+            if verdict is not None and not verdict.passive:
+                level, message = ERROR, (f'{joint}: runs a non-passive MR-FOB setting '
+                                         f'({verdict.reason})')
+            elif verdict is not None and verdict.warning and level == OK:
+                level, message = WARN, f'{joint}: {verdict.warning}'
         if level == OK and (counts['stale'] or counts['faults']):
             level, message = WARN, (f'{counts["stale"]} stale ticks, {counts["faults"]} joint '
                                     'input faults in the last second')
@@ -490,7 +489,7 @@ class ControllerNode(LifecycleNode):
 
 
 def _yes(flag) -> str:
-    return 'n/a' if flag is None else ('yes' if flag else 'no')
+    return 'n/a (not an MR-FOB)' if flag is None else ('yes' if flag else 'no')
 
 
 def main(args=None) -> None:

@@ -220,10 +220,12 @@ def test_signal_mid_callback_stops_a_2khz_node_without_errors(ros2_exe, cli_env,
 
 def test_sigint_to_ros2_run_stops_reference_cleanly(ros2_exe, cli_env):
     """SIGINT sent to `ros2 run` alone (kill -INT) is forwarded and reference exits with 0."""
-    process = start_ros2(ros2_exe, cli_env, 'run', REFERENCE_PACKAGE, 'reference')
+    # Its own node name: the module's reference_node fixture may be running beside it.
+    process = start_ros2(ros2_exe, cli_env, 'run', REFERENCE_PACKAGE, 'reference', '--ros-args',
+                         '-r', '__node:=reference_sigint')
     assert wait_until(
         lambda: process.poll() is not None or run_ros2(
-            ros2_exe, cli_env, 'param', 'get', 'reference', 'rate_hz', '--timeout', '5',
+            ros2_exe, cli_env, 'param', 'get', 'reference_sigint', 'rate_hz', '--timeout', '5',
         ).stdout == 'Double value is: 100.0\n',
         timeout=30.0)
     assert process.poll() is None
