@@ -158,12 +158,17 @@ class ControllerNode(LifecycleNode):
         return build(ControllerParams, _JOINT, self._joint_values(joint, changes))
 
     def _check_passivity(self, joint: str, params: ControllerParams, allow: bool,
-                         at_start: bool = False) -> str | None:
-        """Return a rejection reason, or None (warn when allowed or only sampled-data fails)."""
+                         at_start: bool = False, prefix: str | None = None) -> str | None:
+        """Return a rejection reason, or None (warn when allowed or only sampled-data fails).
+
+        With several joints the reason starts with ``prefix`` (the parameters being set) or
+        the joint's name.
+        """
         verdict = self._verdicts[joint] = self._verdict(joint, params)
         if verdict is None:
             return None
-        prefix = f'{joint}: ' if len(self.joints) > 1 else ''
+        if prefix is None:
+            prefix = f'{joint}: ' if len(self.joints) > 1 else ''
         if not verdict.passive:
             text = f'{prefix}passivity: {verdict.reason}'
             if not allow:
@@ -199,13 +204,14 @@ class ControllerNode(LifecycleNode):
                                                    (*_CORE, 'allow_non_passive')}}
             if not touched:
                 continue
+            names = ', '.join(sorted(touched)) + ': ' if len(self.joints) > 1 else ''
             try:
                 candidate = self._params(joint, changes)
             except ValueError as exc:
-                return rejected(f'{joint}: {exc}' if len(self.joints) > 1 else str(exc))
+                return rejected(f'{names}{exc}')
             if any(n in touched for n in (self._name(joint, g) for g in _GUARDED)):
                 allow = self._joint_values(joint, changes)['allow_non_passive']
-                why = self._check_passivity(joint, candidate, allow)
+                why = self._check_passivity(joint, candidate, allow, prefix=names)
                 if why:
                     return rejected(why)
         return rejected(None)

@@ -23,7 +23,7 @@ from pathlib import Path
 import sys
 import textwrap
 
-__all__ = ['PRESETS', 'main', 'render']
+__all__ = ['JOINT_PRESETS', 'PRESETS', 'main', 'render']
 
 # preset name -> (scenario, index of its controller, what it sets up)
 PRESETS = {
@@ -37,6 +37,15 @@ PRESETS = {
                    'damped) at 15 s, 2 kHz, omega_q = 2 pi 20 rad/s, PD + MR-FOB with f_r = '
                    'f_m, square-wave reference 0.6 + 0.2 sgn(sin(2 pi 0.2 t))'),
 }
+# preset name -> ((scenario, controller index) per joint, joint names, what it sets up): an
+# N-joint stack in the joint_state profile, joint i running the i-th pair.
+JOINT_PRESETS = {
+    'two_joints': ((('fig7', 3), ('fig7', 2)), ('joint1', 'joint2'),
+                   'two series-elastic joints in the ros2_control profile (joint_state): '
+                   'joint1 as the validation preset (Fig. 7, MR-FOB f_r = f_m), joint2 the '
+                   'same actuator and environment with the MR-FOB f_r = 0; JointState on '
+                   '/joint_states, effort commands on /effort_controller/commands'),
+}
 # Set per run (command line), not by a preset.
 _PER_RUN = {'timing', 'duration', 'tau_max', 'use_sim_time'}
 _PACKAGES = (('mrfob_sim', ('actuator', 'environment')),
@@ -44,11 +53,12 @@ _PACKAGES = (('mrfob_sim', ('actuator', 'environment')),
 _SOURCE_ROOT = Path(__file__).resolve().parents[2]
 
 
-def _schemas() -> dict:
-    from mrfob_control.schemas import CONTROLLER, REFERENCE
-    from mrfob_sim.schemas import ACTUATOR, ENVIRONMENT
+def _schemas(joints: Sequence[str] = ('joint1',)) -> dict:
+    from mrfob_control.schemas import controller_schema, reference_schema
+    from mrfob_sim.schemas import actuator_schema, environment_schema
 
-    return {s.node: s for s in (ACTUATOR, ENVIRONMENT, CONTROLLER, REFERENCE)}
+    return {s.node: s for s in (actuator_schema(joints), environment_schema(joints),
+                                controller_schema(joints), reference_schema(joints))}
 
 
 def _yaml_value(value) -> str:
@@ -63,15 +73,26 @@ def _yaml_value(value) -> str:
 
 def _preset_text(name: str, nodes: Sequence[str]) -> str:
     from mrfob_tools.offline.scenario import load_scenario
-    from mrfob_tools.stack import node_parameters
+    from mrfob_tools.stack import joint_node_parameters, node_parameters
 
-    scenario_name, index, what = PRESETS[name]
-    sc = load_scenario(scenario_name)
-    values = node_parameters(sc, sc.controllers[index], timing='realtime')
-    schemas = _schemas()
-    lines = [f'# Preset "{name}": written by `ros2 run mrfob_tools presets` from',
-             f'# mrfob_tools/config/scenarios/{scenario_name}.yaml (controller {index}); '
-             'do not edit by hand.']
+    if name in PRESETS:
+        scenario_name, index, what = PRESETS[name]
+        sc = load_scenario(scenario_name)
+        values = node_parameters(sc, sc.controllers[index], timing='realtime')
+        joints: Sequence[str] = ('joint1',)
+        source = (f'# mrfob_tools/config/scenarios/{scenario_name}.yaml (controller {index}); '
+                  'do not edit by hand.')
+    else:
+        pairs, joints, what = JOINT_PRESETS[name]
+        runs = []
+        for scenario_name, index in pairs:
+            sc = load_scenario(scenario_name)
+            runs.append((sc, sc.controllers[index]))
+        values = joint_node_parameters(runs, joints, timing='realtime')
+        source = ('# ' + ', '.join(f'{j}: {sc}.yaml controller {i}' for j, (sc, i) in
+                                   zip(joints, pairs, strict=True)) + '; do not edit by hand.')
+    schemas = _schemas(joints)
+    lines = [f'# Preset "{name}": written by `ros2 run mrfob_tools presets` from', source]
     lines += textwrap.wrap(what, 92, initial_indent='# ', subsequent_indent='# ')
     lines += ['# Use: ros2 run <pkg> <node> --ros-args --params-file <this file>; add',
               '#   -p timing:=lockstep (and -p use_sim_time:=true for controller and reference)',
@@ -81,10 +102,12 @@ def _preset_text(name: str, nodes: Sequence[str]) -> str:
             lines.append('')
         lines += [f'{node}:', '  ros__parameters:']
         for key, value in values[node].items():
-            if key in _PER_RUN:
+            if key in _PER_RUN or key.rsplit('.', 1)[-1] == 'tau_max':
                 continue
             unit = schemas[node][key].unit
-            comment = f'  # [{unit}]' if unit and not isinstance(value, (bool, str)) else ''
+            first = value[0] if isinstance(value, list) and value else value
+            numeric = isinstance(first, (int, float)) and not isinstance(first, bool)
+            comment = f'  # [{unit}]' if unit and numeric else ''
             lines.append(f'    {key}: {_yaml_value(value)}{comment}')
     return '\n'.join(lines) + '\n'
 
@@ -116,7 +139,7 @@ def _reference_text() -> str:
 def render() -> dict[str, str]:
     """Return {path relative to the repository root: text} of every generated file."""
     files = {}
-    for name in PRESETS:
+    for name in (*PRESETS, *JOINT_PRESETS):
         for package, nodes in _PACKAGES:
             files[f'{package}/config/{name}.yaml'] = _preset_text(name, nodes)
     files['docs/parameters.md'] = _reference_text()

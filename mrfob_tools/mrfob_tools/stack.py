@@ -23,7 +23,7 @@ import numpy as np
 
 from mrfob_tools.cli import CommandParser, report_error
 
-__all__ = ['LockstepResult', 'main', 'node_parameters', 'run_stack']
+__all__ = ['LockstepResult', 'joint_node_parameters', 'main', 'node_parameters', 'run_stack']
 
 _BIG = 1e6  # stands in for an infinite torque limit (ROS parameters need finite ranges) [N m]
 
@@ -94,6 +94,47 @@ def node_parameters(scenario, spec, *, timing: str = 'lockstep',
             'reference': reference}
 
 
+def joint_node_parameters(runs: Sequence[tuple], joints: Sequence[str], *,
+                          timing: str = 'lockstep', coupling: str = 'split_extrapolate',
+                          duration: float | None = None) -> dict[str, dict]:
+    """Node parameters of an N-joint stack in the joint_state profile: joint i runs runs[i].
+
+    ``runs`` holds (scenario, controller spec) pairs, one per joint of ``joints``; each
+    joint's parameters are those :func:`node_parameters` gives its run, named
+    ``<joint>.<name>`` (plain for one joint); the node-level ones (rate, step, timing,
+    duration) come from the first run and must agree. A joint of this stack computes exactly
+    what the single-joint stack of its run computes.
+    """
+    from mrfob_control.schemas import CONTROLLER_JOINT, REFERENCE_JOINT
+    from mrfob_control.schema import joint_parameter
+    from mrfob_sim.schemas import ACTUATOR_JOINT, ENVIRONMENT_JOINT
+
+    if len(runs) != len(joints) or not runs:
+        msg = f'{len(runs)} runs for {len(joints)} joints'
+        raise ValueError(msg)
+    per_joint = {'actuator': ACTUATOR_JOINT, 'environment': ENVIRONMENT_JOINT,
+                 'controller': CONTROLLER_JOINT, 'reference': REFERENCE_JOINT}
+    singles = [node_parameters(sc, spec, timing=timing, coupling=coupling, duration=duration)
+               for sc, spec in runs]
+    out = {}
+    for node, specs in per_joint.items():
+        names = {s.name for s in specs}
+        common = {k: v for k, v in singles[0][node].items() if k not in names}
+        for single in singles[1:]:
+            other = {k: v for k, v in single[node].items() if k not in names}
+            if other != common:
+                msg = f'{node}: the runs differ in node-level parameters ({common} / {other})'
+                raise ValueError(msg)
+        params = {**common, 'joints': list(joints)}
+        if node != 'environment':
+            params['interface'] = 'joint_state'
+        for joint, single in zip(joints, singles, strict=True):
+            params.update({joint_parameter(joints, joint, k): v for k, v in single[node].items()
+                           if k in names})
+        out[node] = params
+    return out
+
+
 @dataclass(frozen=True)
 class LockstepResult:
     """Signals of a run, one entry per controller tick (units as in ControllerState)."""
@@ -162,8 +203,11 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
               progress: Callable[[float], None] | None = None,
               timeout: float | None = None,
               actuator_overrides: dict | None = None,
-              drain: float = 0.0) -> LockstepResult | None:
+              drain: float = 0.0, params: dict | None = None) -> LockstepResult | None:
     """Build the four nodes (and a collecting probe), spin them until the run's end.
+
+    ``params`` ({node: {parameter: value}}, e.g. :func:`joint_node_parameters`) replaces the
+    parameters :func:`node_parameters` derives from ``scenario`` and ``spec``.
 
     ``extra_nodes(context)`` may add nodes (e.g. a recorder) to the same executor;
     ``actuator_overrides`` adds actuator parameters (e.g. ``wait_for_subscribers``); ``drain``
@@ -186,8 +230,10 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
     if own_context:
         context = rclpy.Context()
         rclpy.init(context=context)
-    params = node_parameters(scenario, spec, timing=timing, coupling=coupling,
-                             duration=duration)
+    if params is None:
+        params = node_parameters(scenario, spec, timing=timing, coupling=coupling,
+                                 duration=duration)
+    params = {node: dict(values) for node, values in params.items()}
     params['actuator'].update(actuator_overrides or {})
     run_duration = params['actuator']['duration']
 

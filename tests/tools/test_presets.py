@@ -13,8 +13,8 @@ import pytest
 import yaml
 
 from mrfob_tools.offline.scenario import load_scenario
-from mrfob_tools.presets import main, PRESETS, render
-from mrfob_tools.stack import node_parameters
+from mrfob_tools.presets import JOINT_PRESETS, main, PRESETS, render
+from mrfob_tools.stack import joint_node_parameters, node_parameters
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -55,3 +55,23 @@ def test_check_names_a_stale_file(tmp_path, capsys):
     assert 'J_r: 0.2' in stale.read_text()
     assert main(['--root', str(tmp_path)]) == 0
     assert main(['--root', str(tmp_path), '--check']) == 0
+
+
+@pytest.mark.parametrize('preset', sorted(JOINT_PRESETS))
+def test_joint_preset_values_are_their_runs(preset):
+    """Parsed back, an N-joint preset holds each joint's run under <joint>.<name>."""
+    pairs, joints, _ = JOINT_PRESETS[preset]
+    runs = []
+    for scenario, index in pairs:
+        sc = load_scenario(scenario)
+        runs.append((sc, sc.controllers[index]))
+    expected = joint_node_parameters(runs, joints, timing='realtime')
+    for package, nodes in (('mrfob_sim', ('actuator', 'environment')),
+                           ('mrfob_control', ('controller', 'reference'))):
+        data = yaml.safe_load((ROOT / package / 'config' / f'{preset}.yaml').read_text())
+        for node in nodes:
+            want = {k: v for k, v in expected[node].items()
+                    if k not in {'timing', 'duration', 'use_sim_time'}
+                    and not k.endswith('tau_max')}
+            assert data[node]['ros__parameters'] == want, (package, node)
+            assert data[node]['ros__parameters']['joints'] == list(joints)
