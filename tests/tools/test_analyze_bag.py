@@ -196,7 +196,9 @@ def test_outputs_are_written_and_consistent(run_bag, tmp_path):
     assert data['segments'][0]['metrics']['rmse_tau_err'] == rep.segments[0].metrics[
         'rmse_tau_err']
     md = (out / 'metrics.md').read_text()
-    assert md.count('\n| ') == 1 + 4 + 1  # header, four segments, whole run
+    # Two tables (metrics, what happened): header, four segments, whole run each.
+    assert md.count('\n| ') == 2 * (1 + 4 + 1)
+    assert '"min eps" measures this run' in md
     csv = np.genfromtxt(out / 'signals.csv', delimiter=',', names=True)
     assert csv.shape == (8000,)
     assert np.allclose(csv['tau_e'], run_bag[3], rtol=1e-9, atol=1e-12)
@@ -335,3 +337,31 @@ def test_messages_logged_out_of_stamp_order_are_aligned_by_stamp(tmp_path):
     for same in ((9, 10, 11), (299, 300)):  # of the messages of one stamp the first logged counts
         first = min(same, key=lambda k: arrival[k])
         assert [k for k in same if k in c.tau_ref] == [first]
+
+
+def test_what_happened_is_counted_and_kept_out_of_the_rmse(tmp_path):
+    """Stale and environment-lost ticks are counted per segment and left out of the RMSE."""
+    t = np.arange(1000) * 5e-4
+    err = np.full(t.size, 0.1)
+    err[100:150] = 5.0  # a stale stretch: the controller commanded 0 N m
+    stale = np.zeros(t.size, dtype=bool)
+    stale[100:150] = True
+    lost = np.zeros(t.size, dtype=bool)
+    lost[600:620] = True
+    err[600:620] = 3.0
+    sat = np.zeros(t.size, dtype=bool)
+    sat[700:703] = True
+    bag = write_run_bag(tmp_path / 'flags', t, {
+        'tau_ref': 0.6, 'tau_e': 0.6 - err, 'tau_err': err, 'mode': 'mrfob', 'j_r': 0.154,
+        'f_r': 0.0, 'omega_q': 125.7, 'stale_input': stale, 'environment_lost': lost,
+        'saturated': sat}, environment={'j_e': np.where(t < 0.25, 0.001, 1.0), 'd_e': 0.1,
+                                       'k_e': 5.0})
+    rep = analyze_bag(bag, None, progress=False)
+    first, second = rep.segments[0].metrics, rep.segments[1].metrics
+    assert (first['stale_input_ticks'], first['ticks_excluded']) == (50, 50)
+    assert (second['environment_lost_ticks'], second['saturated_ticks']) == (20, 3)
+    assert second['ticks_excluded'] == 20
+    assert first['rmse_tau_err'] == pytest.approx(0.1, rel=1e-12)
+    assert second['rmse_tau_err'] == pytest.approx(0.1, rel=1e-12)
+    assert rep.overall['ticks_excluded'] == 70
+    assert 'environment_lost' in rep.markdown()

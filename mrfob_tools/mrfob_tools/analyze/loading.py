@@ -60,6 +60,15 @@ class Run:
     has_env: bool
     params: list = field(default_factory=list)
     notes: list = field(default_factory=list)
+    # What happened at each tick (ControllerState flags): no usable input, environment lost,
+    # command clamped.
+    stale_input: np.ndarray | None = None
+    environment_lost: np.ndarray | None = None
+    saturated: np.ndarray | None = None
+    # The actuator's own flags, per actuator state (its stamps: t [s] on the ticks' time base).
+    act_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    act_command_timeout: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    act_environment_lost: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     @property
     def period(self) -> float:
@@ -245,9 +254,14 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
     theta_dot = cs['theta_dot']
     hat = cs['tau_frc_hat']
     t = (ts - ts[0]) * 1e-9
+    act_t = np.zeros(0)
+    act_flags = {'command_timeout': np.zeros(0, dtype=bool),
+                 'environment_lost': np.zeros(0, dtype=bool)}
     if as_topic and raw[as_topic].data:
-        theta = _at_ticks(ts, *_read_sorted(bag, raw, path, as_topic, _AS), ('theta',),
-                          tol)['theta']
+        ta, act = _read_sorted(bag, raw, path, as_topic, _AS)
+        theta = _at_ticks(ts, ta, act, ('theta',), tol)['theta']
+        act_t = (ta - ts[0]) * 1e-9
+        act_flags = {k: act[k].astype(bool) for k in act_flags}
     else:
         theta = nan
         notes.append('no actuator_state in the bag: E_MR-FOB from theta_dot at the ticks '
@@ -266,4 +280,13 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
         d_e=env_at['d_e'], k_e=env_at['k_e'], q=env_at['q'], tau_frc=tau_frc,
         E_frc=e_frc if has_truth else nan,
         E_MRFOB=E_MRFOB,
-        eps_frc=eps, has_truth=has_truth, has_env=has_env, params=params, notes=notes)
+        eps_frc=eps, has_truth=has_truth, has_env=has_env, params=params, notes=notes,
+        stale_input=_flag(cs, 'stale_input', n), environment_lost=_flag(cs, 'environment_lost', n),
+        saturated=_flag(cs, 'saturated', n), act_t=act_t,
+        act_command_timeout=act_flags['command_timeout'],
+        act_environment_lost=act_flags['environment_lost'])
+
+
+def _flag(cs: dict, name: str, n: int) -> np.ndarray:
+    """Return a boolean field of the controller states (all false if the bag lacks it)."""
+    return cs[name].astype(bool) if name in cs else np.zeros(n, dtype=bool)

@@ -94,6 +94,34 @@ def _table(header: Sequence[str], rows: list[list[str]]) -> str:
     return '\n'.join(lines)
 
 
+_EVENT_COLUMNS = ('segment', 'ticks', 'excluded from RMSE', 'stale_input', 'environment_lost',
+                  'saturated', 'actuator states', 'command_timeout', 'env. lost (actuator)',
+                  'ground truth ticks')
+_EVENT_KEYS = ('ticks', 'ticks_excluded', 'stale_input_ticks', 'environment_lost_ticks',
+               'saturated_ticks', 'actuator_states', 'command_timeout_states',
+               'environment_lost_states', 'ground_truth_ticks')
+# What the two energy-and-passivity columns measure, so that a negative min eps next to
+# "passive yes" reads as what it is, not as a contradiction.
+READING = (
+    '"passive (cont./sampled)" judges the MR-FOB parameters in force, before any data: the '
+    "controller's passivity guard (environment and control ports of eqs. 1-2 in continuous "
+    'time, Lemmas 1, 3, 4; then the sampled-data case at the measured tick period, which only '
+    'warns). "min eps" measures this run: the lowest eps_frc = E_frc - E_MR-FOB (eqs. 19-20) '
+    'over the segment, counted from its start; it can dip below 0 while energy the observer '
+    'fed in is later dissipated, so a negative value next to "passive yes" is a transient of '
+    'this run, not a contradiction; a lasting negative trend is what Fig. 4a shows for a '
+    'non-passive J_r. The RMSE is over the ticks that used an input (the "excluded" ticks ran '
+    'on stale input or a lost environment); energies are left out (-) where ground truth pairs '
+    'with fewer than 99 % of the ticks (real-time runs stamp truth and ticks apart).')
+
+
+def _event_rows(rep: Report) -> list[list[str]]:
+    rows = []
+    for name, met in [*((str(s.index), s.metrics) for s in rep.segments), ('all', rep.overall)]:
+        rows.append([name, *(format_number(met.get(k), 'd') for k in _EVENT_KEYS)])
+    return rows
+
+
 def _markdown(rep: Report) -> str:
     rows = [_row(str(s.index), s.t0, s.t1, s.params, s.metrics, _verdict(s.passivity))
             for s in rep.segments]
@@ -104,7 +132,8 @@ def _markdown(rep: Report) -> str:
     text = [f'# Analysis of {rep.bag}', '',
             f'{run.t.size} controller ticks, T = {run.period * 1e3:.4g} ms, '
             f'{float(run.t[-1]):.3f} s; units: J_r, J_e kg m^2; f_r, d_e N m s/rad; '
-            'omega_q rad/s; k_e N m/rad.', '', _table(_MD_COLUMNS, rows), '',
+            'omega_q rad/s; k_e N m/rad.', '', _table(_MD_COLUMNS, rows), '', READING, '',
+            '## What happened', '', _table(_EVENT_COLUMNS, _event_rows(rep)), '',
             '## Segments', '']
     text += [f'- {s.index}: {s.reason}' for s in rep.segments]
     if rep.notes:

@@ -104,14 +104,39 @@ def _reduce_finite(values, how: Callable = np.mean) -> float | None:
     return float(how(a)) if a.size else None
 
 
+# Energies only where ground truth pairs with nearly every tick (real-time runs stamp truth and
+# ticks on separate timers, so most ticks have none): else the segment says how much there was.
+_TRUTH_SHARE = 0.99
+
+
+def _events(run: Run, i0: int, i1: int) -> dict:
+    """Return what happened in ticks [i0, i1): counts of flagged ticks and states."""
+    sl = slice(i0, i1)
+    t0 = run.t[i0]
+    t1 = run.t[i1] if i1 < run.t.size else math.inf
+    in_seg = (run.act_t >= t0) & (run.act_t < t1)
+    return {'ticks': int(i1 - i0),
+            'stale_input_ticks': int(np.count_nonzero(run.stale_input[sl])),
+            'environment_lost_ticks': int(np.count_nonzero(run.environment_lost[sl])),
+            'saturated_ticks': int(np.count_nonzero(run.saturated[sl])),
+            'actuator_states': int(np.count_nonzero(in_seg)),
+            'command_timeout_states': int(np.count_nonzero(run.act_command_timeout[in_seg])),
+            'environment_lost_states': int(np.count_nonzero(run.act_environment_lost[in_seg]))}
+
+
 def _segment_metrics(run: Run, i0: int, i1: int, min_step: float, first_is_step: bool) -> dict:
     sl = slice(i0, i1)
-    # Ticks without an actuator state (stale input) have no tau_err: counted, not averaged.
+    # The RMSE is over the ticks that ran on an input: a tick with stale input (no actuator
+    # state to use) or a lost environment commanded 0 N m without looking; counted, not
+    # averaged.
     err = run.tau_err[sl]
-    known = err[np.isfinite(err)]
+    valid = np.isfinite(err) & ~run.stale_input[sl] & ~run.environment_lost[sl]
+    known = err[valid]
     out = {'rmse_tau_err': m.rmse(known),
            'max_abs_tau_err': float(np.max(np.abs(known))) if known.size else math.nan,
-           'ticks_without_tau_err': int(err.size - known.size), 'step_like': False}
+           'ticks_without_tau_err': int(err.size - np.count_nonzero(np.isfinite(err))),
+           'ticks_excluded': int(err.size - known.size), 'step_like': False,
+           **_events(run, i0, i1)}
     r = run.tau_ref[sl]
     if _step_like(r):
         j = 0
@@ -135,6 +160,11 @@ def _segment_metrics(run: Run, i0: int, i1: int, min_step: float, first_is_step:
     if run.has_truth:
         e = run.E_frc[sl]
         ok = np.isfinite(e)
+        # The run's last tick starts no period: it has no ground truth by design.
+        expected = e.size - (1 if i1 == run.t.size else 0)
+        out['ground_truth_ticks'] = int(np.count_nonzero(ok))
+        if expected and np.count_nonzero(ok) < _TRUTH_SHARE * expected:
+            ok[:] = False  # too little to integrate an energy: no figure, the count says why
         if np.any(ok):
             e_ok = e[ok]
             em = run.E_MRFOB[sl][ok]
