@@ -150,7 +150,8 @@ class GuardVerdict:
 
 
 def guard(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
-          sample_period: float | None = None, pd: PDClosed | None = None) -> GuardVerdict:
+          sample_period: float | None = None, pd: PDClosed | None = None, f_m: float = 0.0,
+          margin: bool = False) -> GuardVerdict:
     """Apply the runtime-guard rule to an MR-FOB parameter set (units as :class:`SystemParams`).
 
     Parameters
@@ -160,14 +161,18 @@ def guard(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
         Q(s) cut-off [rad/s] (not Hz).
     sample_period : controller period T [s]; None skips the sampled-data check.
     pd : PD gains of the PD-closed environment case (default Table I).
+    f_m : viscous friction the plant is known to have (Lemma 4) [N m s/rad]; 0, the worst
+        case, is what the controller assumes.
+    margin : also compute each case's J_r margin (slower).
 
     Returns
     -------
     GuardVerdict; invalid numbers raise ValueError naming the value and the rule.
     """
-    continuous = check_mrfob_parameters(J_m, k, J_r, f_r, omega_q, pd=pd)
+    continuous = check_mrfob_parameters(J_m, k, J_r, f_r, omega_q, pd=pd, f_m=f_m,
+                                        margin=margin)
     sampled = None
     if sample_period is not None:
         sampled = check_mrfob_parameters(J_m, k, J_r, f_r, omega_q, sample_period=sample_period,
-                                         cases=sampled_guard_cases())
+                                         cases=sampled_guard_cases(), margin=margin)
     return GuardVerdict(continuous, sampled, sample_period)
