@@ -1,9 +1,10 @@
 """Reference source node: publishes the torque reference tau_ref(t) on ``tau_ref``.
 
-The profile (constant, step, the paper's square wave, sine, chirp) comes from parameters
-(:data:`mrfob_control.schemas.REFERENCE`) and can be changed while the node runs with
-``ros2 param set``; a change is validated as a whole profile
-(:class:`mrfob_control.core.reference.ReferenceProfile`) and rejected with its reason if invalid.
+The profile (constant, step, the paper's square wave, sine, chirp, a table of points) comes
+from parameters (:data:`mrfob_control.schemas.REFERENCE`) and can be changed while the node runs
+with ``ros2 param set`` (the table's points are read-only: set at start-up); a change is
+validated as a whole profile (:class:`mrfob_control.core.reference.ReferenceProfile`) and
+rejected with its reason if invalid.
 Timing (``timing``):
 
 - ``realtime``: a timer at ``rate_hz``; t [s] is measured on the node's clock from the first
@@ -17,6 +18,8 @@ Timing (``timing``):
 
 from __future__ import annotations
 
+import dataclasses
+
 from mrfob_control.core.reference import evaluate, ReferenceProfile
 from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
 from mrfob_control.ros.runner import run_node
@@ -26,10 +29,12 @@ from mrfob_control.schema import build
 from mrfob_control.schemas import REFERENCE
 from mrfob_interfaces.msg import TorqueReference
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 _PROFILE = tuple(p.name for p in REFERENCE.feeding())
+_TABLE = ('table_t', 'table_tau_ref')  # read-only arrays the node adds to the profile
 
 
 class ReferenceNode(Node):
@@ -56,7 +61,17 @@ class ReferenceNode(Node):
     def _candidate(self, changes: dict) -> ReferenceProfile:
         """Profile from the current parameters overridden by ``changes`` (raises ValueError)."""
         values = {n: changes.get(n, self.get_parameter(n).value) for n in _PROFILE}
-        return build(ReferenceProfile, REFERENCE, values)
+        # The table arrays feed no schema field: build the scalar part, then the whole profile
+        # (validated as one, with the requested kind).
+        scalar = build(ReferenceProfile, REFERENCE, {**values, 'profile': 'constant'})
+        return dataclasses.replace(scalar, kind=values['profile'],
+                                   **{n: self._array(n) for n in _TABLE})
+
+    def _array(self, name: str) -> list[float]:
+        try:
+            return list(self.get_parameter(name).value or [])
+        except ParameterUninitializedException:  # declared without a value: no table
+            return []
 
     def _validate(self, parameters) -> SetParametersResult:
         why = reason(REFERENCE, parameters)

@@ -83,6 +83,8 @@ def node_parameters(scenario, spec, *, timing: str = 'lockstep',
     reference = {'timing': timing, 'rate_hz': rate_hz, 'profile': ref.kind,
                  'offset': ref.offset, 'amplitude': ref.amplitude, 'frequency': ref.frequency,
                  'frequency_end': ref.frequency_end, 't_end': ref.t_end, 't_step': ref.t_step}
+    if ref.table_t:
+        reference.update(table_t=list(ref.table_t), table_tau_ref=list(ref.table_tau_ref))
     if timing == 'lockstep':
         # The reference answers /clock messages itself and never reads its own clock.
         controller['use_sim_time'] = True

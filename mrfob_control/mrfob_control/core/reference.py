@@ -8,6 +8,10 @@ Profiles (all torques in N m, frequencies in Hz, times in s):
 - ``sine``:     tau_ref = offset + amplitude * sin(2 pi f t)         (Fig. 5)
 - ``chirp``:    tau_ref = offset + amplitude * sin(2 pi (f0 t + (f1 - f0) t^2 / (2 t_end)))
   a linear sweep whose instantaneous frequency is f0 at t = 0 and f1 at t = t_end (Fig. 4).
+- ``table``:    tau_ref = offset + interp(t; table_t, table_tau_ref), the piecewise-linear
+  interpolation of the points (table_t[i] [s], table_tau_ref[i] [N m]), held at the first and
+  last value outside the table (an excitation protocol such as the identification staircase; a
+  step is a ramp between two close points).
 
 :func:`evaluate` is vectorised over ``t`` so that offline runs precompute the whole reference
 at the controller ticks, and the reference node calls it once per tick: both paths share one
@@ -27,7 +31,7 @@ from mrfob_control.core.validation import choice, quantity, validate_fields
 
 __all__ = ['KINDS', 'ReferenceProfile', 'evaluate']
 
-KINDS = ('constant', 'step', 'square', 'sine', 'chirp')
+KINDS = ('constant', 'step', 'square', 'sine', 'chirp', 'table')
 
 
 @dataclass(frozen=True)
@@ -42,12 +46,30 @@ class ReferenceProfile:
     frequency_end: float = quantity(0.0, 'Hz', 'chirp frequency f1 reached at t_end', ge=0.0)
     t_end: float = quantity(0.0, 's', 'chirp: time at which frequency_end is reached', ge=0.0)
     t_step: float = quantity(0.0, 's', 'step: time of the step', ge=0.0)
+    table_t: tuple[float, ...] = ()  # table: sample times [s], >= 0, strictly increasing
+    table_tau_ref: tuple[float, ...] = ()  # table: tau_ref at table_t [N m], finite
 
     def __post_init__(self) -> None:
         """Reject unknown kinds and values the profile cannot use, naming the field."""
         validate_fields(self)
         if self.kind == 'chirp' and self.t_end <= 0.0:
             msg = f'chirp needs t_end > 0 s, got t_end = {self.t_end}'
+            raise ValueError(msg)
+        for name in ('table_t', 'table_tau_ref'):
+            object.__setattr__(self, name, _float_tuple(name, getattr(self, name)))
+        t, tau = self.table_t, self.table_tau_ref
+        if len(t) != len(tau):
+            msg = f'table_t has {len(t)} entries but table_tau_ref has {len(tau)}'
+            raise ValueError(msg)
+        if t and t[0] < 0.0:
+            msg = f'table_t[0] = {t[0]} s must be >= 0'
+            raise ValueError(msg)
+        bad = next((i for i in range(1, len(t)) if not t[i] > t[i - 1]), None)
+        if bad is not None:
+            msg = f'table_t must increase strictly: table_t[{bad}] = {t[bad]} s after {t[bad - 1]}'
+            raise ValueError(msg)
+        if self.kind == 'table' and not t:
+            msg = 'table needs at least one point (table_t, table_tau_ref)'
             raise ValueError(msg)
 
     @classmethod
@@ -67,6 +89,23 @@ class ReferenceProfile:
         return asdict(self)
 
 
+def _float_tuple(name: str, values: Any) -> tuple[float, ...]:
+    """Return ``values`` (None: empty) as a tuple of finite floats, else raise naming ``name``."""
+    if values is None:
+        return ()
+    if isinstance(values, (str, bytes)) or not hasattr(values, '__iter__'):
+        msg = f'{name} must be a list of numbers, got {values!r}'
+        raise ValueError(msg)
+    out = []
+    for i, v in enumerate(values):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
+                or not math.isfinite(v):
+            msg = f'{name}[{i}] = {v!r} must be a finite number'
+            raise ValueError(msg)
+        out.append(float(v))
+    return tuple(out)
+
+
 def evaluate(profile: ReferenceProfile, t: float | np.ndarray) -> float | np.ndarray:
     """Return tau_ref [N m] at time(s) ``t`` [s]; a float for a scalar ``t``, else an array."""
     t_arr = np.asarray(t, dtype=float)
@@ -79,6 +118,9 @@ def evaluate(profile: ReferenceProfile, t: float | np.ndarray) -> float | np.nda
         varying = np.sign(np.sin(two_pi * profile.frequency * t_arr))
     elif profile.kind == 'sine':
         varying = np.sin(two_pi * profile.frequency * t_arr)
+    elif profile.kind == 'table':
+        tau_ref = profile.offset + np.interp(t_arr, profile.table_t, profile.table_tau_ref)
+        return float(tau_ref) if tau_ref.ndim == 0 else tau_ref
     else:  # chirp; kind is validated on construction
         f0, f1 = profile.frequency, profile.frequency_end
         phase = f0 * t_arr + (f1 - f0) * t_arr**2 / (2.0 * profile.t_end)
