@@ -8,6 +8,13 @@ see :mod:`mrfob_sim.core.integrator`), clamps the command to +-``tau_max`` and f
 zero torque when commands stop. It publishes ``actuator_state`` at every period and
 ``sim_ground_truth`` (true friction torque and dissipated energy, eq. 19) for each period.
 
+Measurement noise (``noise.theta``, ``noise.theta_dot``, ``noise.tau_e`` > 0,
+:mod:`mrfob_sim.core.sensor_noise`) is added to what ``actuator_state`` reports, as a real
+encoder and torque sensor would; the physics keeps the exact state. The environment node then
+must not take its coupling from the noisy ``actuator_state``: with noise on, the node also
+publishes the exact state on ``sim_coupling`` (same stamps, same re-sends), and the environment
+is started with ``-r actuator_state:=sim_coupling`` (``mrfob_tools.stack`` does this).
+
 Timing (parameter ``timing``):
 
 - ``realtime``: a wall-clock timer at ``rate_hz``; a command older than ``command_timeout``
@@ -44,7 +51,8 @@ from mrfob_interfaces.msg import ActuatorState, EnvironmentState, SimGroundTruth
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.integrator import X_E_FRC, X_THETA, X_THETA_DOT, X_Z
 from mrfob_sim.core.plant import ActuatorSim
-from mrfob_sim.schemas import ACTUATOR, FRICTION_OVERRIDES
+from mrfob_sim.core.sensor_noise import SensorNoise, SensorNoiseParams
+from mrfob_sim.schemas import ACTUATOR, FRICTION_OVERRIDES, NOISE
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -76,10 +84,15 @@ class ActuatorNode(Node):
         self.sim = ActuatorSim(self.params, self.friction, coupling=p['coupling'], h=p['h'])
         self.clock = StepClock.from_rate(p['rate_hz'])
         self.period = self.clock.period
+        self.noise = SensorNoise(SensorNoiseParams(**{n: p['noise.' + n] for n in NOISE},
+                                                   seed=p['noise.seed']))
 
         qos = state_qos(self.timing)
         lockstep = self.timing == 'lockstep'
         self._state_pub = self.create_publisher(ActuatorState, 'actuator_state', qos)
+        # The exact state for the simulated environment when actuator_state is noisy.
+        self._coupling_pub = self.create_publisher(ActuatorState, 'sim_coupling', qos) \
+            if self.noise.params.enabled else None
         self._truth_pub = self.create_publisher(SimGroundTruth, 'sim_ground_truth', qos)
         self.create_subscription(TorqueCommand, 'tau_m_cmd', self._on_command_lockstep
                                  if lockstep else self._on_command_realtime, qos)
@@ -148,18 +161,25 @@ class ActuatorNode(Node):
         self.sim.step(tau, q, q_dot, self.period)
         self._applied = tau
 
-    def _state_msg(self, stamp_ns: int, q: float) -> ActuatorState:
+    def _state_msg(self, stamp_ns: int, q: float, exact: bool = False) -> ActuatorState:
         x = self.sim.x
         msg = ActuatorState()
         msg.header.stamp = stamp_from_ns(stamp_ns)
-        msg.theta, msg.theta_dot = float(x[X_THETA]), float(x[X_THETA_DOT])
-        msg.tau_e = float(self.params.k * (x[X_THETA] - q))
+        theta, theta_dot = float(x[X_THETA]), float(x[X_THETA_DOT])
+        tau_e = float(self.params.k * (x[X_THETA] - q))
+        if not exact:
+            theta, theta_dot, tau_e = self.noise.measure(stamp_ns, theta, theta_dot, tau_e)
+        msg.theta, msg.theta_dot, msg.tau_e = theta, theta_dot, tau_e
         msg.tau_m = float(self._applied)
         msg.command_timeout = self._timed_out
         msg.saturated = self._saturated
         msg.environment_lost = self._env_lost
         msg.loop_latency = math.nan
         return msg
+
+    def _publish_coupling(self, stamp_ns: int, q: float) -> None:
+        if self._coupling_pub is not None:
+            self._coupling_pub.publish(self._state_msg(stamp_ns, q, exact=True))
 
     # ---------------------------------------------------------------- realtime
     def _on_command_realtime(self, msg: TorqueCommand) -> None:
@@ -194,6 +214,7 @@ class ActuatorNode(Node):
         self.step += 1
         state = self._state_msg(now_ns, q)
         state.loop_latency, self._loop_latency = self._loop_latency, math.nan
+        self._publish_coupling(now_ns, q)
         self._state_pub.publish(state)
 
     # ---------------------------------------------------------------- lockstep
@@ -210,7 +231,9 @@ class ActuatorNode(Node):
 
     def _publish_state(self) -> None:
         stamp_ns = self.clock.ns(self.step)
-        self._state_pub.publish(self._state_msg(stamp_ns, self._env.get(self.step)[0]))
+        q = self._env.get(self.step)[0]
+        self._publish_coupling(stamp_ns, q)
+        self._state_pub.publish(self._state_msg(stamp_ns, q))
         clock = Clock()
         clock.clock = stamp_from_ns(stamp_ns)
         self._clock_pub.publish(clock)

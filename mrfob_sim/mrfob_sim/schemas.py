@@ -16,8 +16,9 @@ from mrfob_control.schema import from_field, rate_spec, SCHEDULING, Schema, spec
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.environment import EnvironmentParams
 from mrfob_sim.core.integrator import COUPLINGS, DEFAULT_DT
+from mrfob_sim.core.sensor_noise import SensorNoiseParams
 
-__all__ = ['ACTUATOR', 'ENVIRONMENT', 'FRICTION_OVERRIDES']
+__all__ = ['ACTUATOR', 'ENVIRONMENT', 'FRICTION_OVERRIDES', 'NOISE']
 
 _SPLIT = tuple(c for c in COUPLINGS if c != 'monolithic')
 # friction.<name> overrides one value of the friction_preset; NaN: from the preset.
@@ -30,6 +31,17 @@ def _override(name: str):
     return from_field(cls, name, name=f'friction.{name}', read_only=True, default=math.nan,
                       optional=True, feeds=False,
                       description=f'{base.description}; NaN: from friction_preset')
+
+
+# noise.<channel>: measurement noise on actuator_state (mrfob_sim.core.sensor_noise).
+NOISE = ('theta', 'theta_dot', 'tau_e')
+
+
+def _noise(name: str):
+    return from_field(SensorNoiseParams, name, name=f'noise.{name}', le=1e3, read_only=True,
+                      feeds=False, description=f'simulated sensor: white Gaussian '
+                      f'measurement noise (std) on the published {name}; 0 = exact (the '
+                      'physics always uses the exact state)')
 
 
 def _h(description: str):
@@ -80,6 +92,9 @@ ACTUATOR = Schema('actuator', (
          read_only=True),
     spec('duration', 'double', 0.0, 'lockstep: stop at this simulation time; 0 = run until '
          'stopped', 's', ge=0.0, le=1e7, read_only=True),
+    *(_noise(n) for n in NOISE),
+    spec('noise.seed', 'integer', 0, 'seed of the measurement noise generator', '1', ge=0,
+         le=2**31 - 1, read_only=True),
     *SCHEDULING,
 ))
 

@@ -178,6 +178,7 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
     from mrfob_control.reference_node import ReferenceNode
     from mrfob_sim.actuator_node import ActuatorNode
     from mrfob_sim.environment_node import EnvironmentNode
+    from mrfob_sim.schemas import NOISE
     from mrfob_control.ros.runner import spin_nodes
 
     own_context = context is None
@@ -192,6 +193,11 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
     def overrides(name):
         return [Parameter(k, value=v) for k, v in params[name].items()]
 
+    # A noisy actuator_state is what the sensors report; the environment's physics takes the
+    # exact state the actuator then publishes on sim_coupling (see actuator_node).
+    noisy = any(params['actuator'].get(f'noise.{n}', 0.0) > 0.0 for n in NOISE)
+    env_args = ['--ros-args', '-r', 'actuator_state:=sim_coupling'] if noisy else None
+
     nodes = []
     try:
         probe = _make_probe(Node, context, timing) if collect else None
@@ -201,7 +207,7 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
         controller = ControllerNode(context=context, parameter_overrides=overrides('controller'))
         nodes += [controller,
                   ReferenceNode(context=context, parameter_overrides=overrides('reference')),
-                  EnvironmentNode(context=context,
+                  EnvironmentNode(context=context, cli_args=env_args,
                                   parameter_overrides=overrides('environment'))]
         actuator = ActuatorNode(context=context, parameter_overrides=overrides('actuator'))
         nodes.append(actuator)
