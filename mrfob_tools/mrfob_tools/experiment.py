@@ -125,6 +125,12 @@ def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line entry point; see the module docstring."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument('--protocol', default='fig7')
+    if pre.parse_known_args(argv)[0].protocol == 'identification':
+        from mrfob_tools.identification.protocol import main as identification_main
+        return identification_main(argv)
     parser = argparse.ArgumentParser(
         prog='experiment', description="Reproduce the paper's Fig. 7 protocol through the ROS "
         'nodes in lockstep: one recorded bag per controller, analysed and compared.')
@@ -133,6 +139,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--scenario', default='fig7', help='scenario name (default: fig7)')
     parser.add_argument('--duration', type=float, default=None,
                         help='simulated seconds per run (default: the whole protocol, 30 s)')
+    parser.add_argument('--protocol', choices=('fig7', 'identification'), default='fig7',
+                        help='fig7 (default) or identification: record the identification '
+                        'protocol (see mrfob_tools.identification.protocol; its options: '
+                        '--protocol identification --help)')
     args = parser.parse_args(argv)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         print(f'experiment: error: --duration {args.duration} must be > 0', file=sys.stderr)

@@ -1,0 +1,1 @@
+"""Identification of the actuator (J_m and friction) from a recorded bag."""
