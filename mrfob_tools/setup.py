@@ -34,6 +34,7 @@ setup(
             'live_tuning = mrfob_tools.live_tuning:main',
             'presets = mrfob_tools.presets:main',
             'identify = mrfob_tools.identification.cli:main',
+            'tune = mrfob_tools.tuning.cli:main',
         ],
     },
 )
