@@ -35,6 +35,7 @@ setup(
             'presets = mrfob_tools.presets:main',
             'identify = mrfob_tools.identification.cli:main',
             'tune = mrfob_tools.tuning.cli:main',
+            'close_loop = mrfob_tools.tuning.close_loop:main',
         ],
     },
 )
