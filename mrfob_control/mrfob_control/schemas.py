@@ -77,10 +77,12 @@ REFERENCE = Schema('reference', (
     from_field(ReferenceProfile, 't_end', le=1e6),
     from_field(ReferenceProfile, 't_step', le=1e6),
     # The table's points are fixed at start-up (a protocol file, e.g. the identification
-    # protocol); the node builds the profile with them (see reference_node).
-    spec('table_t', 'double_array', None, 'table: times of the points, >= 0, strictly '
+    # protocol); the node builds the profile with them (see reference_node). Default: one
+    # point (0 s, 0 N m), since an unset parameter breaks the get_parameters service
+    # (ros2 param dump).
+    spec('table_t', 'double_array', [0.0], 'table: times of the points, >= 0, strictly '
          'increasing', 's', ge=0.0, le=1e6, read_only=True),
-    spec('table_tau_ref', 'double_array', None, 'table: tau_ref at table_t (piecewise-linear '
+    spec('table_tau_ref', 'double_array', [0.0], 'table: tau_ref at table_t (piecewise-linear '
          'in between, held outside)', 'N m', ge=-1e3, le=1e3, read_only=True),
     rate_spec(100.0, 'publication rate of tau_ref; lockstep: the controller rate',
               read_only=False),

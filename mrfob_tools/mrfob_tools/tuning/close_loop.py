@@ -95,8 +95,10 @@ def close_loop(out: Path, *, actuator_params: dict | None = None, compressed: bo
         if fig7 == 'nodes':
             from mrfob_tools.stack import run_stack
 
+            # The nodes take the friction from the actuator's parameters, not from the plant.
             r = run_stack(sc, ControllerSpec(label, params), timeout=1800.0,
-                          actuator_overrides={'lockstep_timeout': 60.0})
+                          actuator_overrides={'lockstep_timeout': 60.0,
+                                              **(actuator_params or {})})
         else:
             r = simulate(sc.plant, params, sc.reference)
         runs[label] = (values, r, _metrics(r.t, r.tau_ref, r.tau_e))
