@@ -33,6 +33,9 @@ setup(
             'experiment = mrfob_tools.experiment:main',
             'live_tuning = mrfob_tools.live_tuning:main',
             'presets = mrfob_tools.presets:main',
+            'identify = mrfob_tools.identification.cli:main',
+            'tune = mrfob_tools.tuning.cli:main',
+            'close_loop = mrfob_tools.tuning.close_loop:main',
         ],
     },
 )

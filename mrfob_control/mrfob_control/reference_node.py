@@ -1,10 +1,11 @@
 """Reference source node: the torque reference tau_ref(t) of every joint.
 
-One profile per joint (constant, step, the paper's square wave, sine, chirp) from parameters
-(:func:`mrfob_control.schemas.reference_schema`: plain names for one joint, ``<joint>.<name>``
-for several); a profile can be changed while the node runs with ``ros2 param set``, validated
-as a whole (:class:`mrfob_control.core.reference.ReferenceProfile`) and rejected with its
-reason if invalid. Published (``interface``) as ``mrfob_interfaces/TorqueReference`` on
+One profile per joint (constant, step, the paper's square wave, sine, chirp, a table of
+points) from parameters (:func:`mrfob_control.schemas.reference_schema`: plain names for one
+joint, ``<joint>.<name>`` for several); a profile can be changed while the node runs with
+``ros2 param set`` (a table's points are read-only: set at start-up), validated as a whole
+(:class:`mrfob_control.core.reference.ReferenceProfile`) and rejected with its reason if
+invalid. Published (``interface``) as ``mrfob_interfaces/TorqueReference`` on
 ``tau_ref`` (one joint) or as ``std_msgs/Float64MultiArray`` on ``controller/reference`` (the
 controller's ``~/reference`` in the joint_state profile), one value per joint.
 
@@ -24,6 +25,8 @@ Timing (``timing``):
 
 from __future__ import annotations
 
+import dataclasses
+
 from mrfob_control.core.reference import evaluate, next_change, ReferenceProfile
 from mrfob_control.interfaces import set_array
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
@@ -41,12 +44,14 @@ from mrfob_control.schema import build, check_joint_names, joint_parameter, Sche
 from mrfob_control.schemas import REFERENCE_JOINT, reference_schema
 from mrfob_interfaces.msg import TorqueReference
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 _JOINT = Schema('joint', REFERENCE_JOINT)
 _PROFILE = tuple(p.name for p in _JOINT.feeding())
+_TABLE = ('table_t', 'table_tau_ref')  # read-only arrays the node adds to the profile
 HEARTBEAT = 0.05  # [s] longest gap between two realtime messages of a constant tau_ref
 _AFTER_CHANGE = 1e-5  # [s] publish this long after a change: sgn(sin) is 0 at the crossing
 _SOON = 1e-4  # [s]
@@ -107,7 +112,18 @@ class ReferenceNode(Node):
         for n in _PROFILE:
             full = joint_parameter(self.joints, joint, n)
             values[n] = changes[full] if full in changes else self.get_parameter(full).value
-        return build(ReferenceProfile, _JOINT, values)
+        # The table arrays feed no schema field: build the scalar part, then the whole profile
+        # (validated as one, with the requested kind).
+        scalar = build(ReferenceProfile, _JOINT, {**values, 'profile': 'constant'})
+        return dataclasses.replace(
+            scalar, kind=values['profile'],
+            **{n: self._array(joint_parameter(self.joints, joint, n)) for n in _TABLE})
+
+    def _array(self, name: str) -> list[float]:
+        try:
+            return list(self.get_parameter(name).value or [])
+        except ParameterUninitializedException:  # declared without a value: no table
+            return []
 
     def _validate(self, parameters) -> SetParametersResult:
         why = reason(self.schema, parameters)

@@ -130,6 +130,14 @@ REFERENCE_JOINT = (
     from_field(ReferenceProfile, 'frequency_end', le=1e4),
     from_field(ReferenceProfile, 't_end', le=1e6),
     from_field(ReferenceProfile, 't_step', le=1e6),
+    # The table's points are fixed at start-up (a protocol file, e.g. the identification
+    # protocol); the node builds the profile with them (see reference_node). Default: one
+    # point (0 s, 0 N m), since an unset parameter breaks the get_parameters service
+    # (ros2 param dump).
+    spec('table_t', 'double_array', [0.0], 'table: times of the points, >= 0, strictly '
+         'increasing', 's', ge=0.0, le=1e6, read_only=True),
+    spec('table_tau_ref', 'double_array', [0.0], 'table: tau_ref at table_t (piecewise-linear '
+         'in between, held outside)', 'N m', ge=-1e3, le=1e3, read_only=True),
 )
 
 

@@ -7,10 +7,14 @@ One SEA per joint of ``joints`` (:mod:`mrfob_sim.sim_joint`): the node integrate
 environment's published q, q' (split coupling, see :mod:`mrfob_sim.core.integrator`), clamps
 the command to +-``tau_max`` and falls back to zero torque when commands stop. Each joint
 publishes ``actuator_state`` and ``sim_ground_truth`` (true friction torque and dissipated
-energy, eq. 19) at every period. Commands (``interface``): ``mrfob_interfaces/TorqueCommand``
-on ``tau_m_cmd`` (one joint), or the ros2_control conventions (``joint_state``): the node then
-also publishes ``sensor_msgs/JointState`` on ``joint_states`` (position theta, velocity
-theta', effort tau_e) and takes ``std_msgs/Float64MultiArray`` effort commands on
+energy, eq. 19) at every period. Measurement noise (``noise.theta``, ``noise.theta_dot``,
+``noise.tau_e`` > 0, :mod:`mrfob_sim.core.sensor_noise`) is added to what ``actuator_state``
+reports, as a real encoder and torque sensor would; the physics keeps the exact state, which
+the joint then also publishes on ``sim_coupling`` for the environment node (started with
+``-r actuator_state:=sim_coupling``; ``mrfob_tools.stack`` does this). Commands
+(``interface``): ``mrfob_interfaces/TorqueCommand`` on ``tau_m_cmd`` (one joint), or the
+ros2_control conventions (``joint_state``): the node then also publishes
+``sensor_msgs/JointState`` on ``joint_states`` (position theta, velocity theta', effort tau_e) and takes ``std_msgs/Float64MultiArray`` effort commands on
 ``commands_topic`` in ``joints`` order; a command of the wrong length or with a non-finite
 value is dropped (as a ForwardCommandController drops it), with a warning.
 
@@ -105,8 +109,9 @@ class ActuatorNode(Node):
         lockstep = self.timing == 'lockstep'
         on_env = self._on_environment_lockstep if lockstep else self._on_environment_realtime
         self.joints = [SimJoint(self, self.joint_names, j, self._joint_values(j),
-                               p['coupling'], p['h'], qos, out_qos, on_env)
-                       for j in self.joint_names]
+                               p['coupling'], p['h'], qos, out_qos, on_env,
+                               seed=p['noise.seed'] + i)
+                       for i, j in enumerate(self.joint_names)]
         if self.interface == 'joint_state':
             self._joint_state_pub = self.create_publisher(JointState, 'joint_states', out_qos)
             self._joint_state = JointState(name=list(self.joint_names))

@@ -26,6 +26,7 @@ from mrfob_control.schema import (
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.environment import EnvironmentParams
 from mrfob_sim.core.integrator import COUPLINGS, DEFAULT_DT
+from mrfob_sim.core.sensor_noise import SensorNoiseParams
 
 __all__ = [
     'ACTUATOR',
@@ -33,6 +34,7 @@ __all__ = [
     'ENVIRONMENT',
     'ENVIRONMENT_JOINT',
     'FRICTION_OVERRIDES',
+    'NOISE',
     'SCHEDULE',
     'actuator_schema',
     'environment_schema',
@@ -49,6 +51,17 @@ def _override(name: str):
     return from_field(cls, name, name=f'friction.{name}', read_only=True, default=math.nan,
                       optional=True, feeds=False,
                       description=f'{base.description}; NaN: from friction_preset')
+
+
+# noise.<channel>: measurement noise on actuator_state (mrfob_sim.core.sensor_noise).
+NOISE = ('theta', 'theta_dot', 'tau_e')
+
+
+def _noise(name: str):
+    return from_field(SensorNoiseParams, name, name=f'noise.{name}', le=1e3, read_only=True,
+                      feeds=False, description=f'simulated sensor: white Gaussian '
+                      f'measurement noise (std) on the published {name}; 0 = exact (the '
+                      'physics always uses the exact state)')
 
 
 def _h(description: str):
@@ -105,6 +118,8 @@ _ACTUATOR_NODE = (
          read_only=True),
     spec('duration', 'double', 0.0, 'lockstep: stop at this simulation time; 0 = run until '
          'stopped', 's', ge=0.0, le=1e7, read_only=True),
+    spec('noise.seed', 'integer', 0, 'seed of the measurement noise generator (joint i: '
+         'seed + i)', '1', ge=0, le=2**31 - 1, read_only=True),
     *SCHEDULING,
 )
 
@@ -117,6 +132,7 @@ ACTUATOR_JOINT = (
     spec('friction_preset', 'string', 'validation', 'Table I column the friction parameters '
          'come from', choices=PRESETS, read_only=True),
     *(_override(n) for n in FRICTION_OVERRIDES),
+    *(_noise(n) for n in NOISE),
 )
 
 

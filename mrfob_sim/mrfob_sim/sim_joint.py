@@ -19,7 +19,8 @@ from mrfob_sim.core.integrator import COUPLING_SPLIT_EXTRAPOLATE, X_E_FRC, X_THE
     X_THETA_DOT, X_Z
 from mrfob_sim.core.plant import ActuatorSim
 from mrfob_sim.plant_clock import MAX_EXTRAPOLATION
-from mrfob_sim.schemas import FRICTION_OVERRIDES
+from mrfob_sim.core.sensor_noise import SensorNoise, SensorNoiseParams
+from mrfob_sim.schemas import FRICTION_OVERRIDES, NOISE
 
 __all__ = ['SimJoint', 'topic']
 
@@ -33,7 +34,7 @@ class SimJoint:
     """One SEA: ActuatorSim, friction, torque limit, its state/truth publishers."""
 
     def __init__(self, node, joints, name: str, values: dict, coupling: str, h: float,
-                 qos, out_qos, env_callback) -> None:
+                 qos, out_qos, env_callback, seed: int = 0) -> None:
         self.name = name
         overrides = {n: values['friction.' + n] for n in FRICTION_OVERRIDES
                      if not math.isnan(values['friction.' + n])}
@@ -53,6 +54,13 @@ class SimJoint:
                                                out_qos)
         node.create_subscription(EnvironmentState, topic(joints, name, 'environment_state'),
                                  lambda msg, j=self: env_callback(j, msg), qos)
+        self.noise = SensorNoise(SensorNoiseParams(**{n: values['noise.' + n] for n in NOISE},
+                                                   seed=seed))
+        # The exact state for the simulated environment when actuator_state is noisy: the
+        # environment node then listens to sim_coupling (-r actuator_state:=sim_coupling).
+        self.coupling_pub = node.create_publisher(
+            ActuatorState, topic(joints, name, 'sim_coupling'), out_qos) \
+            if self.noise.params.enabled else None
         # Published message objects are reused where nothing keeps them (building one costs
         # more than filling it); publish() serializes at once.
         self.state_out = ActuatorState()
@@ -112,8 +120,14 @@ class SimJoint:
         x = self.sim.x
         msg = ActuatorState() if msg is None else msg
         set_stamp(msg.header.stamp, stamp_ns)
-        msg.theta, msg.theta_dot = float(x[X_THETA]), float(x[X_THETA_DOT])
-        msg.tau_e = float(self.params.k * (x[X_THETA] - q))
+        theta, theta_dot = float(x[X_THETA]), float(x[X_THETA_DOT])
+        tau_e = float(self.params.k * (x[X_THETA] - q))
+        if self.coupling_pub is not None:  # noisy sensors: the environment gets the exact state
+            exact = ActuatorState(header=msg.header, theta=theta, theta_dot=theta_dot,
+                                  tau_e=tau_e, tau_m=float(self.applied))
+            self.coupling_pub.publish(exact)
+            theta, theta_dot, tau_e = self.noise.measure(stamp_ns, theta, theta_dot, tau_e)
+        msg.theta, msg.theta_dot, msg.tau_e = theta, theta_dot, tau_e
         msg.tau_m = float(self.applied)
         msg.command_timeout, msg.environment_lost = flags
         msg.saturated = self.saturated

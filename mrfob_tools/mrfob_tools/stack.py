@@ -87,6 +87,8 @@ def node_parameters(scenario, spec, *, timing: str = 'lockstep',
     reference = {'timing': timing, 'rate_hz': rate_hz, 'profile': ref.kind,
                  'offset': ref.offset, 'amplitude': ref.amplitude, 'frequency': ref.frequency,
                  'frequency_end': ref.frequency_end, 't_end': ref.t_end, 't_step': ref.t_step}
+    if ref.table_t:
+        reference.update(table_t=list(ref.table_t), table_tau_ref=list(ref.table_tau_ref))
     if timing == 'lockstep':
         # The reference answers /clock messages itself and never reads its own clock.
         controller['use_sim_time'] = True
@@ -224,6 +226,7 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
     from mrfob_control.reference_node import ReferenceNode
     from mrfob_sim.actuator_node import ActuatorNode
     from mrfob_sim.environment_node import EnvironmentNode
+    from mrfob_sim.schemas import NOISE
     from mrfob_control.ros.runner import spin_nodes
 
     own_context = context is None
@@ -240,6 +243,18 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
     def overrides(name):
         return [Parameter(k, value=v) for k, v in params[name].items()]
 
+    # A noisy actuator_state is what the sensors report; the environment's physics takes the
+    # exact state the actuator then publishes on sim_coupling (see actuator_node).
+    noisy = any(v > 0.0 for k, v in params['actuator'].items()
+                if k.split('.')[-2:] in (['noise', n] for n in NOISE))
+    joints = params['actuator'].get('joints', ['joint1'])
+    env_args = None
+    if noisy:
+        env_args = ['--ros-args']
+        for j in joints:
+            prefix = '' if len(joints) == 1 else f'{j}/'
+            env_args += ['-r', f'{prefix}actuator_state:={prefix}sim_coupling']
+
     nodes = []
     try:
         probe = _make_probe(Node, context, timing) if collect else None
@@ -249,7 +264,7 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
         controller = ControllerNode(context=context, parameter_overrides=overrides('controller'))
         nodes += [controller,
                   ReferenceNode(context=context, parameter_overrides=overrides('reference')),
-                  EnvironmentNode(context=context,
+                  EnvironmentNode(context=context, cli_args=env_args,
                                   parameter_overrides=overrides('environment'))]
         actuator = ActuatorNode(context=context, parameter_overrides=overrides('actuator'))
         nodes.append(actuator)
