@@ -14,8 +14,9 @@ the joint then also publishes on ``sim_coupling`` for the environment node (star
 ``-r actuator_state:=sim_coupling``; ``mrfob_tools.stack`` does this). Commands
 (``interface``): ``mrfob_interfaces/TorqueCommand`` on ``tau_m_cmd`` (one joint), or the
 ros2_control conventions (``joint_state``): the node then also publishes
-``sensor_msgs/JointState`` on ``joint_states`` (position theta, velocity theta', effort tau_e) and takes ``std_msgs/Float64MultiArray`` effort commands on
-``commands_topic`` in ``joints`` order; a command of the wrong length or with a non-finite
+``sensor_msgs/JointState`` on ``joint_states`` (position theta, velocity theta', effort
+tau_e) and takes ``std_msgs/Float64MultiArray`` effort commands on ``commands_topic`` in
+``joints`` order; a command of the wrong length or with a non-finite
 value is dropped (as a ForwardCommandController drops it), with a warning.
 
 Timing (parameter ``timing``):
