@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from mrfob_control.core.passivity import check_mrfob_parameters, is_passive, MrfobParameters, \
+from mrfob_control.core.passivity import check_mrfob_parameters, is_passive, SystemParams, \
     sampled_guard_cases, Sampling
 
 __all__ = ['Admissibility', 'admissibility', 'guard_verdicts']
@@ -51,7 +51,7 @@ class _Guard:
         self.sampled = sampled_guard_cases()
 
     def passes(self, J_r: float, f_r: float, omega_q: float) -> bool:
-        p = MrfobParameters(J_m=self.J_m, k=self.k, J_r=J_r, f_r=f_r, omega_q=omega_q)
+        p = SystemParams(J_m=self.J_m, k=self.k, J_r=J_r, f_r=f_r, omega_q=omega_q)
         return all(is_passive(p, c) for c in self.cases) and \
             all(is_passive(p, c, Sampling(self.T)) for c in self.sampled)
 
