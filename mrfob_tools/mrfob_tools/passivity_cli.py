@@ -6,11 +6,16 @@ Usage::
     ros2 run mrfob_tools passivity --preset validation --rate_hz 2000 --port environment
     ros2 run mrfob_tools passivity map --out /tmp/maps --preset simulation --rate_hz 2000
 
-Prints, per port and termination, the verdict, min Re[Z(jw)], the w where it occurs and the
-J_r margin (continuous time, and for ``--rate_hz`` the sampled-data loop of the observer
-contract). Exit status: 0 when every row of the ports chosen with ``--port`` (default: all)
-is passive, 1 when one is not, 2 for bad arguments (one line on stderr). omega_q and omega_d
-are in rad/s (the paper quotes Hz: 100 Hz is 2 pi 100 = 628.3 rad/s).
+By default prints the verdict the controller's passivity guard gives the setting
+(:func:`mrfob_control.core.passivity.guard`, the rule ``ros2 param set`` and ``analyze`` use):
+the environment and control ports in continuous time decide; with ``--rate_hz`` the
+sampled-data case at that rate is added and can only warn. ``--port P`` (repeatable, or
+``all``) studies the chosen ports instead: every termination, continuous and sampled-data
+(``--delay``: one sample of computation delay), the friction-port rows and the net friction
+map theta' -> tau_frc - tau_frc_hat (docs/passivity.md). Each row: verdict, min Re[Z(jw)], the
+w where it occurs, the J_r margin. Exit status: 0 passive (the guard accepts, or every chosen
+row is passive), 1 not, 2 for bad arguments (one line on stderr). omega_q and omega_d are in
+rad/s (the paper quotes Hz: 100 Hz is 2 pi 100 = 628.3 rad/s).
 """
 
 from __future__ import annotations
@@ -34,7 +39,9 @@ from mrfob_control.core.passivity import (
     Sampling,
     SpringEndFree,
     SystemParams,
+    check_net_friction,
     check_port,
+    guard,
     is_passive,
     port_model,
     standard_cases,
@@ -168,31 +175,67 @@ def _header(s: dict) -> str:
     return '\n'.join(lines)
 
 
+STUDY_PORTS = (*PORTS, 'net_friction')
+
+
 def _run_check(argv: list[str]) -> int:
     parser = CommandParser(prog=PROG, description=__doc__.split('\n\n')[0] + ' Subcommand: '
                            f'"{PROG} map --out DIR" writes PNG maps.')
     _add_parameters(parser)
-    parser.add_argument('--port', action='append', choices=PORTS,
-                        help='port deciding the exit status (repeatable; default: all)')
+    parser.add_argument('--port', action='append', choices=(*STUDY_PORTS, 'all'),
+                        help="study these ports instead of the controller's guard (repeatable;"
+                        " 'all': every port, the friction-port rows of eqs. 12, 13, 16 and the "
+                        'net friction map included)')
     parser.add_argument('--no-margin', dest='margin', action='store_false',
                         help='skip the J_r margin search (faster)')
     args = parser.parse_args(argv)
     s = _settings(args)
-    chosen = tuple(args.port) if args.port else PORTS
+    print(_header(s))
+    if not args.port:
+        return _guard_verdict(s, args.margin)
+    chosen = STUDY_PORTS if 'all' in args.port else tuple(dict.fromkeys(args.port))
     cases = standard_cases(s['f_m'], s['pd'], s['env'])
     samplings = [None] if s['sampling'] is None else [None, s['sampling']]
     verdicts = tuple(check_port(port_model(s['params'], c, sm), margin=args.margin)
                      for sm in samplings for c in cases)
-    print(_header(s))
     print(Report(all(v.passive for v in verdicts), '', verdicts).table())
     deciding = [v for v in verdicts if v.port in chosen]
     failed = [v for v in deciding if not v.passive]
+    net = None
+    if 'net_friction' in chosen:
+        p = s['params']
+        net = check_net_friction(p.J_m, p.J_r, p.f_r, p.omega_q, s['f_m'])
+        print('\n' + net.describe())
     print(f'\nexit status decided by: {", ".join(chosen)} port(s)')
     for v in failed:
         print('  ' + v.summary())
-    print('result: ' + ('PASSIVE' if not failed else f'NOT PASSIVE ({len(failed)} of '
-                                                     f'{len(deciding)} rows)'))
-    return 1 if failed else 0
+    bad = len(failed) + (net is not None and not net.passive)
+    print('result: ' + ('PASSIVE' if not bad else f'NOT PASSIVE ({bad} of '
+                                                  f'{len(deciding) + (net is not None)} rows)'))
+    return 1 if bad else 0
+
+
+def _guard_verdict(s: dict, margin: bool) -> int:
+    """Print the controller's own verdict (:func:`guard`, what ``ros2 param set`` is judged by)."""
+    if s['sampling'] is not None and s['sampling'].delay:
+        raise UsageError('--delay belongs to the study of the ports (give --port ...): the '
+                         "controller's guard has no computation delay")
+    p = s['params']
+    period = None if s['sampling'] is None else s['sampling'].period
+    verdict = guard(p.J_m, p.k, p.J_r, p.f_r, p.omega_q, sample_period=period, pd=s['pd'],
+                    f_m=s['f_m'], margin=margin)
+    rows = verdict.continuous.verdicts + (verdict.sampled.verdicts if verdict.sampled else ())
+    print(Report(verdict.passive, '', rows).table())
+    print("\nthe controller's passivity guard: the environment and control ports in continuous"
+          ' time decide (Lemmas 1, 3, 4); the sampled-data case at the controller rate only '
+          "warns (the paper's guarantee is continuous-time). The friction-port rows (eqs. 12, "
+          '13, 16, which do not follow from the model) and the net friction map: --port all.')
+    if verdict.passive:
+        print('result: PASSIVE: the controller accepts this setting'
+              + (f'\nwarning: {verdict.warning}' if verdict.warning else ''))
+        return 0
+    print(f'result: NOT PASSIVE: the controller refuses this setting: {verdict.continuous.reason}')
+    return 1
 
 
 def _run_map(argv: list[str]) -> int:

@@ -32,13 +32,37 @@ def test_passive_ports_exit_zero_and_table(capsys):
     assert 'result: PASSIVE' in out
 
 
-def test_default_all_ports_exit_one_because_friction_port_locked(capsys):
-    """Default (all ports): the locked friction port is not passive for any J_r, so exit 1."""
-    code, out, _ = run(capsys, [*BASE, '--J_r', '0.154', '--no-margin'])
+def test_default_is_the_controllers_guard(capsys):
+    """Default: the guard's rows (environment, control; continuous) decide, exit 0 at 1.1 J_m."""
+    code, out, _ = run(capsys, [*BASE, '--J_r', '0.154'])
+    assert code == 0
+    assert 'result: PASSIVE: the controller accepts this setting' in out
+    assert not [ln for ln in out.splitlines() if ln.startswith('friction')]
+    code, out, _ = run(capsys, [*BASE, '--J_r', '0.126'])
+    assert code == 1
+    assert 'result: NOT PASSIVE: the controller refuses this setting' in out
+    assert '(Lemma 1, eq. 3)' in out
+
+
+def test_all_ports_exit_one_because_friction_port_locked(capsys):
+    """--port all: the locked friction port is not passive for any J_r, so exit 1."""
+    code, out, _ = run(capsys, [*BASE, '--J_r', '0.154', '--no-margin', '--port', 'all'])
     assert code == 1
     assert 'friction port [environment locked (q_dot = 0); control port open (nu = 0)]' in out
+    assert "net friction theta' -> tau_frc - tau_frc_hat: passive" in out
     code, _, _ = run(capsys, [*BASE, '--J_r', '0.154', '--no-margin', '--port', 'friction'])
     assert code == 1
+
+
+def test_net_friction_port_follows_lemma_4(capsys):
+    """--port net_friction with viscous f_m: passive iff f_m >= (J_m - J_r) omega_q."""
+    bound = (0.14 - 0.126) * 628.3185307179586  # 8.796 N m s/rad
+    code, out, _ = run(capsys, [*BASE, '--J_r', '0.126', '--port', 'net_friction',
+                                '--f_m', f'{bound * 1.01}'])
+    assert code == 0, out
+    code, out, _ = run(capsys, [*BASE, '--J_r', '0.126', '--port', 'net_friction',
+                                '--f_m', f'{bound * 0.99}'])
+    assert code == 1 and 'NOT passive' in out
 
 
 def test_underestimated_jr_exit_one_with_lemma(capsys):
@@ -85,7 +109,7 @@ def test_bad_arguments_one_line_exit_two(capsys, argv, text):
 def test_presets_from_table_one(capsys):
     """Both presets load; validation runs the 2 kHz loop and Lemma 4 rows with f_m = 0.26."""
     code, out, _ = run(capsys, ['--preset', 'validation', '--no-margin'])
-    assert code == 1
+    assert code == 0  # the controller's guard accepts Table I's validation setting
     assert 'omega_q = 125.664 rad/s (20 Hz)' in out and 'T = 0.0005 s' in out
     assert 'f_m = 0.26 N m s/rad' in out
     code, out, _ = run(capsys, ['--preset', 'simulation', '--no-margin', '--port',

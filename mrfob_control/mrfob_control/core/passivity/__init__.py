@@ -90,6 +90,7 @@ API (all SI units), one module per section of the derivation:
 from __future__ import annotations
 
 from .guard import check_mrfob_parameters, guard, GuardVerdict, Report, sampled_guard_cases
+from .net_friction import check_net_friction, net_friction_tf, NetFrictionVerdict
 from .port import port_model, PortModel, Positivity, positivity
 from .statespace import observer_discrete_ss
 from .terminations import (
@@ -124,6 +125,7 @@ __all__ = [
     'FrictionViscous',
     'GuardVerdict',
     'JrMargin',
+    'NetFrictionVerdict',
     'PDClosed',
     'PortModel',
     'PortVerdict',
@@ -133,10 +135,12 @@ __all__ = [
     'SpringEndFree',
     'SystemParams',
     'check_mrfob_parameters',
+    'check_net_friction',
     'check_port',
     'guard',
     'is_passive',
     'jr_margin',
+    'net_friction_tf',
     'observer_discrete_ss',
     'port_model',
     'positivity',
