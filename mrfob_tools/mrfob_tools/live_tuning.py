@@ -10,9 +10,13 @@ then, while they run, calls the ``ros2`` command exactly as a user would:
     ros2 param set /controller omega_q 251.33 # accepted
     ros2 param set /controller J_r 0.1        # refused: J_r < J_m breaks passivity
 
-stops everything (SIGINT: the bag is closed cleanly), analyses the bag and writes
-``DIR/report.md``: the commands with their output, and the metrics per segment between the
-change points the analysis found in ``/parameter_events``. Real time on a shared 2-core
+It waits for every node's ``ready:`` line, and before each ``ros2 param set`` for
+``ros2 param get`` to answer (the node is discovered). It stops everything (SIGINT: the bag is
+closed cleanly), analyses the bag and writes ``DIR/report.md``: the commands with their
+output, and the metrics per segment between the change points the analysis found in
+``/parameter_events``. It exits 1 when any step does not do what it shows: a node not ready or
+not discovered, a set accepted that should be refused or the reverse, a node that died, an
+accepted change missing from the bag. Real time on a shared 2-core
 machine misses ticks (the controller's own counters in the bag say how many); the numbers
 change from run to run, unlike the lockstep experiment.
 """
@@ -20,6 +24,7 @@ change from run to run, unlike the lockstep experiment.
 from __future__ import annotations
 
 from collections.abc import Sequence
+import math
 import os
 from pathlib import Path
 import shutil
@@ -32,13 +37,17 @@ from mrfob_tools.processes import start_group, stop_groups
 
 __all__ = ['CHANGES', 'main', 'run_demo']
 
-# (seconds after the start, parameter, value as typed on the command line)
+# (seconds after the nodes are ready, parameter, value as typed, whether the controller
+# accepts it)
 CHANGES = (
-    (4.0, 'J_r', '0.2'),
-    (8.0, 'f_r', '0.0'),
-    (12.0, 'omega_q', '251.33'),
-    (14.0, 'J_r', '0.1'),
+    (4.0, 'J_r', '0.2', True),
+    (8.0, 'f_r', '0.0', True),
+    (12.0, 'omega_q', '251.33', True),
+    (14.0, 'J_r', '0.1', False),  # J_r < J_m breaks passivity (Lemma 1)
 )
+NODES = ('controller', 'reference', 'environment', 'actuator')
+READY_TIMEOUT = 60.0  # [s] for the nodes' "ready:" lines (a loaded 2-core machine is slow)
+DISCOVERY_TIMEOUT = 20.0  # [s] for the controller's parameter service before each set
 
 
 def _share(package: str) -> Path:
@@ -46,62 +55,155 @@ def _share(package: str) -> Path:
     return Path(get_package_share_directory(package)) / 'config'
 
 
-def run_demo(out: Path, *, duration: float = 18.0, log=print) -> Path:
-    """Run the demo into ``out`` (replaced); return the path of report.md."""
+def _ros2(*args: str, timeout: float = 30.0) -> tuple[int, str]:
+    """Run ``ros2 ARGS`` as a user would; return (exit status, what it printed)."""
+    try:
+        r = subprocess.run(['ros2', *args], capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return 124, f'ros2 {" ".join(args)}: no answer within {timeout:g} s'
+    return r.returncode, (r.stdout + r.stderr).strip()
+
+
+def _wait_ready(logs: dict[str, Path], processes: dict[str, subprocess.Popen],
+                deadline: float) -> str | None:
+    """Wait for every node's ``ready:`` line; return what went wrong, or None."""
+    waiting = set(logs)
+    while waiting:
+        for name in sorted(waiting):
+            if processes[name].poll() is not None:
+                return (f'{name} exited with status {processes[name].returncode} before it '
+                        f'was ready (see {logs[name]})')
+            if 'ready:' in logs[name].read_text(encoding='utf-8', errors='replace'):
+                waiting.discard(name)
+        if waiting and time.monotonic() > deadline:
+            return f'no ready line from {", ".join(sorted(waiting))} within {READY_TIMEOUT:g} s'
+        time.sleep(0.2)
+    return None
+
+
+def _wait_discovered(name: str) -> tuple[bool, str]:
+    """Wait until ``ros2 param get /controller NAME`` answers (the node is discovered)."""
+    deadline = time.monotonic() + DISCOVERY_TIMEOUT
+    while True:
+        code, said = _ros2('param', 'get', '/controller', name)
+        if code == 0 or time.monotonic() > deadline:
+            return code == 0, said
+        time.sleep(0.5)
+
+
+def _set_outcome(code: int, said: str, accept: bool) -> str | None:
+    """Return what is wrong with one ``ros2 param set`` (None: it did what it shows)."""
+    if accept and not (code == 0 and said.startswith('Set parameter successful')):
+        return f'expected "Set parameter successful", got: {said or f"exit status {code}"}'
+    if not accept and not said.startswith('Setting parameter failed'):
+        return f'expected "Setting parameter failed: ...", got: {said or f"exit status {code}"}'
+    return None
+
+
+def _missing_change_points(report, steps) -> list[str]:
+    """List accepted sets missing from the bag's /parameter_events and refused ones in it."""
+    events = [(name, value) for _t, node, name, value, changed in report.run.params
+              if changed and node.lstrip('/') == 'controller']
+    wrong = []
+    for (_at, name, value, accept), step in zip(CHANGES, steps, strict=True):
+        if step['problem']:
+            continue
+        seen = any(n == name and isinstance(v, (int, float)) and
+                   math.isclose(v, float(value), rel_tol=1e-9, abs_tol=1e-12)
+                   for n, v in events)
+        if seen != accept:
+            wrong.append(f'{name} := {value} {"missing from" if accept else "appears in"} the '
+                         "bag's /parameter_events")
+    return wrong
+
+
+def run_demo(out: Path, *, duration: float = 18.0, log=print) -> tuple[Path, list[str]]:
+    """Run the demo into ``out`` (replaced); return (report.md, the failed steps)."""
     from mrfob_tools.analyze import analyze_bag
 
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
     sim, ctl = _share('mrfob_sim') / 'validation.yaml', _share('mrfob_control') / 'validation.yaml'
-    nodes = [
-        ['mrfob_control', 'controller', '--params-file', str(ctl)],
+    commands = {
+        'controller': ['mrfob_control', 'controller', '--params-file', str(ctl)],
         # A 100 Hz reference is plenty for a 0.2 Hz square wave and leaves CPU to the loop.
-        ['mrfob_control', 'reference', '--params-file', str(ctl), '-p', 'rate_hz:=100.0'],
-        ['mrfob_sim', 'environment', '--params-file', str(sim)],
-        ['mrfob_sim', 'actuator', '--params-file', str(sim)],
-    ]
+        'reference': ['mrfob_control', 'reference', '--params-file', str(ctl),
+                      '-p', 'rate_hz:=100.0'],
+        'environment': ['mrfob_sim', 'environment', '--params-file', str(sim)],
+        'actuator': ['mrfob_sim', 'actuator', '--params-file', str(sim)],
+    }
     bag = out / 'bag'
-    processes: list[subprocess.Popen] = []
-    transcript = []
-    logs = open(out / 'nodes.log', 'w', encoding='utf-8')  # noqa: SIM115 (closed below)
+    logs = {name: out / f'{name}.log' for name in NODES}
+    processes: dict[str, subprocess.Popen] = {}
+    steps: list[dict] = []
+    failures: list[str] = []
     try:
-        processes.append(start_group(['ros2', 'run', 'mrfob_tools', 'record', '-o', str(bag)],
-                                     log=logs))
-        time.sleep(1.0)
-        for pkg, exe, *args in nodes:
-            processes.append(start_group(['ros2', 'run', pkg, exe, '--ros-args', *args],
-                                         log=logs))
+        processes['record'] = start_group(
+            ['ros2', 'run', 'mrfob_tools', 'record', '-o', str(bag)], log=out / 'record.log')
+        for name in NODES:
+            pkg, exe, *args = commands[name]
+            processes[name] = start_group(['ros2', 'run', pkg, exe, '--ros-args', *args],
+                                          log=logs[name])
+        log(f'starting {len(NODES)} nodes and the recorder (real time), waiting for them')
+        problem = _wait_ready(logs, processes, time.monotonic() + READY_TIMEOUT)
+        if problem:
+            failures.append(problem)
         start = time.monotonic()
-        log(f'running {len(nodes)} nodes in real time for {duration:g} s, recording {bag}')
-        for at, name, value in CHANGES:
+        if not failures:
+            log(f'all ready; running for {duration:g} s, recording {bag}')
+        for at, name, value, accept in CHANGES if not failures else ():
             time.sleep(max(0.0, start + at - time.monotonic()))
+            found, said = _wait_discovered(name)
             cmd = ['ros2', 'param', 'set', '/controller', name, value]
-            result = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
-            said = (result.stdout + result.stderr).strip()
-            transcript.append((time.monotonic() - start, ' '.join(cmd), said))
-            log(f'  t = {transcript[-1][0]:5.2f} s  $ {" ".join(cmd)}\n      {said}')
-        time.sleep(max(0.0, start + duration - time.monotonic()))
+            if found:
+                code, said = _ros2(*cmd[1:])
+                problem = _set_outcome(code, said, accept)
+            else:
+                problem = f'/controller not discovered within {DISCOVERY_TIMEOUT:g} s: {said}'
+            steps.append({'t': time.monotonic() - start, 'cmd': ' '.join(cmd), 'said': said,
+                          'problem': problem})
+            log(f'  t = {steps[-1]["t"]:5.2f} s  $ {" ".join(cmd)}\n      {said}'
+                + (f'\n      FAILED: {problem}' if problem else ''))
+            if problem:
+                failures.append(f'{" ".join(cmd)}: {problem}')
+        time.sleep(max(0.0, start + duration - time.monotonic()) if not failures else 0.0)
+        for name in NODES:
+            if processes[name].poll() is not None:
+                failures.append(f'{name} exited with status {processes[name].returncode} '
+                                f'during the run (see {logs[name]})')
     finally:
-        stop_groups(processes[1:], grace=15.0)  # the nodes first, then the recorder
-        stop_groups(processes[:1], grace=15.0)  # closes the bag
-        logs.close()
-    log('analysing the bag')
-    # No energy balance here: in real time the actuator's ground truth and the controller's
-    # ticks run on separate timers, so their stamps do not pair up tick by tick and
-    # E_frc - E_MR-FOB would compare different instants (lockstep runs have it exactly).
-    report = analyze_bag(bag, out / 'analysis', label='live tuning (real time)',
-                         progress=False, energy=False)
+        stop_groups([processes[n] for n in NODES if n in processes], grace=15.0)
+        if 'record' in processes:  # after the nodes: it closes the bag
+            stop_groups([processes['record']], grace=15.0)
     lines = ['# Live tuning with `ros2 param set` during a recorded real-time run', '',
              'Four `ros2 run` processes (validation presets, Fig. 7 set-up) and the recorder; '
-             'the commands below were run while they ran:', '', '```']
-    for t, cmd, said in transcript:
-        lines += [f'# t = {t:.2f} s', f'$ {cmd}', said]
-    lines += ['```', '', '## Metrics per segment (change points from /parameter_events)', '',
-              report.markdown(), '']
+             'after their ready lines, the commands below were run while they ran (each '
+             'waits for `ros2 param get` to answer first):', '', '```']
+    for st in steps:
+        lines += [f'# t = {st["t"]:.2f} s', f'$ {st["cmd"]}', st['said']]
+        if st['problem']:
+            lines.append(f'# FAILED: {st["problem"]}')
+    lines += ['```', '']
+    if (bag / 'metadata.yaml').exists() or any(bag.glob('*.mcap')):
+        log('analysing the bag')
+        # No energy balance here: in real time the actuator's ground truth and the
+        # controller's ticks run on separate timers, so their stamps do not pair up tick by
+        # tick and E_frc - E_MR-FOB would compare different instants (lockstep runs have it).
+        report = analyze_bag(bag, out / 'analysis', label='live tuning (real time)',
+                             progress=False, energy=False)
+        failures += _missing_change_points(report, steps) if steps else []
+        lines += ['## Metrics per segment (change points from /parameter_events)', '',
+                  report.markdown(), '']
+    else:
+        failures.append(f'the recorder wrote no bag in {bag} (see {out / "record.log"})')
+    lines += ['## Result', '']
+    lines += [f'- FAILED: {f}' for f in failures] or [
+        f'- every step did what it shows: {sum(c[3] for c in CHANGES)} changes accepted, '
+        f'{sum(not c[3] for c in CHANGES)} refused, each accepted one a change point in the bag']
     path = out / 'report.md'
-    path.write_text('\n'.join(lines), encoding='utf-8')
-    return path
+    path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
+    return path, failures
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -118,10 +220,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return report_error('live_tuning',
                             'no ros2 command on PATH (run through scripts/in_env)', 2)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    path = run_demo(args.out, duration=args.duration,
-                    log=lambda m: print(m, file=sys.stderr, flush=True))
+    path, failures = run_demo(args.out, duration=args.duration,
+                              log=lambda m: print(m, file=sys.stderr, flush=True))
     print(path.read_text(encoding='utf-8'))
     print(f'report: {path.resolve()}')
+    if failures:
+        print(f'live_tuning: {len(failures)} step(s) failed: {failures[0]}', file=sys.stderr)
+        return 1
     return 0
 
 

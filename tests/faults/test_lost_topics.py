@@ -89,7 +89,8 @@ def test_lockstep_controller_lost_gives_zero_torque_within_one_period_and_recove
     by_k = {}
     for _, m in states:
         by_k.setdefault(round(ns_from_stamp(m.header.stamp) / act.clock.period_ns), m)
-    first_zero = min(k for k, m in by_k.items() if m.command_timeout)
+    # (a 50 ms stall of this loaded process before can time out a period too: not this test)
+    first_zero = min(k for k, m in by_k.items() if m.command_timeout and k > last)
     # State k reports the torque of period k-1 -> k: period `last` had its command, period
     # last + 1 (the first without one) already ran at 0 N m.
     assert first_zero == last + 2

@@ -43,14 +43,15 @@ def test_the_controller_and_the_simulated_actuator_take_friction_yaml_as_is(iden
     ctl = ros.add(ControllerNode(context=ros.context, cli_args=args))
     for name, value in data['controller']['ros__parameters'].items():
         assert ctl.get_parameter(name).value == value, name
-    assert ctl.J_m == pytest.approx(0.14, rel=0.02)
-    assert ctl.core.params.model.f_c == pytest.approx(0.401, rel=0.02)
+    assert ctl.get_parameter('J_m').value == pytest.approx(0.14, rel=0.02)
+    assert ctl.core.params[0].model.f_c == pytest.approx(0.401, rel=0.02)
     act = ros.add(ActuatorNode(context=ros.context, cli_args=args))
     want = {k.removeprefix('friction.'): v for k, v in data['actuator']['ros__parameters']
             .items() if k.startswith('friction.')}
-    got = dataclasses.asdict(act.friction)
+    (joint,) = act.joints
+    got = dataclasses.asdict(joint.friction)
     assert {k: got[k] for k in want} == want
-    assert act.params.J_m == data['actuator']['ros__parameters']['J_m']
+    assert joint.params.J_m == data['actuator']['ros__parameters']['J_m']
 
 
 def _still(n=4000, T=1e-3, **changes):

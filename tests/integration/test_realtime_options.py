@@ -32,8 +32,8 @@ def _feeder(ros):
     node = ros.add(Node('feeder', context=ros.context))
     pub = node.create_publisher(ActuatorState, 'actuator_state', QOS)
     cmds, outs = [], []
-    node.create_subscription(TorqueCommand, 'tau_m_cmd', cmds.append, QOS)
-    node.create_subscription(ControllerState, 'controller_state', outs.append, QOS)
+    node.create_subscription(TorqueCommand, 'tau_m_cmd', cmds.append, PROBE_QOS)
+    node.create_subscription(ControllerState, 'controller_state', outs.append, PROBE_QOS)
     return node, pub, cmds, outs
 
 

@@ -113,15 +113,16 @@ def test_dead_dds_segments_are_cleaned_and_live_ones_kept():
     procs, mine = [], []
     try:
         for name in ('dead', 'live'):
+            before = _segments()
             procs.append(start_group([sys.executable, '-c', script, name], text=True,
                                      stdout=subprocess.PIPE))
             assert procs[-1].stdout.readline() == 'up\n'
-            # Its own segment is one it maps (other runs on the machine may add theirs), and
-            # not the earlier participant's (which it maps too, to write to it).
+            # Its own segment is one it maps and that was not there before it started: it
+            # also maps the segments of the other participants it writes to (the earlier
+            # one here, and those of other runs on the machine).
             with open(f'/proc/{procs[-1].pid}/maps') as f:
                 maps = f.read()
-            mine.append({seg for seg in _segments() if f'/dev/shm/{seg}' in maps}
-                        - set().union(*mine))
+            mine.append({seg for seg in _segments() - before if f'/dev/shm/{seg}' in maps})
             assert len(mine[-1]) == 1
         procs[0].kill()
         procs[0].wait()

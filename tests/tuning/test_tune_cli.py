@@ -47,8 +47,10 @@ def test_the_controller_starts_with_controller_yaml_and_passivity_accepts_it(tun
     values = yaml.safe_load(path.read_text())['controller']['ros__parameters']
     node = ros.add(ControllerNode(context=ros.context,
                                   cli_args=['--ros-args', '--params-file', str(path)]))
-    assert node.core.params.J_r == values['J_r'] and node.core.params.f_r == values['f_r']
-    assert node.core.params.omega_q == values['omega_q'] and node.J_m == values['J_m']
+    (params,) = node.core.params
+    assert params.J_r == values['J_r'] and params.f_r == values['f_r']
+    assert params.omega_q == values['omega_q']
+    assert node.get_parameter('J_m').value == values['J_m']
     args = ['--J_m', str(values['J_m']), '--k', str(values['k']), '--J_r', str(values['J_r']),
             '--f_r', str(values['f_r']), '--omega_q', str(values['omega_q']), '--port',
             'environment', '--port', 'control']
