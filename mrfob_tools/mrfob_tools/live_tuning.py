@@ -120,6 +120,7 @@ def _missing_change_points(report, steps) -> list[str]:
 def run_demo(out: Path, *, duration: float = 18.0, log=print) -> tuple[Path, list[str]]:
     """Run the demo into ``out`` (replaced); return (report.md, the failed steps)."""
     from mrfob_tools.analyze import analyze_bag
+    from mrfob_tools.bag import BagError
 
     if out.exists():
         shutil.rmtree(out)
@@ -153,8 +154,10 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> tuple[Path, lis
         if not failures:
             log(f'all ready; running for {duration:g} s, recording {bag}')
         for at, name, value, accept in CHANGES if not failures else ():
-            time.sleep(max(0.0, start + at - time.monotonic()))
+            # Discovery first, in the time before the step is due (a ros2 call takes 1-5 s
+            # on a loaded 2-core machine), so that the set itself goes out on time.
             found, said = _wait_discovered(name)
+            time.sleep(max(0.0, start + at - time.monotonic()))
             cmd = ['ros2', 'param', 'set', '/controller', name, value]
             if found:
                 code, said = _ros2(*cmd[1:])
@@ -190,11 +193,15 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> tuple[Path, lis
         # No energy balance here: in real time the actuator's ground truth and the
         # controller's ticks run on separate timers, so their stamps do not pair up tick by
         # tick and E_frc - E_MR-FOB would compare different instants (lockstep runs have it).
-        report = analyze_bag(bag, out / 'analysis', label='live tuning (real time)',
-                             progress=False, energy=False)
-        failures += _missing_change_points(report, steps) if steps else []
-        lines += ['## Metrics per segment (change points from /parameter_events)', '',
-                  report.markdown(), '']
+        try:
+            report = analyze_bag(bag, out / 'analysis', label='live tuning (real time)',
+                                 progress=False, energy=False)
+        except BagError as exc:
+            failures.append(f'the bag cannot be analysed: {exc}')
+        else:
+            failures += _missing_change_points(report, steps) if steps else []
+            lines += ['## Metrics per segment (change points from /parameter_events)', '',
+                      report.markdown(), '']
     else:
         failures.append(f'the recorder wrote no bag in {bag} (see {out / "record.log"})')
     lines += ['## Result', '']
