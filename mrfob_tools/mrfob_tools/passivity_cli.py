@@ -21,7 +21,6 @@ rad/s (the paper quotes Hz: 100 Hz is 2 pi 100 = 628.3 rad/s).
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 import math
 import os
 from pathlib import Path
@@ -29,24 +28,19 @@ import sys
 
 from mrfob_control.core.passivity import (
     PORTS,
-    Case,
-    ControlOpen,
     EnvironmentImpedance,
-    EnvironmentLocked,
-    FrictionFree,
     PDClosed,
     Report,
     Sampling,
-    SpringEndFree,
     SystemParams,
     check_net_friction,
     check_port,
     guard,
-    is_passive,
     port_model,
     standard_cases,
 )
 from mrfob_tools.cli import CommandParser, report_error
+from mrfob_tools.passivity_maps import write_maps
 
 __all__ = ['main']
 
@@ -267,90 +261,11 @@ def _run_map(argv: list[str]) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f'cannot create {out}: {exc.strerror}') from None
-    written = _write_maps(out, s, (lo, hi, nr), (wlo, whi, nw))
+    written = write_maps(out, s['params'], s['sampling'], s['pd'], s['f_m'], s['env'],
+                         (lo, hi, nr), (wlo, whi, nw))
     for path in written:
         print(path)
     return 0
-
-
-def _map_cases(pd: PDClosed) -> tuple[Case, ...]:
-    return (
-        Case('environment', control=ControlOpen(), friction=FrictionFree()),
-        Case('environment', control=pd, friction=FrictionFree()),
-        Case('control', environment=EnvironmentLocked(), friction=FrictionFree()),
-        Case('friction', environment=SpringEndFree(), control=ControlOpen()),
-        Case('friction', environment=EnvironmentLocked(), control=ControlOpen()),
-    )
-
-
-def _write_maps(out: Path, s: dict, ratio_axis, omega_axis) -> list[Path]:
-    """Passive-region maps (continuous, and sampled if a rate is given) and Re[Z] plots."""
-    import matplotlib
-
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    params, sampling = s['params'], s['sampling']
-    ratios = np.linspace(*ratio_axis)
-    omegas = np.geomspace(*omega_axis)
-    cases = _map_cases(s['pd'])
-    written = []
-    for sm in [None] if sampling is None else [None, sampling]:
-        fig, axes = plt.subplots(1, len(cases), figsize=(4.0 * len(cases), 3.8), sharey=True,
-                                 constrained_layout=True)
-        for ax, case in zip(axes, cases, strict=True):
-            grid = np.zeros((len(omegas), len(ratios)))
-            for i, wq in enumerate(omegas):
-                for j, r in enumerate(ratios):
-                    p = replace(params, J_r=r * params.J_m, omega_q=float(wq))
-                    grid[i, j] = is_passive(p, case, sm)
-            ax.pcolormesh(ratios, omegas / (2 * math.pi), grid, cmap='RdYlGn', vmin=0, vmax=1,
-                          shading='nearest')
-            ax.set_yscale('log')
-            ax.axvline(1.0, color='k', lw=0.8, ls='--')
-            if sm is not None:
-                ax.plot(2.0 / (omegas * sm.period), omegas / (2 * math.pi), 'b:', lw=1.0,
-                        label='J_r omega_q T = 2 J_m')
-                ax.set_xlim(ratios[0], ratios[-1])
-                ax.legend(loc='lower right', fontsize=7)
-            ax.plot(params.J_r / params.J_m, params.omega_q / (2 * math.pi), 'k*', ms=9)
-            ax.set_title(f'{case.port} port\n{case.describe()}', fontsize=7)
-            ax.set_xlabel('J_r / J_m')
-        axes[0].set_ylabel('omega_q / (2 pi) [Hz]  (omega_q in rad/s)')
-        tag = 'continuous' if sm is None else f'{1.0 / sm.period:g}hz' + (
-            '_delay' if sm.delay else '')
-        where = 'continuous time' if sm is None else sm.describe()
-        fig.suptitle(f'passive region (green), {where}; J_m = {params.J_m:g} kg m^2, '
-                     f'k = {params.k:g} N m/rad, f_r = {params.f_r:g} N m s/rad', fontsize=9)
-        path = out / f'passive_region_{tag}.png'
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
-    # Re[Z(jw)] at the chosen point, one figure per port.
-    for port in PORTS:
-        fig, ax = plt.subplots(figsize=(7.0, 4.2), constrained_layout=True)
-        for case in (c for c in standard_cases(s['f_m'], s['pd'], s['env']) if c.port == port):
-            for sm in [None] if sampling is None else [None, sampling]:
-                m = port_model(params, case, sm)
-                top = math.pi / sm.period if sm else 1e5
-                w = np.geomspace(1e-1, top * (0.999 if sm else 1.0), 2000)
-                ax.plot(w, m.frequency_response(w).real, ls='-' if sm is None else '--',
-                        lw=1.0, label=('continuous: ' if sm is None else 'sampled: ')
-                        + case.describe())
-        ax.axhline(0.0, color='k', lw=0.6)
-        ax.set_xscale('log')
-        ax.set_yscale('symlog', linthresh=1e-6)
-        ax.set_xlabel('w [rad/s]')
-        ax.set_ylabel(f'Re[Z(jw)] [{port_model(params, case).unit}]')
-        ax.set_title(f'{port} port, J_r = {params.J_r:g} kg m^2, omega_q = '
-                     f'{params.omega_q:.5g} rad/s', fontsize=9)
-        ax.legend(fontsize=6)
-        path = out / f're_z_{port}.png'
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
-    return written
 
 
 def main(argv: list[str] | None = None) -> int:
