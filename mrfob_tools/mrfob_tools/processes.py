@@ -3,7 +3,8 @@
 Every tool and test that starts nodes as ``ros2 run`` subprocesses starts them with
 :func:`start_group`, i.e. ``start_new_session=True``: a signal to the group then reaches the
 node itself, not only the ``ros2 run`` wrapper (which would forward SIGINT once, but not
-SIGKILL). :func:`signal_group` and :func:`stop_groups` send those signals.
+SIGKILL). :func:`signal_group` and :func:`stop_groups` send those signals. :class:`CpuHogs`
+is the load of the fault tests and the benchmarks ("beside two CPU hogs").
 """
 
 from __future__ import annotations
@@ -14,10 +15,11 @@ from pathlib import Path
 import shutil
 import signal
 import subprocess
+import sys
 import time
 from typing import IO
 
-__all__ = ['clean_dead_dds_segments', 'signal_group', 'start_group', 'stop_groups']
+__all__ = ['CpuHogs', 'clean_dead_dds_segments', 'signal_group', 'start_group', 'stop_groups']
 
 
 def start_group(cmd: Sequence[str], *, log: Path | str | IO | None = None,
@@ -97,3 +99,40 @@ def clean_dead_dds_segments() -> bool:
     except subprocess.TimeoutExpired:
         return False
     return True
+
+
+_HOG = 'import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n'
+
+
+class CpuHogs:
+    """``n`` busy-loop processes, each bounded to ``seconds`` by itself and killed on exit."""
+
+    def __init__(self, n: int = 2, seconds: float = 60.0) -> None:
+        self.n, self.seconds = n, seconds
+        self.procs: list[subprocess.Popen] = []
+
+    def __enter__(self) -> CpuHogs:
+        code = _HOG.format(seconds=self.seconds)
+        self.procs = [subprocess.Popen([sys.executable, '-S', '-c', code],
+                                       env={'PATH': os.environ.get('PATH', '')})
+                      for _ in range(self.n)]
+        return self
+
+    def cpu_seconds(self) -> list[float]:
+        """CPU time [s] each hog has used so far (from /proc), to show that they ran."""
+        out = []
+        tick = os.sysconf('SC_CLK_TCK')
+        for p in self.procs:
+            try:
+                with open(f'/proc/{p.pid}/stat') as f:
+                    fields = f.read().rsplit(')', 1)[1].split()
+                out.append((int(fields[11]) + int(fields[12])) / tick)
+            except (FileNotFoundError, ProcessLookupError):
+                out.append(float('nan'))
+        return out
+
+    def __exit__(self, *exc) -> None:
+        for p in self.procs:
+            p.kill()
+        for p in self.procs:
+            p.wait(timeout=10)

@@ -10,10 +10,14 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 
-from mrfob_tools.processes import clean_dead_dds_segments, start_group, stop_groups
+from mrfob_tools.processes import (  # noqa: F401 (CpuHogs: the tests' import point)
+    clean_dead_dds_segments,
+    CpuHogs,
+    start_group,
+    stop_groups,
+)
 import pytest
 
 rclpy = pytest.importorskip('rclpy', reason='fault tests need rclpy (run: make test)')
@@ -63,40 +67,3 @@ class Processes:
         for proc in self.procs.values():
             proc.log_file.close()
         clean_dead_dds_segments()  # what the SIGKILLed ones left in /dev/shm
-
-
-_HOG = 'import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n'
-
-
-class CpuHogs:
-    """``n`` busy-loop processes, each bounded to ``seconds`` by itself and killed on exit."""
-
-    def __init__(self, n: int = 2, seconds: float = 60.0) -> None:
-        self.n, self.seconds = n, seconds
-        self.procs: list[subprocess.Popen] = []
-
-    def __enter__(self) -> CpuHogs:
-        code = _HOG.format(seconds=self.seconds)
-        self.procs = [subprocess.Popen([sys.executable, '-S', '-c', code],
-                                       env={'PATH': os.environ.get('PATH', '')})
-                      for _ in range(self.n)]
-        return self
-
-    def cpu_seconds(self) -> list[float]:
-        """CPU time [s] each hog has used so far (from /proc), to show that they ran."""
-        out = []
-        tick = os.sysconf('SC_CLK_TCK')
-        for p in self.procs:
-            try:
-                with open(f'/proc/{p.pid}/stat') as f:
-                    fields = f.read().rsplit(')', 1)[1].split()
-                out.append((int(fields[11]) + int(fields[12])) / tick)
-            except (FileNotFoundError, ProcessLookupError):
-                out.append(float('nan'))
-        return out
-
-    def __exit__(self, *exc) -> None:
-        for p in self.procs:
-            p.kill()
-        for p in self.procs:
-            p.wait(timeout=10)

@@ -25,7 +25,7 @@ RUNS = {
 
 def _run(tmp_path_factory, name):
     tmp = tmp_path_factory.mktemp(name)
-    args = ['--protocol', 'identification', '--compressed', '--rate-hz', '1000',
+    args = ['--protocol', 'identification', '--compressed', '--rate_hz', '1000',
             '--out', str(tmp / 'run')]
     if RUNS[name] is not None:
         path = tmp / 'actuator.yaml'

@@ -46,6 +46,6 @@ def test_the_command_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith('experiment: error: ') and 'NaN' in err[0]
     assert not out.exists() and list(tmp_path.iterdir()) == [path]
-    assert experiment_main(['--protocol', 'identification', '--rate-hz', '-5',
+    assert experiment_main(['--protocol', 'identification', '--rate_hz', '-5',
                             '--out', str(out)]) == 2
     assert 'rate-hz' in capsys.readouterr().err and not out.exists()

@@ -18,7 +18,8 @@ import pytest
 from tune_inputs import write_friction
 import yaml
 
-SMALL = ['--J-r', '1.06', '2', '3', '--f-r', '0', '1.5', '3', '--omega-q', '5', '40', '3']
+SMALL = ['--J_r_ratio', '1.06', '2', '3', '--f_r_ratio', '0', '1.5', '3',
+         '--omega_q_hz', '5', '40', '3']
 
 
 @pytest.fixture(scope='module')
@@ -79,10 +80,10 @@ def test_dask_sweep_equals_the_local_sweep(tmp_path):
 
 @pytest.mark.parametrize(('friction_change', 'args', 'words'), [
     ({'J_m': math.nan}, [], 'controller J_m = nan'),
-    ({}, ['--J-r', '0.5', '0.9', '4'], 'no setting of the sweep passes'),
-    ({}, ['--J-r', '3', '1', '4'], 'J_r range 3 .. 1'),
-    ({}, ['--omega-q', '5', '2000', '3'], 'Nyquist'),
-    ({}, ['--rate-hz', '3000'], 'not an integer multiple'),
+    ({}, ['--J_r_ratio', '0.5', '0.9', '4'], 'no setting of the sweep passes'),
+    ({}, ['--J_r_ratio', '3', '1', '4'], 'J_r range 3 .. 1'),
+    ({}, ['--omega_q_hz', '5', '2000', '3'], 'Nyquist'),
+    ({}, ['--rate_hz', '3000'], 'not an integer multiple'),
     ({}, ['--environment', 'mud'], 'cannot read the environment file'),
 ])
 def test_bad_input_gives_one_line_exit_2_and_no_output(tmp_path, capsys, friction_change,

@@ -19,7 +19,7 @@ splits the run into segments and reports per segment:
   eps_frc(t) - eps_frc(t0); the whole run reports min eps_frc counted from its start;
 - the passivity verdict of the MR-FOB parameters in force (mode mrfob), from
   ``mrfob_control.core.passivity.guard`` (continuous-time, and sampled-data at the measured
-  tick period), with J_m [kg m^2] and k [N m/rad] from ``--J-m``/``--k``
+  tick period), with J_m [kg m^2] and k [N m/rad] from ``--J_m``/``--k``
   (default Table I) unless the bag's /parameter_events carry them.
 
 Segments start at environment changes (EnvironmentState j_e, d_e, k_e), at changes of the

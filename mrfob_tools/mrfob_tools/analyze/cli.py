@@ -26,7 +26,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help='require simulation ground truth (error without it)')
     g.add_argument('--no-energy', dest='energy', action='store_false',
                    help='omit the energy metrics')
-    p.add_argument('--J-m', dest='J_m', type=float, default=J_M_DEFAULT,
+    p.add_argument('--J_m', '--J-m', dest='J_m', type=float, default=J_M_DEFAULT,
                    help=f'actuator inertia J_m for the passivity verdict [kg m^2] '
                         f'(default {J_M_DEFAULT}, Table I)')
     p.add_argument('--k', type=float, default=K_DEFAULT,

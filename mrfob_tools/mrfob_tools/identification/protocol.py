@@ -231,9 +231,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--compressed', action='store_true',
                         help=f'short protocol ({COMPRESSED.duration:.0f} s instead of '
                         f'{FULL.duration:.0f} s), e.g. for tests')
-    parser.add_argument('--rate-hz', type=float, default=2000.0,
+    parser.add_argument('--rate_hz', '--rate-hz', dest='rate_hz', type=float, default=2000.0,
                         help='controller and actuator rate [Hz] (default 2000)')
-    parser.add_argument('--nominal-J-m', dest='J_m_nominal', type=float, default=0.14,
+    parser.add_argument('--J_m_nominal', '--nominal-J-m', dest='J_m_nominal', type=float,
+                        default=0.14,
                         help='upper bound of J_m the MR-FOB is set for, J_r = 1.5 x it '
                         '[kg m^2] (default 0.14, Table I)')
     parser.add_argument('--protocol', default='identification', help=argparse.SUPPRESS)

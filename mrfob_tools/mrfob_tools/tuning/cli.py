@@ -1,7 +1,8 @@
 """``ros2 run mrfob_tools tune --friction friction.yaml --out DIR``: J_r, f_r, omega_q for it.
 
-    tune --friction FILE --out DIR [--environment soft|stiff|FILE] [--rate-hz 2000]
-         [--protocol fig7|FILE] [--J-r LO HI N] [--f-r LO HI N] [--omega-q LO HI N]
+    tune --friction FILE --out DIR [--environment soft|stiff|FILE] [--rate_hz 2000]
+         [--protocol fig7|FILE] [--J_r_ratio LO HI N] [--f_r_ratio LO HI N]
+         [--omega_q_hz LO HI N]
          [--margin 0.05] [--scheduler ADDRESS] [--chunk 100]
 
 Sweeps the grid (default 10 x 10 x 10: J_r / J_m 1.06..3 log, f_r / f_m 0..2, omega_q 5..100 Hz
@@ -35,16 +36,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument('--out', required=True, type=Path, metavar='DIR', help='output folder')
     p.add_argument('--environment', default=None,
                    help="soft, stiff or a YAML file (default: the protocol's environments)")
-    p.add_argument('--rate-hz', type=float, default=2000.0, help='controller rate [Hz]')
+    # Options named after a quantity use its parameter's name (--rate_hz, as in
+    # `ros2 param set`), with its unit or ratio in the name where it is not the parameter's.
+    p.add_argument('--rate_hz', type=float, default=2000.0, help='controller rate [Hz]')
     p.add_argument('--protocol', default='fig7', help='fig7 or a scenario file')
     p.add_argument('--k', type=float, default=58.0,
                    help='series stiffness [N m/rad] (default 58, Table I)')
-    p.add_argument('--J-r', nargs=3, metavar=('LO', 'HI', 'N'), default=None,
+    p.add_argument('--J_r_ratio', dest='J_r', nargs=3, metavar=('LO', 'HI', 'N'), default=None,
                    help='J_r / J_m range, log-spaced (default 1.06 3 10)')
-    p.add_argument('--f-r', nargs=3, metavar=('LO', 'HI', 'N'), default=None,
+    p.add_argument('--f_r_ratio', dest='f_r', nargs=3, metavar=('LO', 'HI', 'N'), default=None,
                    help='f_r / f_m range, linear (default 0 2 10)')
-    p.add_argument('--omega-q', nargs=3, metavar=('LO', 'HI', 'N'), default=None,
-                   help='omega_q range [Hz], log-spaced (default 5 100 10)')
+    p.add_argument('--omega_q_hz', dest='omega_q', nargs=3, metavar=('LO', 'HI', 'N'),
+                   default=None, help='omega_q / (2 pi) range [Hz], log-spaced (default 5 100 '
+                   '10; the parameter omega_q itself is in rad/s)')
     p.add_argument('--margin', type=float, default=0.05,
                    help='passivity margin m (default 0.05: J_r >= 1.05 x the smallest)')
     p.add_argument('--scheduler', default=None, metavar='ADDRESS',
@@ -64,8 +68,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         ranges = {}
-        for flag, dest, field in (('J-r', 'J_r', 'J_r'), ('f-r', 'f_r', 'f_r'),
-                                  ('omega-q', 'omega_q', 'omega_q_hz')):
+        for flag, dest, field in (('J_r_ratio', 'J_r', 'J_r'), ('f_r_ratio', 'f_r', 'f_r'),
+                                  ('omega_q_hz', 'omega_q', 'omega_q_hz')):
             if getattr(opts, dest) is not None:
                 ranges[field] = parse_range(getattr(opts, dest), flag)
         if opts.chunk < 1:
