@@ -305,6 +305,19 @@ class ControllerNode(LifecycleNode):
         self._teardown()
         return TransitionCallbackReturn.SUCCESS
 
+    def destroy_node(self) -> None:
+        """Stop (Ctrl-C, SIGTERM): in real time, 0 N m once if active, as on deactivate.
+
+        A ForwardCommandController keeps the last effort it got; an orderly exit must not
+        leave it applied. Lockstep runs end without it (the actuator owns the run's end).
+        """
+        if self._active and self.timing == 'realtime' and self._io is not None:
+            try:
+                self.on_deactivate(None)
+            except Exception as exc:  # noqa: BLE001 (the context may be going down already)
+                self.get_logger().warn(f'could not send 0 N m at exit: {exc}')
+        super().destroy_node()
+
     def _teardown(self) -> None:
         for entity in self._entities:
             if hasattr(entity, 'cancel'):

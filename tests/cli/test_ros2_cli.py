@@ -214,8 +214,10 @@ def test_signal_mid_callback_stops_a_2khz_node_without_errors(ros2_exe, cli_env,
         os.killpg(process.pid, sig)  # as a terminal's Ctrl-C: ros2 run and the node both
         rc, out, err = stop(process, sig)
         assert rc == 0, err
-        # The node's one 'ready:' line and nothing else (no FATAL, no traceback).
-        assert [ln for ln in err.splitlines() if '] [actuator]: ready: ' not in ln] == [], err
+        # The node's one 'ready:' line and nothing else (no FATAL, no traceback) but, on a
+        # loaded machine, the plant's own report that it fell behind wall time.
+        assert [ln for ln in err.splitlines() if '] [actuator]: ready: ' not in ln
+                and 'the plant fell behind wall time' not in ln] == [], err
 
 
 def test_sigint_to_ros2_run_stops_reference_cleanly(ros2_exe, cli_env):

@@ -172,3 +172,15 @@ def test_two_joint_lockstep_equals_the_two_single_joint_runs():
         np.testing.assert_array_equal([m.tau_e for m in rows], single.tau_e)
         np.testing.assert_array_equal([m.tau_m for m in rows], single.tau_m)
         np.testing.assert_array_equal([m.tau_frc_hat for m in rows], single.tau_frc_hat)
+
+
+def test_destroying_an_active_controller_sends_zeros_once(ros):
+    """Ctrl-C (the node destroyed while active, real time): one all-zero command, then none."""
+    ctl = _controller(ros)
+    node, states, ref, cmds = _robot(ros)
+    _feed_until(ros, node, states, ref, cmds, 20)
+    n = len(cmds)
+    ros.remove(ctl)
+    ros.spin_until(lambda: (states.publish(_joint_state(node)), False)[-1], timeout=1.0)
+    late = cmds[n:]
+    assert late and late[-1] == [0.0, 0.0] and late.count([0.0, 0.0]) == 1, late
