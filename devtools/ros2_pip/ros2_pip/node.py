@@ -1,19 +1,24 @@
-"""Direct (daemon-less) graph access shared by the ``ros2 param`` verbs.
+"""Direct (daemon-less) graph access shared by the graph-using verbs (param, topic, node, bag).
 
 Copied from ros2cli 0.32 (Jazzy): ``ros2cli/node/direct.py`` (hidden ``_ros2cli_<pid>`` node,
-``--spin-time`` default 0.5 s, ``-s/--use-sim-time``), ``ros2cli/node/strategy.py``
-(``--no-daemon``) and ``ros2node/api/__init__.py`` (``get_absolute_node_name``,
-``parse_node_name``, ``get_node_names``, ``wait_for_node``).
+``--spin-time``, ``-s/--use-sim-time``), ``ros2cli/node/strategy.py`` (``--no-daemon``) and
+``ros2node/api/__init__.py`` (``get_absolute_node_name``, ``parse_node_name``,
+``get_node_names``, ``wait_for_node``, ``has_duplicates``).
 
 Deviations from ros2cli:
 
 - There is no ROS 2 daemon, so every command discovers the graph itself through one direct
   node. ``--no-daemon`` is accepted and ignored. ros2cli's ``DirectNode`` always spins for the
-  whole ``--spin-time``; here the spin ends early as soon as the node the command targets is
-  visible (``list`` without a node name still spins the whole ``--spin-time``). Because there is
-  no daemon cache, a slow discovery needs a longer ``--spin-time`` / ``--timeout``.
-- One ``rclpy`` context and one node serve both discovery and the service calls of a command
-  (ros2cli creates and shuts down a context for each of its two phases).
+  whole ``--spin-time`` (default 0.5 s); here a command that is about one thing (a node, a
+  topic with a publisher) spins only until that thing is visible, and a command that lists the
+  graph spins the whole ``--spin-time``. Its default, :data:`DEFAULT_SPIN_TIME` = 3.5 s, is the
+  discovery bound measured here (``benchmarks/bench_cli.py``, README): a node started earlier
+  becomes visible to a fresh process within about 0.4 s in half the runs, and otherwise only
+  when its participant next announces itself (Fast DDS does it every 3 s by default; worst seen
+  3.05 s). A shorter ``--spin-time`` makes lists faster and possibly incomplete.
+- One ``rclpy`` context and one node serve both discovery and the calls of a command
+  (ros2cli creates and shuts down a context for each of its two phases). The hidden node
+  does not start the type description service (importing its types takes 0.25 s).
 """
 
 from __future__ import annotations
@@ -31,12 +36,15 @@ __all__ = [
     'add_arguments',
     'get_absolute_node_name',
     'get_node_names',
+    'has_duplicates',
+    'node_is_visible',
     'parse_node_name',
     'wait_for',
     'wait_for_node',
 ]
 
-DEFAULT_SPIN_TIME = 3.0  # [s] ros2cli: 0.5 (DEFAULT_TIMEOUT); see module docstring
+DEFAULT_SPIN_TIME = 3.5  # [s] ros2cli: 0.5 (DEFAULT_TIMEOUT); the discovery bound, see above
+POLL_PERIOD = 0.01  # [s] graph polling period while waiting for something to appear
 HIDDEN_NODE_PREFIX = '_'
 NODE_NAME_PREFIX = '_ros2cli'
 
@@ -50,19 +58,21 @@ def _positive_float(value: str) -> float:
     return number
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the options every graph-using ros2cli verb has (strategy + direct node)."""
+def add_arguments(parser: argparse.ArgumentParser, *, strategy: bool = True) -> None:
+    """Add the options of ros2cli's direct node (and, with ``strategy``, ``--no-daemon``)."""
     parser.add_argument(
         '--spin-time', type=_positive_float, default=DEFAULT_SPIN_TIME,
         help='Spin time in seconds to wait for discovery (there is no daemon here, so this '
-             'always applies) (default %(default)s s)')
+             'always applies; a command about one node or topic stops as soon as it is seen) '
+             '(default %(default)s s)')
     parser.add_argument(
         '-s', '--use-sim-time', action='store_true',
         help='Enable ROS simulation time')
-    parser.add_argument(
-        '--no-daemon', action='store_true',
-        help='Do not spawn nor use an already running daemon (accepted for compatibility: '
-             'this implementation never uses a daemon)')
+    if strategy:
+        parser.add_argument(
+            '--no-daemon', action='store_true',
+            help='Do not spawn nor use an already running daemon (accepted for compatibility: '
+                 'this implementation never uses a daemon)')
 
 
 def get_absolute_node_name(node_name: str | None) -> str | None:
@@ -85,6 +95,11 @@ def parse_node_name(node_name: str) -> NodeName:
     return NodeName(node_basename, namespace, full_node_name)
 
 
+def has_duplicates(values: list) -> bool:
+    """Whether ``values`` holds any value twice."""
+    return len(set(values)) < len(values)
+
+
 def get_node_names(*, node, include_hidden_nodes: bool = False) -> list[NodeName]:
     """Nodes of the graph as seen by ``node``, hidden ones (``_`` prefix) only on request."""
     return [
@@ -95,6 +110,12 @@ def get_node_names(*, node, include_hidden_nodes: bool = False) -> list[NodeName
         for t in node.get_node_names_and_namespaces()
         if include_hidden_nodes or (t[0] and not t[0].startswith(HIDDEN_NODE_PREFIX))
     ]
+
+
+def node_is_visible(node, node_name: str, include_hidden_nodes: bool = False) -> bool:
+    """Whether ``node_name`` (absolute) is in the graph ``node`` sees."""
+    names = get_node_names(node=node, include_hidden_nodes=include_hidden_nodes)
+    return node_name in {n.full_name for n in names}
 
 
 def wait_for(predicate: Callable[[], bool], timeout: float, period: float = 0.1) -> bool:
@@ -111,11 +132,7 @@ def wait_for(predicate: Callable[[], bool], timeout: float, period: float = 0.1)
 def wait_for_node(node, node_name: str, include_hidden_nodes: bool = False,
                   timeout: float = 1.0) -> bool:
     """Wait up to ``timeout`` seconds until ``node_name`` (absolute) is in the graph."""
-    def node_available() -> bool:
-        names = get_node_names(node=node, include_hidden_nodes=include_hidden_nodes)
-        return node_name in {n.full_name for n in names}
-
-    return wait_for(node_available, timeout)
+    return wait_for(lambda: node_is_visible(node, node_name, include_hidden_nodes), timeout)
 
 
 class DirectNode:
@@ -125,12 +142,23 @@ class DirectNode:
     ----------
     args : argparse.Namespace
         Parsed arguments; ``spin_time`` [s] and ``use_sim_time`` are read from it.
+    node_name : str, optional
+        Name of the node (ros2cli: ``_ros2cli_<pid>``, hidden).
     target_node : str, optional
         Absolute name of the node the command is about; the discovery spin stops as soon as it
         is visible (deviation from ros2cli, which always spins the whole ``spin_time``).
+    until : callable, optional
+        Stop the discovery spin as soon as ``until()`` is true (instead of ``target_node``).
+    spin : bool
+        False: no discovery spin at all (the command waits for what it needs itself).
+    events : bool
+        Spin with rclpy's EventsExecutor (driven by ``spin_once``: its ``spin()`` does not work
+        in these wheels) instead of the SingleThreadedExecutor, for high-rate subscriptions.
     """
 
-    def __init__(self, args: argparse.Namespace, *, target_node: str | None = None) -> None:
+    def __init__(self, args: argparse.Namespace, *, node_name: str | None = None,
+                 target_node: str | None = None, until: Callable[[], bool] | None = None,
+                 spin: bool = True, events: bool = False) -> None:
         # Imported here so that `ros2 run` never loads rclpy.
         import rclpy
         from rclpy.parameter import Parameter
@@ -139,24 +167,44 @@ class DirectNode:
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(
-            f'{NODE_NAME_PREFIX}_{os.getpid()}',
+            node_name or f'{NODE_NAME_PREFIX}_{os.getpid()}',
             context=self.context,
             start_parameter_services=False,
             parameter_overrides=[
-                Parameter('use_sim_time', value=bool(getattr(args, 'use_sim_time', False)))
+                Parameter('use_sim_time', value=bool(getattr(args, 'use_sim_time', False))),
+                # ros2cli starts it; it costs 0.25 s of imports and no command needs it
+                Parameter('start_type_description_service', value=False),
             ],
         )
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        if events:
+            from rclpy.experimental import EventsExecutor
+
+            self.executor = EventsExecutor(context=self.context)
+        else:
+            self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        include_hidden = bool(getattr(args, 'include_hidden_nodes', False))
-        deadline = time.monotonic() + getattr(args, 'spin_time', DEFAULT_SPIN_TIME)
-        while time.monotonic() < deadline:
-            if target_node is not None and target_node in {
-                n.full_name
-                for n in get_node_names(node=self.node, include_hidden_nodes=include_hidden)
-            }:
-                break
-            self.executor.spin_once(timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
+        self.spin_time = float(getattr(args, 'spin_time', DEFAULT_SPIN_TIME))
+        if until is None and target_node is not None:
+            include_hidden = bool(getattr(args, 'include_hidden_nodes', False))
+
+            def until() -> bool:
+                return node_is_visible(self.node, target_node, include_hidden)
+        if spin:
+            self.spin_until(until, self.spin_time)
+
+    def spin_until(self, condition: Callable[[], bool] | None, timeout: float) -> bool:
+        """Spin until ``condition()`` is true (checked every 10 ms) or ``timeout`` [s] passes.
+
+        Returns the condition's last value (False when there is none: spin the whole time).
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            if condition is not None and condition():
+                return True
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0 or not self.context.ok():
+                return False
+            self.executor.spin_once(timeout_sec=min(POLL_PERIOD, remaining))
 
     def spin_until_future_complete(self, future, timeout_sec: float | None = None) -> None:
         """Spin this command's executor until ``future`` is done (or ``timeout_sec`` passes)."""

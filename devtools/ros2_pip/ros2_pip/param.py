@@ -12,7 +12,13 @@ stdout, load's ``Set parameter <name> successful`` / ``Set parameter <name> fail
 with ``/**`` wildcard keys used unless ``--no-use-wildcard``. The services are reached through
 ``rclpy.parameter_client.AsyncParameterClient``.
 
-Deviations from ros2cli: no daemon (see ``ros2_pip.node``); the 5 s wait for the parameter
+Deviations from ros2cli: no daemon (see ``ros2_pip.node``); a command about one node waits
+for it once, for ``max(--spin-time, --timeout)`` seconds, and goes on as soon as the node or its
+parameter services are visible (ros2cli spins the whole ``--spin-time`` and then waits up to
+``--timeout`` more for the node name), so ``Node not found`` comes after the discovery bound of
+``ros2_pip.node`` (3.5 s by default) and an existing node answers without a fixed wait; the
+parameter client is created before that wait and reused by every call of the command, so the
+server has matched it by the time the first request goes out; the 5 s wait for the parameter
 services really is 5 s (ros2cli's ``busy_wait_client`` subtracts the elapsed time with the
 wrong sign, so its limit grows instead of shrinking); a request without an answer is sent
 again every 1 s and the command fails after 10 s (ros2cli waits forever); ``list`` skips this
@@ -34,8 +40,8 @@ from ros2_pip.node import (
     add_arguments as add_node_arguments,
     get_absolute_node_name,
     get_node_names,
+    node_is_visible,
     parse_node_name,
-    wait_for_node,
 )
 
 __all__ = [
@@ -91,15 +97,20 @@ def get_parameter_type_string(parameter_type: int) -> str:
     return mapping[parameter_type]
 
 
-def _ready_client(direct: DirectNode, node_name: str):
-    """``AsyncParameterClient`` for ``node_name`` once its services answer (5 s at most)."""
+def _client(direct: DirectNode, node_name: str):
+    """Return the command's one ``AsyncParameterClient`` for ``node_name`` (made once)."""
     from rclpy.parameter_client import AsyncParameterClient
 
-    client = AsyncParameterClient(direct.node, node_name)
-    deadline = time.monotonic() + SERVICE_WAIT_TIMEOUT
-    while not client.services_are_ready() and time.monotonic() < deadline:
-        direct.spin_once(timeout_sec=0.1)
-    if not client.services_are_ready():
+    clients = direct.__dict__.setdefault('parameter_clients', {})
+    if node_name not in clients:
+        clients[node_name] = AsyncParameterClient(direct.node, node_name)
+    return clients[node_name]
+
+
+def _ready_client(direct: DirectNode, node_name: str):
+    """``AsyncParameterClient`` for ``node_name`` once its services answer (5 s at most)."""
+    client = _client(direct, node_name)
+    if not direct.spin_until(client.services_are_ready, SERVICE_WAIT_TIMEOUT):
         raise RuntimeError('Could not reach parameter services')
     return client
 
@@ -200,10 +211,21 @@ def _add_timeout_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def _find_node(args: argparse.Namespace) -> tuple[DirectNode, str | None]:
-    """Open the direct node and wait for ``args.node_name``; ``None`` name if not found."""
+    """Open the direct node and wait for ``args.node_name``; ``None`` name if not found.
+
+    The node counts as found when its name or its parameter services are visible (the
+    services are often seen first); the wait lasts ``max(--spin-time, --timeout)`` at most.
+    """
     node_name = get_absolute_node_name(args.node_name)
-    direct = DirectNode(args, target_node=node_name)
-    if not wait_for_node(direct.node, node_name, args.include_hidden_nodes, args.timeout):
+    direct = DirectNode(args, spin=False)
+    client = _client(direct, node_name)
+    hidden = parse_node_name(node_name).name.startswith('_') and not args.include_hidden_nodes
+
+    def found() -> bool:
+        return (node_is_visible(direct.node, node_name, args.include_hidden_nodes)
+                or (not hidden and client.services_are_ready()))
+
+    if not direct.spin_until(found, max(direct.spin_time, float(args.timeout))):
         return direct, None
     return direct, node_name
 
