@@ -92,12 +92,16 @@ def stop(process: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 1
     return process.returncode, out, err
 
 
-@pytest.fixture(scope='module')
-def reference_node(ros2_exe: str, cli_env: dict[str, str]) -> Iterator[subprocess.Popen]:
-    """``ros2 run mrfob_control reference`` with offset 0.25 N m, ready for parameter calls."""
-    process = start_ros2(
-        ros2_exe, cli_env, 'run', REFERENCE_PACKAGE, 'reference',
-        '--ros-args', '-p', 'offset:=0.25', '-p', 'amplitude:=1.0', '-p', 'profile:=sine')
+def running_reference(ros2_exe: str, env: dict[str, str],
+                      *params: str) -> Iterator[subprocess.Popen]:
+    """``ros2 run mrfob_control reference`` with ``-p`` ``params``, ready for parameter calls.
+
+    A generator for a fixture: yields the process once ``ros2 param get`` answers, stops it
+    when resumed (also when a ``ros2`` call timed out: no node is left behind on the domain).
+    """
+    ros_args = [a for param in params for a in ('-p', param)]
+    process = start_ros2(ros2_exe, env, 'run', REFERENCE_PACKAGE, 'reference',
+                         '--ros-args', *ros_args)
 
     def ready() -> bool:
         if process.poll() is not None:
@@ -105,7 +109,7 @@ def reference_node(ros2_exe: str, cli_env: dict[str, str]) -> Iterator[subproces
             pytest.fail(
                 f'`ros2 run {REFERENCE_PACKAGE} reference` exited with {process.returncode} '
                 f'(is the workspace built and sourced?):\n{out}\n{err}', pytrace=False)
-        result = run_ros2(ros2_exe, cli_env, 'param', 'get', 'reference', 'offset',
+        result = run_ros2(ros2_exe, env, 'param', 'get', 'reference', 'offset',
                           '--timeout', '5')
         return result.returncode == 0
 
@@ -113,5 +117,12 @@ def reference_node(ros2_exe: str, cli_env: dict[str, str]) -> Iterator[subproces
         if not wait_until(ready, timeout=30.0):
             pytest.fail('reference node did not answer `ros2 param get` within 30 s')
         yield process
-    finally:  # also when a ros2 call timed out: no node left behind on the domain
+    finally:
         stop(process)
+
+
+@pytest.fixture(scope='module')
+def reference_node(ros2_exe: str, cli_env: dict[str, str]) -> Iterator[subprocess.Popen]:
+    """``ros2 run mrfob_control reference`` with offset 0.25 N m, ready for parameter calls."""
+    yield from running_reference(ros2_exe, cli_env, 'offset:=0.25', 'amplitude:=1.0',
+                                 'profile:=sine')

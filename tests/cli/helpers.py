@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import time
 from collections.abc import Callable
@@ -26,3 +28,19 @@ def wait_until(condition: Callable[[], bool], timeout: float, period: float = 0.
             return True
         time.sleep(period)
     return condition()
+
+
+def run_beside(ros, ros2_exe: str, env: dict[str, str], *args: str,
+               timeout: float = 30.0) -> tuple[int, str, str]:
+    """``ros2 <args>`` as a subprocess while ``ros`` spins its nodes; (rc, stdout, stderr).
+
+    The subprocess runs in its own session; if it has not exited after ``timeout`` [s] its
+    group is killed and the status is that of the kill (-9).
+    """
+    process = subprocess.Popen([ros2_exe, *args], env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True)
+    ros.spin_until(lambda: process.poll() is not None, timeout=timeout)
+    if process.poll() is None:
+        os.killpg(process.pid, signal.SIGKILL)
+    out, err = process.communicate()
+    return process.returncode, out, err

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from .conftest import PROBE_PACKAGE, start_ros2, stop
-from .helpers import NODE_TIMEOUT, REFERENCE_PACKAGE, run_ros2, wait_until
+from .helpers import NODE_TIMEOUT, REFERENCE_PACKAGE, run_beside, run_ros2, wait_until
 
 
 def _param(ros2_exe, env, verb, *args):
@@ -255,17 +255,10 @@ def _lossy_parameter_server(ros, lost: int):
     return node, requests
 
 
-def _run_beside(ros, ros2_exe, cli_env, *args, timeout=30.0):
-    """``ros2 <args>`` as a subprocess while this process spins its nodes; (rc, out, err)."""
-    process = start_ros2(ros2_exe, cli_env, *args)
-    ros.spin_until(lambda: process.poll() is not None, timeout=timeout)
-    return stop(process, signal.SIGKILL, timeout=5.0)
-
-
 def test_param_get_sends_again_when_a_response_is_lost(ros, ros2_exe, cli_env):
     """The first request goes unanswered: the second copy (after 1 s) gets the value."""
     _, requests = _lossy_parameter_server(ros, lost=1)
-    rc, out, err = _run_beside(ros, ros2_exe, cli_env, 'param', 'get', '/lossy_params', 'x',
+    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'param', 'get', '/lossy_params', 'x',
                                '--timeout', NODE_TIMEOUT)
     assert (rc, out, err) == (0, 'Double value is: 2.5\n', '')
     assert requests == [['x'], ['x']]
@@ -274,7 +267,7 @@ def test_param_get_sends_again_when_a_response_is_lost(ros, ros2_exe, cli_env):
 def test_param_get_gives_up_with_an_error_when_never_answered(ros, ros2_exe, cli_env):
     """No answer at all: exit 1 after 10 s with a line naming the node (ros2cli hangs)."""
     _, requests = _lossy_parameter_server(ros, lost=1000)
-    rc, out, err = _run_beside(ros, ros2_exe, cli_env, 'param', 'get', '/lossy_params', 'x',
+    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'param', 'get', '/lossy_params', 'x',
                                '--timeout', NODE_TIMEOUT)
     assert (rc, out) == (1, '')
     assert err == 'No answer from the parameter services of node /lossy_params within 10 s\n'

@@ -1,44 +1,75 @@
-"""Entry point of the ``ros2`` console script (``ros2 run`` and ``ros2 param`` only).
+"""Entry point of the ``ros2`` console script: ``param``, ``run``, ``topic``.
 
 Mirrors ``ros2cli/cli.py`` of ros2cli 0.32 (Jazzy): an argparse parser named ``ros2`` with one
-sub-parser per command; the selected command's ``main`` returns the exit status (``None`` or an
-int), or a string that the console-script wrapper (``sys.exit(main())``) prints on stderr with
-exit status 1. ``KeyboardInterrupt`` becomes ``signal.SIGINT`` (exit status 2) and a
-``RuntimeError`` becomes its message, exactly as in ros2cli. Bad usage is argparse's own error
-(usage line and ``ros2 <command> <verb>: error: ...`` on stderr, exit status 2).
+sub-parser per command (sorted by name) and ``--use-python-default-buffering`` (otherwise
+stdout is line buffered, so ``topic echo`` output reaches a pipe at once); the selected
+command's ``main`` returns the exit status (``None`` or an int), or a string that the
+console-script wrapper (``sys.exit(main())``) prints on stderr with exit status 1.
+``KeyboardInterrupt`` becomes ``signal.SIGINT`` (exit status 2), rclpy's
+``ExternalShutdownException`` ``signal.SIGTERM`` (15) and a ``RuntimeError`` its message,
+exactly as in ros2cli. Bad usage is argparse's own error (usage line and ``ros2 <command>
+<verb>: error: ...`` on stderr, exit status 2).
 """
 
 from __future__ import annotations
 
 import argparse
 import signal
+import sys
 from collections.abc import Sequence
 
 from ros2_pip import param as param_command
 from ros2_pip import run as run_command
+from ros2_pip import topic as topic_command
 
 __all__ = ['main', 'make_parser']
 
+_COMMANDS = (
+    ('param', param_command),
+    ('run', run_command),
+    ('topic', topic_command),
+)
 
-def make_parser() -> argparse.ArgumentParser:
-    """Build the ``ros2`` parser with the ``run`` and ``param`` commands."""
+
+def _selected_command(argv: Sequence[str]) -> str | None:
+    """Return the command word of ``argv`` (its first argument that is not an option)."""
+    for arg in argv:
+        if not arg.startswith('-'):
+            return arg
+    return None
+
+
+def make_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """Build the ``ros2`` parser; only the command named in ``argv`` gets its arguments.
+
+    As ros2cli's ``add_subparsers_on_demand``: the other commands are listed (for the help and
+    argparse's choices) without their verbs, so ``ros2 run`` never loads rclpy. With no
+    command in ``argv`` (``None``: every command) all are complete.
+    """
+    selected = None if argv is None else _selected_command(argv)
     parser = argparse.ArgumentParser(
         prog='ros2',
         description='ros2 is an extensible command-line tool for ROS 2.',
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.add_argument(
+        '--use-python-default-buffering', action='store_true', default=False,
+        help='Do not force line buffering in stdout and instead use the python default '
+             'buffering, which might be affected by PYTHONUNBUFFERED/-u and depends on '
+             'whatever stdout is interactive or not')
     subparsers = parser.add_subparsers(
         title='Commands', metavar='Call `ros2 <command> -h` for more detailed usage.')
-    run_parser = subparsers.add_parser(
-        'run', help=run_command.DESCRIPTION, description=run_command.DESCRIPTION
-    )
-    run_command.add_arguments(run_parser)
-    run_parser.set_defaults(_main=run_command.main)
-    param_parser = subparsers.add_parser(
-        'param', help=param_command.DESCRIPTION, description=param_command.DESCRIPTION
-    )
-    param_command.add_arguments(param_parser)
-    param_parser.set_defaults(_main=lambda args: _print_help(param_parser))
+    for name, module in _COMMANDS:
+        command_parser = subparsers.add_parser(
+            name, help=module.DESCRIPTION, description=module.DESCRIPTION)
+        if selected is not None and name != selected:
+            continue
+        module.add_arguments(command_parser)
+        if name == 'run':
+            command_parser.set_defaults(_main=module.main)
+        else:
+            command_parser.set_defaults(
+                _main=lambda args, p=command_parser: _print_help(p))
     return parser
 
 
@@ -56,8 +87,12 @@ def main(argv: Sequence[str] | None = None) -> int | str | None:
         Exit status for ``sys.exit``: ``None``/0 on success, a string is an error message
         (printed on stderr by ``sys.exit``, status 1), ``ros2 run`` returns the child's status.
     """
-    parser = make_parser()
+    if argv is None:
+        argv = sys.argv[1:]
+    parser = make_parser(argv)
     args = parser.parse_args(args=argv)
+    if not args.use_python_default_buffering:
+        sys.stdout.reconfigure(line_buffering=True)
     command_main = getattr(args, '_main', None)
     if command_main is None:
         parser.print_help()
@@ -68,4 +103,10 @@ def main(argv: Sequence[str] | None = None) -> int | str | None:
         rc = signal.SIGINT
     except RuntimeError as e:
         rc = str(e)
+    except Exception as e:
+        # rclpy's ExternalShutdownException, without importing rclpy for `ros2 run`
+        executors = sys.modules.get('rclpy.executors')
+        if executors is None or not isinstance(e, executors.ExternalShutdownException):
+            raise
+        rc = signal.SIGTERM
     return rc

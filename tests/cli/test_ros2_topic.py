@@ -1,0 +1,228 @@
+"""``ros2 topic list|info|echo|hz|pub`` against a live reference node and in-process probes.
+
+Expected texts are ros2cli 0.32 (Jazzy) layouts (ros2topic/verb/*.py) filled with the values the
+nodes of the test publish.
+"""
+
+from __future__ import annotations
+
+import re
+import signal
+import time
+
+import pytest
+import yaml
+
+from .conftest import running_reference, start_ros2, stop
+from .helpers import run_beside, run_ros2
+
+OFFSET = 0.35  # [N m] constant reference: every tau_ref sample equals it
+RATE = 50.0  # [Hz] the reference's publication rate
+REF_TYPE = 'mrfob_interfaces/msg/TorqueReference'
+HZ_BLOCK = re.compile(
+    r'average rate: (\d+\.\d{3})\n\tmin: \d+\.\d{3}s max: \d+\.\d{3}s std dev: \d+\.\d{5}s '
+    r'window: (\d+)\n')
+
+
+@pytest.fixture(scope='module')
+def reference(ros2_exe, cli_env):
+    """Run a reference node publishing tau_ref = 0.35 N m (constant profile) at 50 Hz."""
+    yield from running_reference(ros2_exe, cli_env, f'offset:={OFFSET}', f'rate_hz:={RATE}')
+
+
+def _topic(ros2_exe, env, verb, *args, timeout=60.0):
+    return run_ros2(ros2_exe, env, 'topic', verb, *args, timeout=timeout)
+
+
+# --------------------------------------------------------------------------- list, info
+
+
+def test_list_shows_the_reference_topic_with_its_type(ros2_exe, cli_env, reference):
+    """-t lists '/tau_ref [mrfob_interfaces/msg/TorqueReference]'; -c counts the same lines."""
+    result = _topic(ros2_exe, cli_env, 'list', '-t')
+    assert (result.returncode, result.stderr) == (0, '')
+    lines = result.stdout.splitlines()
+    assert f'/tau_ref [{REF_TYPE}]' in lines
+    assert '/parameter_events [rcl_interfaces/msg/ParameterEvent]' in lines
+    assert lines == sorted(lines)
+    result = _topic(ros2_exe, cli_env, 'list')
+    names = result.stdout.splitlines()
+    assert names == [line.split(' ')[0] for line in lines]
+    result = _topic(ros2_exe, cli_env, 'list', '-c')
+    assert result.stdout == f'{len(names)}\n'
+
+
+def test_list_verbose_counts_publishers(ros2_exe, cli_env, reference):
+    """-v prints ros2cli's 'Published topics:' block with the reference's one publisher."""
+    result = _topic(ros2_exe, cli_env, 'list', '-v')
+    assert result.returncode == 0
+    published, subscribed = result.stdout.split('\n\n', 1)
+    assert published.startswith('Published topics:\n')
+    assert f' * /tau_ref [{REF_TYPE}] 1 publisher' in published.splitlines()
+    assert subscribed.startswith('Subscribed topics:\n')
+    assert '/tau_ref' not in subscribed
+
+
+def test_info_counts_and_verbose_endpoint(ros2_exe, cli_env, reference):
+    """info: type and one publisher, no subscription; -v names the node and its best effort."""
+    result = _topic(ros2_exe, cli_env, 'info', '/tau_ref')
+    assert (result.returncode, result.stdout) == (
+        0, f'Type: {REF_TYPE}\nPublisher count: 1\nSubscription count: 0\n')
+    result = _topic(ros2_exe, cli_env, 'info', '/tau_ref', '-v')
+    assert result.returncode == 0
+    assert result.stdout.startswith(f'Type: {REF_TYPE}\n\nPublisher count: 1\n\n'
+                                    'Node name: reference\nNode namespace: /\n')
+    assert 'Endpoint type: PUBLISHER\n' in result.stdout
+    assert '  Reliability: BEST_EFFORT\n' in result.stdout
+    assert result.stdout.endswith('Subscription count: 0\n\n')
+    result = _topic(ros2_exe, cli_env, 'info', '/no_such_topic', '--spin-time', '0.5')
+    assert (result.returncode, result.stdout, result.stderr) == (
+        1, '', "Unknown topic '/no_such_topic'\n")
+
+
+# --------------------------------------------------------------------------- echo
+
+
+def test_echo_once_prints_one_message_with_the_offset(ros2_exe, cli_env, reference):
+    """One YAML message (ros2cli layout) then '---'; tau_ref is the 0.35 N m offset."""
+    t0 = time.time()
+    result = _topic(ros2_exe, cli_env, 'echo', '--once', '/tau_ref')
+    assert (result.returncode, result.stderr) == (0, '')
+    lines = result.stdout.splitlines()
+    assert lines[0:2] == ['header:', '  stamp:']
+    assert re.fullmatch(r'    sec: \d+', lines[2])
+    assert re.fullmatch(r'    nanosec: \d+', lines[3])
+    assert lines[4:] == ["  frame_id: ''", f'tau_ref: {OFFSET}', '---']
+    message = yaml.safe_load(result.stdout.split('---\n')[0])
+    assert abs(message['header']['stamp']['sec'] - t0) < 60.0  # wall-clock stamp of now
+
+
+def test_echo_field_and_no_arr(ros2_exe, cli_env, reference):
+    """--field tau_ref prints the bare value; --field header.stamp a sub-message."""
+    result = _topic(ros2_exe, cli_env, 'echo', '--once', '/tau_ref', '--field', 'tau_ref')
+    assert (result.returncode, result.stdout) == (0, f'{OFFSET}\n---\n')
+    result = _topic(ros2_exe, cli_env, 'echo', '--once', '/tau_ref', '--field',
+                    'header.stamp', '--csv')
+    assert result.returncode == 0
+    sec, nanosec = result.stdout.splitlines()[0].split(',')
+    assert sec.isdigit() and nanosec.isdigit() and int(nanosec) < 10**9
+
+
+def test_echo_errors(ros2_exe, cli_env, reference):
+    """An unknown topic, field or type: ros2cli's one-line errors, exit status 1."""
+    result = _topic(ros2_exe, cli_env, 'echo', '--once', '/no_such_topic', '--spin-time', '0.5')
+    assert (result.returncode, result.stdout, result.stderr) == (
+        1, 'WARNING: topic [/no_such_topic] does not appear to be published yet\n',
+        'Could not determine the type for the passed topic\n')
+    result = _topic(ros2_exe, cli_env, 'echo', '--once', '/tau_ref', '--field', 'bogus')
+    assert (result.returncode, result.stderr) == (
+        1, "Invalid field 'bogus': 'TorqueReference' object has no attribute 'bogus'\n")
+    result = _topic(ros2_exe, cli_env, 'echo', '--once', '/tau_ref', 'no_pkg/msg/Nothing')
+    assert (result.returncode, result.stderr) == (1, 'The passed message type is invalid\n')
+    result = _topic(ros2_exe, cli_env, 'echo', '--once', '/tau_ref', '--field', '..')
+    assert (result.returncode, result.stderr) == (1, "Invalid field value '..'\n")
+
+
+def test_echo_reliable_request_misses_a_best_effort_publisher(ros2_exe, cli_env, reference):
+    """Forcing --qos-reliability reliable matches no best-effort writer: nothing in 2 s."""
+    result = _topic(ros2_exe, cli_env, 'echo', '--once', '/tau_ref', '--timeout', '2',
+                    '--qos-reliability', 'reliable')
+    assert (result.returncode, result.stdout) == (0, '')
+
+
+def test_echo_adapts_to_a_reliable_transient_local_publisher(ros, ros2_exe, cli_env):
+    """A message latched before echo starts arrives only because echo asks transient local."""
+    from mrfob_interfaces.msg import TorqueReference
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    node = ros.add(Node('latched_reference', context=ros.context))
+    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    pub = node.create_publisher(TorqueReference, '/latched_tau_ref', qos)
+    pub.publish(TorqueReference(tau_ref=-1.25))
+    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'topic', 'echo', '--once',
+                              '/latched_tau_ref', '--field', 'tau_ref', '--timeout', '20')
+    assert (rc, out, err) == (0, '-1.25\n---\n', '')
+    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'topic', 'echo', '--once',
+                              '/latched_tau_ref', '--timeout', '3', '--qos-durability',
+                              'volatile')
+    assert (rc, out) == (0, '')  # volatile: the latched sample is not handed over
+
+
+# --------------------------------------------------------------------------- hz
+
+
+def test_hz_reports_the_reference_rate_within_5_percent(ros2_exe, cli_env, reference):
+    """Three blocks of ros2cli's hz layout; the last average rate is 50 Hz +- 5 %."""
+    process = start_ros2(ros2_exe, cli_env, 'topic', 'hz', '/tau_ref', '--window', '100')
+    out = ''
+    deadline = time.monotonic() + 60.0
+    while len(HZ_BLOCK.findall(out)) < 3 and time.monotonic() < deadline:
+        line = process.stdout.readline()
+        if not line:
+            break
+        out += line
+    rc, rest, err = stop(process, signal.SIGINT)
+    blocks = HZ_BLOCK.findall(out)
+    assert len(blocks) == 3, out + rest + err
+    rate, window = float(blocks[-1][0]), int(blocks[-1][1])
+    assert abs(rate - RATE) <= 0.05 * RATE, out
+    assert 2 <= int(blocks[0][1]) <= window <= 100
+    assert rc == 2  # Ctrl-C: ros2cli's KeyboardInterrupt -> signal.SIGINT
+    assert 'Traceback' not in err
+
+
+# --------------------------------------------------------------------------- pub
+
+
+def test_pub_once_reaches_a_probe(ros, ros2_exe, cli_env):
+    """--once waits for the probe, publishes tau_ref 0.7 once; ros2cli's lines on stdout."""
+    from mrfob_interfaces.msg import TorqueReference
+
+    received = ros.probe('/cli_tau_ref', TorqueReference, 10)
+    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'topic', 'pub', '--once', '/cli_tau_ref',
+                              REF_TYPE, '{tau_ref: 0.7}')
+    assert (rc, err) == (0, '')
+    assert out.removeprefix('Waiting for at least 1 matching subscription(s)...\n') == (
+        'publisher: beginning loop\n'
+        'publishing #1: mrfob_interfaces.msg.TorqueReference(header=std_msgs.msg.Header('
+        "stamp=builtin_interfaces.msg.Time(sec=0, nanosec=0), frame_id=''), tau_ref=0.7)\n\n")
+    assert ros.spin_until(lambda: len(received) >= 1, timeout=5.0)
+    ros.spin_for(0.2)
+    assert [m.tau_ref for _, m in received] == [0.7]
+
+
+def test_pub_times_with_header_auto_stamps_each_message(ros, ros2_exe, cli_env):
+    """-t 3 at 20 Hz with header: auto: three messages stamped now, two periods (0.1 s) apart."""
+    from mrfob_interfaces.msg import TorqueReference
+
+    received = ros.probe('/cli_tau_ref_t', TorqueReference, 10)
+    t0 = time.time()
+    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'topic', 'pub', '-t', '3', '-r', '20',
+                              '-p', '3', '/cli_tau_ref_t', REF_TYPE,
+                              '{header: auto, tau_ref: -0.5}')
+    assert (rc, err) == (0, '')
+    assert out.count('publishing #') == 1 and 'publishing #3: ' in out  # -p 3: every 3rd
+    assert ros.spin_until(lambda: len(received) >= 3, timeout=5.0)
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in received]
+    assert [m.tau_ref for _, m in received] == [-0.5] * 3
+    assert all(abs(s - t0) < 30.0 for s in stamps)
+    # each stamped when published; a 20 Hz timer never fires early: >= 2 periods in all
+    assert stamps == sorted(stamps) and 0.099 <= stamps[-1] - stamps[0] < 5.0, stamps
+
+
+def test_pub_errors(ros2_exe, cli_env):
+    """A non-mapping value, an unknown field and an unknown type: one line, exit status 1."""
+    result = _topic(ros2_exe, cli_env, 'pub', '--once', '/x', REF_TYPE, '[1]')
+    assert (result.returncode, result.stderr) == (
+        1, 'The passed value needs to be a dictionary in YAML format\n')
+    result = _topic(ros2_exe, cli_env, 'pub', '--once', '-w', '0', '/x', REF_TYPE,
+                    '{bogus: 1}')
+    assert (result.returncode, result.stderr) == (
+        1, "Failed to populate field: 'TorqueReference' object has no attribute 'bogus'\n")
+    result = _topic(ros2_exe, cli_env, 'pub', '--once', '/x', 'std_msgs/msg/Nothing')
+    assert (result.returncode, result.stderr) == (1, 'The passed message type is invalid\n')
+    result = _topic(ros2_exe, cli_env, 'pub', '/x', REF_TYPE, '{}', '--once', '-t', '2')
+    assert result.returncode == 2
+    assert 'argument -t/--times: not allowed with argument -1/--once' in result.stderr
