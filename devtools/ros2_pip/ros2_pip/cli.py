@@ -1,4 +1,4 @@
-"""Entry point of the ``ros2`` console script: ``param``, ``run``, ``topic``.
+"""Entry point of the ``ros2`` console script: ``node``, ``param``, ``run``, ``topic``.
 
 Mirrors ``ros2cli/cli.py`` of ros2cli 0.32 (Jazzy): an argparse parser named ``ros2`` with one
 sub-parser per command (sorted by name) and ``--use-python-default-buffering`` (otherwise
@@ -18,6 +18,7 @@ import signal
 import sys
 from collections.abc import Sequence
 
+from ros2_pip import node_command
 from ros2_pip import param as param_command
 from ros2_pip import run as run_command
 from ros2_pip import topic as topic_command
@@ -25,6 +26,7 @@ from ros2_pip import topic as topic_command
 __all__ = ['main', 'make_parser']
 
 _COMMANDS = (
+    ('node', node_command),
     ('param', param_command),
     ('run', run_command),
     ('topic', topic_command),
