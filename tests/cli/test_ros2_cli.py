@@ -272,3 +272,32 @@ def test_param_get_gives_up_with_an_error_when_never_answered(ros, ros2_exe, cli
     assert (rc, out) == (1, '')
     assert err == 'No answer from the parameter services of node /lossy_params within 10 s\n'
     assert 9 <= len(requests) <= 10  # one request per second of the 10 s
+
+
+# --------------------------------------------------------------------------- unknown commands
+
+COMMANDS = "'node', 'param', 'run', 'topic'"
+INVALID = 'ros2: error: argument Call `ros2 <command> -h` for more detailed usage.: invalid choice'
+
+
+def test_unknown_command_points_launch_users_to_ros2_run(ros2_exe, cli_env):
+    """`ros2 launch` fails as argparse does (status 2), listing the commands, with the hint."""
+    result = run_ros2(ros2_exe, cli_env, 'launch', 'mrfob_control', 'stack.launch.py')
+    assert (result.returncode, result.stdout) == (2, '')
+    assert result.stderr.startswith('usage: ros2 ')
+    assert result.stderr.splitlines()[-1] == (
+        f"{INVALID}: 'launch' (choose from {COMMANDS}); ros2 launch is not available here "
+        '(launch and launch_ros are not on PyPI): start each node with '
+        '`ros2 run <package> <executable>`')
+
+
+@pytest.mark.parametrize(('command', 'hint'), [
+    ('doctor', '; `ros2 doctor` is a ros2cli command this stand-in does not provide'),
+    ('no_such_command', ''),
+])
+def test_unknown_command_lists_the_commands(ros2_exe, cli_env, command, hint):
+    """Another ros2cli command is named as one this stand-in lacks; a made-up one just listed."""
+    result = run_ros2(ros2_exe, cli_env, command)
+    assert (result.returncode, result.stdout) == (2, '')
+    assert result.stderr.splitlines()[-1] == (
+        f"{INVALID}: '{command}' (choose from {COMMANDS}){hint}")

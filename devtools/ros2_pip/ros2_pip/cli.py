@@ -9,11 +9,16 @@ console-script wrapper (``sys.exit(main())``) prints on stderr with exit status 
 ``ExternalShutdownException`` ``signal.SIGTERM`` (15) and a ``RuntimeError`` its message,
 exactly as in ros2cli. Bad usage is argparse's own error (usage line and ``ros2 <command>
 <verb>: error: ...`` on stderr, exit status 2).
+
+Deviation: an unknown command keeps argparse's ``invalid choice: ... (choose from ...)`` line,
+which lists the commands there are, and ends it with what to do instead when the command is
+one of ros2cli's (``launch``: start the nodes with ``ros2 run``).
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import signal
 import sys
 from collections.abc import Sequence
@@ -24,6 +29,30 @@ from ros2_pip import run as run_command
 from ros2_pip import topic as topic_command
 
 __all__ = ['main', 'make_parser']
+
+# ros2cli commands of a full ROS 2 install that this stand-in does not provide.
+_ROS2CLI_COMMANDS = ('action', 'component', 'control', 'daemon', 'doctor', 'interface',
+                     'launch', 'lifecycle', 'multicast', 'pkg', 'security', 'service', 'wtf')
+_HINTS = {
+    'launch': 'ros2 launch is not available here (launch and launch_ros are not on PyPI): '
+              'start each node with `ros2 run <package> <executable>`',
+}
+
+
+class _RootParser(argparse.ArgumentParser):
+    """The ``ros2`` parser: argparse's error line, with a hint for an unknown command."""
+
+    def error(self, message: str) -> None:  # noqa: D102 (argparse API)
+        match = re.search(r"invalid choice: '([^']*)'", message)
+        if match and message.startswith('argument Call `ros2 <command> -h`'):
+            command = match.group(1)
+            if command in _HINTS:
+                message += f'; {_HINTS[command]}'
+            elif command in _ROS2CLI_COMMANDS:
+                message += f'; `ros2 {command}` is a ros2cli command this stand-in does not ' \
+                           'provide'
+        super().error(message)
+
 
 _COMMANDS = (
     ('node', node_command),
@@ -49,7 +78,7 @@ def make_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     command in ``argv`` (``None``: every command) all are complete.
     """
     selected = None if argv is None else _selected_command(argv)
-    parser = argparse.ArgumentParser(
+    parser = _RootParser(
         prog='ros2',
         description='ros2 is an extensible command-line tool for ROS 2.',
         formatter_class=argparse.RawDescriptionHelpFormatter,
