@@ -204,11 +204,16 @@ def test_signal_mid_callback_stops_a_2khz_node_without_errors(ros2_exe, cli_env,
 
 
 def test_sigint_to_ros2_run_stops_reference_cleanly(ros2_exe, cli_env):
-    """SIGINT sent to `ros2 run` alone (kill -INT) is forwarded and reference exits with 0."""
-    process = start_ros2(ros2_exe, cli_env, 'run', REFERENCE_PACKAGE, 'reference')
+    """SIGINT sent to `ros2 run` alone (kill -INT) is forwarded and reference exits with 0.
+
+    The node gets a name of its own: the module's /reference may still run, and answering
+    for it would let the signal reach this one while it is still importing.
+    """
+    process = start_ros2(ros2_exe, cli_env, 'run', REFERENCE_PACKAGE, 'reference',
+                         '--ros-args', '-r', '__node:=sigint_reference')
     assert wait_until(
         lambda: process.poll() is not None or run_ros2(
-            ros2_exe, cli_env, 'param', 'get', 'reference', 'rate_hz', '--timeout', '5',
+            ros2_exe, cli_env, 'param', 'get', 'sigint_reference', 'rate_hz', '--timeout', '5',
         ).stdout == 'Double value is: 100.0\n',
         timeout=30.0)
     assert process.poll() is None
