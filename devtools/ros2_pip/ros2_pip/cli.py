@@ -1,4 +1,4 @@
-"""Entry point of the ``ros2`` console script: ``node``, ``param``, ``run``, ``topic``.
+"""Entry point of the ``ros2`` console script: ``bag``, ``node``, ``param``, ``run``, ``topic``.
 
 Mirrors ``ros2cli/cli.py`` of ros2cli 0.32 (Jazzy): an argparse parser named ``ros2`` with one
 sub-parser per command (sorted by name) and ``--use-python-default-buffering`` (otherwise
@@ -23,6 +23,7 @@ import signal
 import sys
 from collections.abc import Sequence
 
+from ros2_pip import bag as bag_command
 from ros2_pip import node_command
 from ros2_pip import param as param_command
 from ros2_pip import run as run_command
@@ -55,6 +56,7 @@ class _RootParser(argparse.ArgumentParser):
 
 
 _COMMANDS = (
+    ('bag', bag_command),
     ('node', node_command),
     ('param', param_command),
     ('run', run_command),
@@ -123,7 +125,10 @@ def main(argv: Sequence[str] | None = None) -> int | str | None:
     parser = make_parser(argv)
     args = parser.parse_args(args=argv)
     if not args.use_python_default_buffering:
-        sys.stdout.reconfigure(line_buffering=True)
+        try:
+            sys.stdout.reconfigure(line_buffering=True)
+        except AttributeError:  # not a TextIOWrapper (as ros2cli, which then patches print)
+            pass
     command_main = getattr(args, '_main', None)
     if command_main is None:
         parser.print_help()
