@@ -6,7 +6,9 @@ default, ``--storage sqlite3`` on request). Timestamps are the reception time on
 clock [ns] (simulation time with ``--ros-args -p use_sim_time:=true``); analysis uses the
 header stamps.
 
-Topics: with no TOPIC given, every topic of the mrfob contract present in the graph
+Topics: with ``--all``, every topic of the graph except hidden ones (a name part starting
+with ``_``) whose type has a message definition (rosbag2's ``-a``). With no TOPIC given,
+every topic of the mrfob contract present in the graph
 (actuator_state, sim_ground_truth, environment_state, tau_m_cmd, controller_state, tau_ref,
 resolved in the node's namespace), every topic whose type belongs to a ``--types-package``
 (default ``mrfob_interfaces``; catches namespaced nodes), ``/parameter_events``, and
@@ -79,14 +81,16 @@ class RecordNode(Node):
     topics : explicit topic names; None: discover the default set (module docstring).
     type_packages : packages whose message types are recorded in discovery mode.
     depth : subscription queue depth [messages]. discovery_period : graph re-examination [s].
+    all_topics : record every topic that is not hidden (``topics`` must be None).
     """
 
     def __init__(self, writer: BagWriter, *, topics: list[str] | None = None,
                  type_packages: tuple[str, ...] = ('mrfob_interfaces',), depth: int = 1000,
                  discovery_period: float = 0.5, node_name: str = 'mrfob_recorder',
-                 **kwargs) -> None:
+                 all_topics: bool = False, **kwargs) -> None:
         super().__init__(node_name, **kwargs)
         self.writer = writer
+        self.all_topics = all_topics and topics is None
         self.depth = depth
         self.type_packages = tuple(type_packages)
         self.explicit = None if topics is None else [self.resolve_topic_name(t) for t in topics]
@@ -108,6 +112,8 @@ class RecordNode(Node):
     def _wanted(self, topic: str, type_name: str, publishers: int) -> bool:
         if self.explicit is not None:
             return topic in self.explicit
+        if self.all_topics:
+            return not any(part.startswith('_') for part in topic.split('/'))
         if topic in self.contract or topic == PARAMETER_EVENTS:
             return True
         if topic == CLOCK:
@@ -228,6 +234,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('topics', nargs='*', metavar='TOPIC',
                    help='topics to record (default: discover the mrfob topics, '
                         '/parameter_events and /clock in lockstep)')
+    p.add_argument('--all', action='store_true',
+                   help='record every topic of the graph except hidden ones (no TOPIC)')
     p.add_argument('-o', '--output', default=None,
                    help='bag directory to create (default: mrfob_YYYYmmdd_HHMMSS)')
     p.add_argument('-s', '--storage', choices=STORAGES, default='mcap',
@@ -257,7 +265,10 @@ def main(args=None) -> int:
     from rclpy.utilities import remove_ros_args
 
     argv = sys.argv if args is None else args
-    opts = _parser().parse_args(remove_ros_args(argv)[1:])
+    parser = _parser()
+    opts = parser.parse_args(remove_ros_args(argv)[1:])
+    if opts.all and opts.topics:
+        parser.error('--all records every topic: give no TOPIC with it')
     output = opts.output or datetime.datetime.now().strftime('mrfob_%Y%m%d_%H%M%S')
     try:
         writer = BagWriter(output, storage=opts.storage, overwrite=opts.overwrite,
@@ -278,7 +289,7 @@ def _record(writer: BagWriter, opts, stop: list[int]) -> None:
     try:
         node = RecordNode(writer, topics=opts.topics or None,
                           type_packages=tuple(opts.types_package or ('mrfob_interfaces',)),
-                          depth=opts.depth)
+                          depth=opts.depth, all_topics=opts.all)
         if opts.executor == 'events':
             from rclpy.experimental import EventsExecutor
 

@@ -1,18 +1,20 @@
-"""``ros2 bag info`` on bags written in the test.
+"""``ros2 bag info|record`` on bags written in the test and live recorders.
 
-Expected texts are rosbag2 0.26 (Jazzy) layouts (format_bag_metadata.cpp, ros2bag/verb/info.py)
+Expected texts are rosbag2 0.26 (Jazzy) layouts (format_bag_metadata.cpp, ros2bag/verb/*.py)
 filled with what the test wrote; times are printed in UTC (``TZ=UTC``).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+import signal
 import sys
 
 import numpy as np
 import pytest
 
-from .helpers import run_ros2
+from .conftest import running_reference, start_ros2, stop
+from .helpers import run_ros2, wait_until
 
 bag_tools = pytest.importorskip('mrfob_tools.bag', reason='needs the built workspace')
 
@@ -115,3 +117,65 @@ def test_bag_verbs_say_when_mrfob_tools_is_missing(tmp_path, monkeypatch):
     assert isinstance(rc, str)
     assert rc.startswith('ros2 bag needs the mrfob_tools package of the mrfob workspace')
     assert '\n' not in rc
+
+
+# --------------------------------------------------------------------------- record
+
+
+@pytest.fixture(scope='module')
+def reference(ros2_exe, cli_env):
+    """Run a reference node publishing tau_ref at 100 Hz."""
+    yield from running_reference(ros2_exe, cli_env, 'offset:=0.5')
+
+
+def test_record_writes_what_info_counts(tmp_path, ros2_exe, cli_env, reference):
+    """`bag record --topics /tau_ref` for ~2 s: info's count = the recorder's written count."""
+    out = tmp_path / 'rec'
+    process = start_ros2(ros2_exe, cli_env, 'bag', 'record', '-o', str(out), '--topics',
+                         '/tau_ref')
+    assert wait_until(lambda: process.poll() is not None or (
+        (out / 'rec_0.mcap').exists() and (out / 'rec_0.mcap').stat().st_size > 2000),
+        timeout=30.0)
+    rc, stdout, stderr = stop(process, signal.SIGINT)
+    assert rc == 0, stderr
+    assert f'recording to {out} (Ctrl-C to stop)\n' in stdout
+    assert 'recording /tau_ref [mrfob_interfaces/msg/TorqueReference] (best effort)' in stderr
+    written = int(stdout.split('/tau_ref [mrfob_interfaces/msg/TorqueReference]: ')[1]
+                  .split('written ')[1].split(',')[0])
+    assert written > 20  # at 100 Hz, at least one 0.5 s chunk
+    result = run_ros2(ros2_exe, cli_env, 'bag', 'info', str(out))
+    assert (f'Topic: /tau_ref | Type: mrfob_interfaces/msg/TorqueReference | Count: {written} '
+            '| Serialization Format: cdr\n') in result.stdout
+    assert _counts(out) == {'/tau_ref': written}
+
+
+def test_record_all_split_by_duration(tmp_path, ros2_exe, cli_env, reference):
+    """-a records /tau_ref and /parameter_events, nothing hidden; -d 1 splits every second."""
+    out = tmp_path / 'all'
+    process = start_ros2(ros2_exe, cli_env, 'bag', 'record', '-a', '-d', '1', '-o', str(out),
+                         '--node-name', 'cli_recorder')
+    assert wait_until(lambda: process.poll() is not None or (out / 'all_2.mcap').exists(),
+                      timeout=60.0)
+    rc, stdout, stderr = stop(process, signal.SIGINT)
+    assert rc == 0, stderr
+    assert '[cli_recorder]: recording /tau_ref [mrfob_interfaces/msg/TorqueReference]' in stderr
+    counts = _counts(out)
+    assert {'/tau_ref', '/parameter_events'} <= set(counts)
+    assert not any(part.startswith('_') for name in counts for part in name.split('/'))
+    result = run_ros2(ros2_exe, cli_env, 'bag', 'info', str(out))
+    files = sorted(p.name for p in out.glob('*.mcap'))
+    assert len(files) >= 3
+    assert result.stdout.startswith(
+        '\nFiles:             all_0.mcap\n                   all_1.mcap\n')
+
+
+def test_record_errors(tmp_path, ros2_exe, cli_env):
+    """No topic option, or an existing output folder: rosbag2's error line, exit status 1."""
+    result = run_ros2(ros2_exe, cli_env, 'bag', 'record', '-o', str(tmp_path / 'x'))
+    assert (result.returncode, result.stderr) == (
+        1, '[ERROR] [ros2bag]: Need to specify at least one option out of --all, '
+           '--all-topics or --topics\n')
+    result = run_ros2(ros2_exe, cli_env, 'bag', 'record', '-o', str(tmp_path), '-a')
+    assert (result.returncode, result.stderr) == (
+        1, f"[ERROR] [ros2bag]: Output folder '{tmp_path}' already exists.\n")
+    assert not (tmp_path / 'x').exists()
