@@ -1,4 +1,4 @@
-"""``ros2 bag info|record`` on bags written in the test and live recorders.
+"""``ros2 bag info|record|play`` on bags written in the test, live recorders and probes.
 
 Expected texts are rosbag2 0.26 (Jazzy) layouts (format_bag_metadata.cpp, ros2bag/verb/*.py)
 filled with what the test wrote; times are printed in UTC (``TZ=UTC``).
@@ -6,6 +6,7 @@ filled with what the test wrote; times are printed in UTC (``TZ=UTC``).
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 import signal
 import sys
@@ -14,7 +15,7 @@ import numpy as np
 import pytest
 
 from .conftest import running_reference, start_ros2, stop
-from .helpers import run_ros2, wait_until
+from .helpers import run_beside, run_ros2, wait_until
 
 bag_tools = pytest.importorskip('mrfob_tools.bag', reason='needs the built workspace')
 
@@ -179,3 +180,102 @@ def test_record_errors(tmp_path, ros2_exe, cli_env):
     assert (result.returncode, result.stderr) == (
         1, f"[ERROR] [ros2bag]: Output folder '{tmp_path}' already exists.\n")
     assert not (tmp_path / 'x').exists()
+
+
+# --------------------------------------------------------------------------- play
+
+
+def test_play_into_a_second_recorder_reproduces_the_counts(tmp_path, ros2_exe, cli_env):
+    """A played bag recorded again: the same 150 + 150 messages and both /controller events."""
+    original = _write_run(tmp_path / 'original')
+    copy = tmp_path / 'copy'
+    recorder = start_ros2(ros2_exe, cli_env, 'bag', 'record', '-o', str(copy), CS, ES,
+                          '/parameter_events')
+    try:
+        result = run_ros2(ros2_exe, cli_env, 'bag', 'play', str(original), '--rate', '2',
+                          '--wait-matching-subscriptions', '1', '--wait-for-all-acked', '10000',
+                          timeout=90.0)
+        assert (result.returncode, result.stdout) == (0, '')
+        assert 'Timed out' not in result.stderr
+    finally:
+        rc, out, err = stop(recorder, signal.SIGINT)
+    assert rc == 0, err
+    bag = bag_tools.open_bag(copy)
+    counts = {name: topic.count for name, topic in bag.topics.items()}
+    assert (counts[CS], counts[ES]) == (N, N)
+    raw = bag_tools.read_raw(bag)
+    events = [bag.deserialize(d, 'rcl_interfaces/msg/ParameterEvent')
+              for d in raw['/parameter_events'].data]
+    assert [e.changed_parameters[0].name for e in events if e.node == '/controller'] == [
+        'J_r', 'f_r']
+    ticks = bag_tools.decode_messages(raw[CS].data, 'mrfob_interfaces/msg/ControllerState',
+                                      bag.typestore)['tick']
+    assert ticks.tolist() == list(range(N))  # raw bytes, in order
+    span = (raw[CS].log_time[-1] - raw[CS].log_time[0]) * 1e-9
+    assert abs(span - 1.49 / 2) < 0.25, span  # the recorded timing at rate 2
+
+
+def test_play_topics_filter_and_clock(ros, tmp_path, ros2_exe, cli_env):
+    """--topics plays only /controller_state; --clock 50 publishes bag time at about 50 Hz."""
+    from mrfob_interfaces.msg import ControllerState, EnvironmentState
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    bag = _write_run(tmp_path / 'run')
+    reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    states = ros.probe(CS, ControllerState, reliable)
+    environment = ros.probe(ES, EnvironmentState, reliable)
+    clock = ros.probe('/clock', Clock, QoSProfile(depth=1000,
+                                                  reliability=ReliabilityPolicy.BEST_EFFORT))
+    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'bag', 'play', str(bag), '--topics', CS,
+                              '--clock', '50', '--wait-matching-subscriptions', '1',
+                              '--wait-for-all-acked', '10000', timeout=60.0)
+    assert rc == 0, err
+    assert ros.spin_until(lambda: len(states) >= N, timeout=10.0)
+    ros.spin_for(0.3)
+    assert [m.tick for _, m in states] == list(range(N))
+    assert environment == []
+    clock_ns = [m.clock.sec * 10**9 + m.clock.nanosec for _, m in clock]
+    assert 0.5 * 50 * 1.49 <= len(clock_ns) <= 1.5 * 50 * 1.49 + 2
+    assert clock_ns == sorted(clock_ns)
+    assert 1_000_000_000 <= clock_ns[0] and clock_ns[-1] <= 2_600_000_000
+
+
+def test_player_loops_at_the_recorded_rate(ros, tmp_path):
+    """In-process BagPlayer with loop: a second pass starts; rate 3 plays 1.49 s in ~0.5 s."""
+    from mrfob_interfaces.msg import ControllerState
+    from mrfob_tools.bag.player import BagPlayer, PlayOptions
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    bag = bag_tools.open_bag(_write_run(tmp_path / 'run'))
+    received = ros.probe(CS, ControllerState,
+                         QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    node = ros.add(Node('player_under_test', context=ros.context))
+    player = BagPlayer(node, bag, PlayOptions(rate=3.0, topics=(CS,), loop=True,
+                                              wait_matching=1))
+
+    def stop() -> bool:  # the player calls it while it waits: the probe is served meanwhile
+        for _ in range(10):
+            ros.executor.spin_once(timeout_sec=0.0)
+        return len(received) >= N + 10
+
+    result = player.play(stop)
+    assert result.passes >= 1 and result.published[CS] >= N + 10
+    ticks = [m.tick for _, m in received]
+    assert ticks[:N + 10] == list(range(N)) + list(range(10))
+    first_pass = received[N - 1][0] - received[0][0]
+    assert abs(first_pass - 1.49 / 3) < 0.2, first_pass
+
+
+def test_play_errors(tmp_path, ros2_exe, cli_env):
+    """A rate of 0 is a usage error; a directory that is no bag fails with rosbag2's prefix."""
+    bag = _write_run(tmp_path / 'run')
+    result = run_ros2(ros2_exe, cli_env, 'bag', 'play', str(bag), '--rate', '0')
+    assert result.returncode == 2
+    assert result.stderr.endswith(
+        'ros2 bag play: error: argument -r/--rate: 0 is not in the valid range (> 0.0)\n')
+    os.mkdir(tmp_path / 'empty')
+    result = run_ros2(ros2_exe, cli_env, 'bag', 'play', str(tmp_path / 'empty'))
+    assert result.returncode == 1
+    assert result.stderr.startswith('[ERROR] [ros2bag]: ')

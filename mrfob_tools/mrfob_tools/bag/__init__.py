@@ -2,13 +2,16 @@
 
 Public API: :class:`BagWriter` (recording core), :func:`open_bag` / :func:`read_raw` (reading,
 with recovery of a bag whose recorder was killed), :func:`decode_messages` (numpy bulk
-decoding of fixed-layout CDR messages), :func:`mrfob_typestore`, and the errors.
+decoding of fixed-layout CDR messages), :func:`summarize` / :func:`format_summary` (what
+``ros2 bag info`` prints), :func:`mrfob_typestore`, and the errors. The player
+(:mod:`mrfob_tools.bag.player`, ``ros2 bag play``) needs rclpy and is imported on its own.
 """
 
 from __future__ import annotations
 
 from .decode import decode_messages, is_fixed_layout, stamp_ns
 from .errors import BagError, BagReadError, BagWriteError, DecodeError, NoDataError
+from .info import BagSummary, format_summary, summarize, TopicSummary
 from .reader import Bag, open_bag, RawTopic, read_raw, TopicInfo
 from .synthetic import encode_messages, parameter_event, write_run_bag
 from .typestore import interface_msg_dir, mrfob_typestore
@@ -21,6 +24,7 @@ __all__ = [
     'Bag',
     'BagError',
     'BagReadError',
+    'BagSummary',
     'BagWriteError',
     'BagWriter',
     'DecodeError',
@@ -28,8 +32,10 @@ __all__ = [
     'NoDataError',
     'RawTopic',
     'TopicInfo',
+    'TopicSummary',
     'decode_messages',
     'encode_messages',
+    'format_summary',
     'interface_msg_dir',
     'is_fixed_layout',
     'mrfob_typestore',
@@ -37,5 +43,6 @@ __all__ = [
     'parameter_event',
     'read_raw',
     'stamp_ns',
+    'summarize',
     'write_run_bag',
 ]
