@@ -12,10 +12,15 @@ Deviations from ros2cli:
   whole ``--spin-time`` (default 0.5 s); here a command that is about one thing (a node, a
   topic with a publisher) spins only until that thing is visible, and a command that lists the
   graph spins the whole ``--spin-time``. Its default, :data:`DEFAULT_SPIN_TIME` = 3.5 s, is the
-  discovery bound measured here (``benchmarks/bench_cli.py``, README): a node started earlier
-  becomes visible to a fresh process within about 0.4 s in half the runs, and otherwise only
-  when its participant next announces itself (Fast DDS does it every 3 s by default; worst seen
-  3.05 s). A shorter ``--spin-time`` makes lists faster and possibly incomplete.
+  discovery bound measured here (``benchmarks/bench_cli.py``, README): a running node answers
+  a new participant's first announcement at once, but Fast DDS 2.14 starts receiving only
+  after sending that announcement (``RTPSParticipantImpl::enable``), so the answer is lost in
+  a quarter to half of the runs and the node is seen only at its next periodic announcement
+  (every 3 s). A shorter ``--spin-time`` makes lists faster and possibly incomplete.
+- A targeted wait therefore replaces its node (and so its participant, which the running
+  nodes answer anew) when it has seen nothing :data:`RESTART_AFTER` after making it, up to
+  four times in the first ~0.75 s; then it keeps the last node and waits for the periodic
+  announcement until the bound. ros2cli has no such retry.
 - One ``rclpy`` context and one node serve both discovery and the calls of a command
   (ros2cli creates and shuts down a context for each of its two phases). The hidden node
   does not start the type description service (importing its types takes 0.25 s).
@@ -45,6 +50,9 @@ __all__ = [
 
 DEFAULT_SPIN_TIME = 3.5  # [s] ros2cli: 0.5 (DEFAULT_TIMEOUT); the discovery bound, see above
 POLL_PERIOD = 0.01  # [s] graph polling period while waiting for something to appear
+# [s] a targeted wait replaces its node (a new participant) when it has seen nothing this long
+# after the node was made: 1st, 2nd, ... replacement; afterwards it keeps the last one
+RESTART_AFTER = (0.15, 0.15, 0.15, 0.3)
 HIDDEN_NODE_PREFIX = '_'
 NODE_NAME_PREFIX = '_ros2cli'
 
@@ -154,56 +162,104 @@ class DirectNode:
     events : bool
         Spin with rclpy's EventsExecutor (driven by ``spin_once``: its ``spin()`` does not work
         in these wheels) instead of the SingleThreadedExecutor, for high-rate subscriptions.
+    include_hidden : bool, optional
+        Whether ``target_node`` may be hidden (default: ``args.include_hidden_nodes``).
+
+    Attributes
+    ----------
+    node, context, executor
+        The current ones: :meth:`spin_until` with ``restart`` may replace them.
+    cache : dict
+        Entities a command keeps on the current node (emptied when the node is replaced).
+    restarts : int
+        How many times the node was replaced.
+    node_seen : bool
+        Whether the discovery spin ended because ``target_node`` / ``until`` was seen.
     """
 
     def __init__(self, args: argparse.Namespace, *, node_name: str | None = None,
                  target_node: str | None = None, until: Callable[[], bool] | None = None,
-                 spin: bool = True, events: bool = False) -> None:
+                 spin: bool = True, events: bool = False,
+                 include_hidden: bool | None = None) -> None:
         # Imported here so that `ros2 run` never loads rclpy.
         import rclpy
-        from rclpy.parameter import Parameter
 
         self._rclpy = rclpy
+        self._node_name = node_name or f'{NODE_NAME_PREFIX}_{os.getpid()}'
+        self._use_sim_time = bool(getattr(args, 'use_sim_time', False))
+        self._events = events
+        self.restarts = 0
+        self._open()
+        self.spin_time = float(getattr(args, 'spin_time', DEFAULT_SPIN_TIME))
+        if until is None and target_node is not None:
+            if include_hidden is None:
+                include_hidden = bool(getattr(args, 'include_hidden_nodes', False))
+
+            def until() -> bool:
+                return node_is_visible(self.node, target_node, include_hidden)
+        self.node_seen = False
+        if spin:
+            self.node_seen = self.spin_until(until, self.spin_time, restart=until is not None)
+
+    def _open(self) -> None:
+        from rclpy.parameter import Parameter
+
+        rclpy = self._rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(
-            node_name or f'{NODE_NAME_PREFIX}_{os.getpid()}',
+            self._node_name,
             context=self.context,
             start_parameter_services=False,
             parameter_overrides=[
-                Parameter('use_sim_time', value=bool(getattr(args, 'use_sim_time', False))),
+                Parameter('use_sim_time', value=self._use_sim_time),
                 # ros2cli starts it; it costs 0.25 s of imports and no command needs it
                 Parameter('start_type_description_service', value=False),
             ],
         )
-        if events:
+        if self._events:
             from rclpy.experimental import EventsExecutor
 
             self.executor = EventsExecutor(context=self.context)
         else:
             self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.spin_time = float(getattr(args, 'spin_time', DEFAULT_SPIN_TIME))
-        if until is None and target_node is not None:
-            include_hidden = bool(getattr(args, 'include_hidden_nodes', False))
+        self.cache: dict = {}
 
-            def until() -> bool:
-                return node_is_visible(self.node, target_node, include_hidden)
-        if spin:
-            self.spin_until(until, self.spin_time)
+    def _close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
 
-    def spin_until(self, condition: Callable[[], bool] | None, timeout: float) -> bool:
+    def restart(self) -> None:
+        """Replace the context and node by new ones (a new DDS participant)."""
+        self._close()
+        self._open()
+        self.restarts += 1
+
+    def spin_until(self, condition: Callable[[], bool] | None, timeout: float, *,
+                   restart: bool = False) -> bool:
         """Spin until ``condition()`` is true (checked every 10 ms) or ``timeout`` [s] passes.
 
-        Returns the condition's last value (False when there is none: spin the whole time).
+        With ``restart``, a condition still false :data:`RESTART_AFTER` [s] after the current
+        node was made gets a new node (see the module docstring), at most that many times;
+        ``condition`` must read ``self.node`` each time. Returns the condition's last value
+        (False when there is none: spin the whole time).
         """
         deadline = time.monotonic() + timeout
+        attempt = time.monotonic()
         while True:
             if condition is not None and condition():
                 return True
-            remaining = deadline - time.monotonic()
+            now = time.monotonic()
+            remaining = deadline - now
             if remaining <= 0.0 or not self.context.ok():
                 return False
+            if restart and self.restarts < len(RESTART_AFTER) \
+                    and now - attempt >= RESTART_AFTER[self.restarts]:
+                self.restart()
+                attempt = time.monotonic()
+                continue
             self.executor.spin_once(timeout_sec=min(POLL_PERIOD, remaining))
 
     def spin_until_future_complete(self, future, timeout_sec: float | None = None) -> None:
@@ -218,6 +274,4 @@ class DirectNode:
         return self
 
     def __exit__(self, exc_type, exc_value, traceback) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self._rclpy.try_shutdown(context=self.context)
+        self._close()

@@ -8,8 +8,10 @@ sections ``Subscribers:``, ``Publishers:``, ``Service Servers:``, ``Service Clie
 names only with ``--include-hidden``, ``Unable to find node '<name>'`` with exit status 1, the
 warning about several nodes of one name on stderr).
 
-Deviations from ros2cli: no daemon, so both verbs spin the whole ``--spin-time``
-(``ros2_pip.node``); ``info`` accepts a name without the leading ``/`` (ros2cli then says it
+Deviations from ros2cli: no daemon (``ros2_pip.node``): ``list`` spins the whole
+``--spin-time``; ``info`` waits for the node (with the node replacements of
+``ros2_pip.node.DirectNode``) and then until its endpoints have stayed the same for 0.3 s,
+within ``--spin-time``, and accepts a name without the leading ``/`` (ros2cli then says it
 cannot find the node).
 """
 
@@ -18,6 +20,7 @@ from __future__ import annotations
 import argparse
 from collections import namedtuple
 import sys
+import time
 
 from ros2_pip.node import (
     DirectNode,
@@ -36,6 +39,7 @@ INFO_NONUNIQUE_WARNING_TEMPLATE = (
     'You are seeing information about only one of them.'
 )
 HIDDEN_NODE_PREFIX = '_'
+SETTLE = 0.3  # [s] info: the node's endpoints must stay unchanged this long once it is seen
 
 TopicInfo = namedtuple('Topic', ('name', 'types'))
 
@@ -69,11 +73,38 @@ def _list_main(args: argparse.Namespace):
     return None
 
 
+def _endpoints(node, node_name: str) -> tuple:
+    remote = parse_node_name(node_name)
+    return tuple(tuple(sorted(query(remote.name, remote.namespace))) for query in (
+        node.get_subscriber_names_and_types_by_node, node.get_publisher_names_and_types_by_node,
+        node.get_service_names_and_types_by_node, node.get_client_names_and_types_by_node))
+
+
+def _settle(direct: DirectNode, node_name: str) -> None:
+    """Once the node is seen, spin until its endpoints stay the same for ``SETTLE`` s."""
+    if not direct.node_seen:
+        return
+    last, since = None, time.monotonic()
+
+    def settled() -> bool:
+        nonlocal last, since
+        try:
+            current = _endpoints(direct.node, node_name)
+        except Exception:  # noqa: BLE001 (rclpy: the node left the graph meanwhile)
+            return True
+        if current != last:
+            last, since = current, time.monotonic()
+        return time.monotonic() - since >= SETTLE
+
+    direct.spin_until(settled, direct.spin_time)
+
+
 def _info_main(args: argparse.Namespace):
     import rclpy.action
 
     node_name = get_absolute_node_name(args.node_name)
-    with DirectNode(args) as direct:
+    with DirectNode(args, target_node=node_name, include_hidden=args.include_hidden) as direct:
+        _settle(direct, node_name)
         node = direct.node
         node_names = get_node_names(node=node, include_hidden_nodes=args.include_hidden)
         count = [n.full_name for n in node_names].count(node_name)

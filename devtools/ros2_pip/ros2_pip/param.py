@@ -101,7 +101,7 @@ def _client(direct: DirectNode, node_name: str):
     """Return the command's one ``AsyncParameterClient`` for ``node_name`` (made once)."""
     from rclpy.parameter_client import AsyncParameterClient
 
-    clients = direct.__dict__.setdefault('parameter_clients', {})
+    clients = direct.cache.setdefault('parameter_clients', {})
     if node_name not in clients:
         clients[node_name] = AsyncParameterClient(direct.node, node_name)
     return clients[node_name]
@@ -218,14 +218,14 @@ def _find_node(args: argparse.Namespace) -> tuple[DirectNode, str | None]:
     """
     node_name = get_absolute_node_name(args.node_name)
     direct = DirectNode(args, spin=False)
-    client = _client(direct, node_name)
+    _client(direct, node_name)  # made before the wait: matched by the server when it ends
     hidden = parse_node_name(node_name).name.startswith('_') and not args.include_hidden_nodes
 
-    def found() -> bool:
+    def found() -> bool:  # reads direct.node and its client anew: the wait may replace them
         return (node_is_visible(direct.node, node_name, args.include_hidden_nodes)
-                or (not hidden and client.services_are_ready()))
+                or (not hidden and _client(direct, node_name).services_are_ready()))
 
-    if not direct.spin_until(found, max(direct.spin_time, float(args.timeout))):
+    if not direct.spin_until(found, max(direct.spin_time, float(args.timeout)), restart=True):
         return direct, None
     return direct, node_name
 
