@@ -184,7 +184,9 @@ def test_pub_once_reaches_a_probe(ros, ros2_exe, cli_env):
     rc, out, err = run_beside(ros, ros2_exe, cli_env, 'topic', 'pub', '--once', '/cli_tau_ref',
                               REF_TYPE, '{tau_ref: 0.7}')
     assert (rc, err) == (0, '')
-    assert out.removeprefix('Waiting for at least 1 matching subscription(s)...\n') == (
+    waiting = 'Waiting for at least 1 matching subscription(s)...\n'  # once per second waited
+    assert out.startswith(waiting * out.count(waiting))
+    assert out[len(waiting) * out.count(waiting):] == (
         'publisher: beginning loop\n'
         'publishing #1: mrfob_interfaces.msg.TorqueReference(header=std_msgs.msg.Header('
         "stamp=builtin_interfaces.msg.Time(sec=0, nanosec=0), frame_id=''), tau_ref=0.7)\n\n")

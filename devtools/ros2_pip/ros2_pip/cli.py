@@ -8,7 +8,8 @@ console-script wrapper (``sys.exit(main())``) prints on stderr with exit status 
 ``KeyboardInterrupt`` becomes ``signal.SIGINT`` (exit status 2), rclpy's
 ``ExternalShutdownException`` ``signal.SIGTERM`` (15) and a ``RuntimeError`` its message,
 exactly as in ros2cli. Bad usage is argparse's own error (usage line and ``ros2 <command>
-<verb>: error: ...`` on stderr, exit status 2).
+<verb>: error: ...`` on stderr, exit status 2). :func:`console_main` skips the interpreter's
+slow teardown of rclpy once a command has shut its contexts down.
 
 Deviation: an unknown command keeps argparse's ``invalid choice: ... (choose from ...)`` line,
 which lists the commands there are, and ends it with what to do instead when the command is
@@ -18,6 +19,7 @@ one of ros2cli's (``launch``: start the nodes with ``ros2 run``).
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import signal
 import sys
@@ -29,7 +31,7 @@ from ros2_pip import param as param_command
 from ros2_pip import run as run_command
 from ros2_pip import topic as topic_command
 
-__all__ = ['main', 'make_parser']
+__all__ = ['console_main', 'main', 'make_parser']
 
 # ros2cli commands of a full ROS 2 install that this stand-in does not provide.
 _ROS2CLI_COMMANDS = ('action', 'component', 'control', 'daemon', 'doctor', 'interface',
@@ -146,3 +148,30 @@ def main(argv: Sequence[str] | None = None) -> int | str | None:
             raise
         rc = signal.SIGTERM
     return rc
+
+
+def console_main() -> None:
+    """Entry point of the ``ros2`` script: ``sys.exit(main())``, without rclpy's teardown.
+
+    A command that used rclpy has destroyed its nodes and shut its contexts down when it
+    returns; the interpreter's teardown of rclpy and Fast DDS still took 0.4-0.65 s here
+    (0.01-0.05 s without it), so such a process flushes its output and ends with
+    ``os._exit`` and the status ``sys.exit`` would give: 0 for None, the int, or 1 after
+    printing a message on stderr. ``ros2 run`` (no rclpy) exits normally.
+    """
+    rc = main()
+    if 'rclpy' not in sys.modules:
+        sys.exit(rc)
+    if rc is None:
+        status = 0
+    elif isinstance(rc, int):
+        status = int(rc) & 0xFF
+    else:
+        print(rc, file=sys.stderr)
+        status = 1
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: nothing more can be written anyway
+            pass
+    os._exit(status)

@@ -18,9 +18,10 @@ Deviations from ros2cli:
   a quarter to half of the runs and the node is seen only at its next periodic announcement
   (every 3 s). A shorter ``--spin-time`` makes lists faster and possibly incomplete.
 - A targeted wait therefore replaces its node (and so its participant, which the running
-  nodes answer anew) when it has seen nothing :data:`RESTART_AFTER` after making it, up to
-  four times in the first ~0.75 s; then it keeps the last node and waits for the periodic
-  announcement until the bound. ros2cli has no such retry.
+  nodes answer anew) when it has seen neither its target nor any other node
+  :data:`RESTART_AFTER` after making it, up to four times in the first ~0.75 s; then it keeps
+  the last node and waits for the periodic announcement until the bound. ros2cli has no such
+  retry.
 - One ``rclpy`` context and one node serve both discovery and the calls of a command
   (ros2cli creates and shuts down a context for each of its two phases). The hidden node
   does not start the type description service (importing its types takes 0.25 s).
@@ -225,11 +226,21 @@ class DirectNode:
             self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.cache: dict = {}
+        self._opened_at = time.monotonic()
 
     def _close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()
         self._rclpy.try_shutdown(context=self.context)
+
+    def sees_other_nodes(self) -> bool:
+        """Whether any other node's endpoints are known (its /rosout publisher, its name).
+
+        Then the running nodes' answers reached this participant (for that node at least),
+        and replacing it would only start discovery again.
+        """
+        return (self.node.count_publishers('/rosout') > 1
+                or len(self.node.get_node_names_and_namespaces()) > 1)
 
     def restart(self) -> None:
         """Replace the context and node by new ones (a new DDS participant)."""
@@ -242,12 +253,11 @@ class DirectNode:
         """Spin until ``condition()`` is true (checked every 10 ms) or ``timeout`` [s] passes.
 
         With ``restart``, a condition still false :data:`RESTART_AFTER` [s] after the current
-        node was made gets a new node (see the module docstring), at most that many times;
-        ``condition`` must read ``self.node`` each time. Returns the condition's last value
-        (False when there is none: spin the whole time).
+        node was made, while no other node is seen either, gets a new node (see the module
+        docstring), at most that many times; ``condition`` must read ``self.node`` each time.
+        Returns the condition's last value (False when there is none: spin the whole time).
         """
         deadline = time.monotonic() + timeout
-        attempt = time.monotonic()
         while True:
             if condition is not None and condition():
                 return True
@@ -256,9 +266,9 @@ class DirectNode:
             if remaining <= 0.0 or not self.context.ok():
                 return False
             if restart and self.restarts < len(RESTART_AFTER) \
-                    and now - attempt >= RESTART_AFTER[self.restarts]:
+                    and now - self._opened_at >= RESTART_AFTER[self.restarts] \
+                    and not self.sees_other_nodes():
                 self.restart()
-                attempt = time.monotonic()
                 continue
             self.executor.spin_once(timeout_sec=min(POLL_PERIOD, remaining))
 

@@ -35,8 +35,9 @@ on the command), ``ros2topic/api/__init__.py`` (hidden topics, ``get_msg_class``
 
 Deviations from ros2cli: no daemon, and the discovery spin (``ros2_pip.node``) stops early
 where the command needs one thing: echo and hz as soon as the topic has a publisher (so echo
-chooses its QoS from the publishers seen by then), pub does not spin at all (it waits for
-subscriptions when asked to, as ros2cli); list and info spin the whole ``--spin-time``. echo and
+chooses its QoS from the publishers seen by then), pub does not spin first (it waits for
+subscriptions when asked to, as ros2cli, spinning meanwhile); list and info spin the whole
+``--spin-time``. These waits replace their node as ``ros2_pip.node.DirectNode`` describes. echo and
 hz spin an EventsExecutor (``spin_once`` in a loop) to keep up with 2 kHz topics (echo ``-i``
 the SingleThreadedExecutor, which hands over the message info). echo's
 ``--field`` path is checked against the message type before subscribing. Left out: ``bw``,
@@ -678,7 +679,6 @@ def _publisher(direct: DirectNode, message_type: str, topic_name: str, values: s
                period: float, print_nth: int, times: int, wait_matching_subscriptions: int,
                max_wait_time: float | None, qos_profile, keep_alive: float) -> str | None:
     """ros2topic.verb.pub.publisher: one publisher and its publish loop (maybe only once)."""
-    node = direct.node
     try:
         msg_module = get_message(message_type)
     except (AttributeError, ModuleNotFoundError, ValueError):
@@ -687,7 +687,16 @@ def _publisher(direct: DirectNode, message_type: str, topic_name: str, values: s
     if not isinstance(values_dictionary, dict):
         return 'The passed value needs to be a dictionary in YAML format'
 
-    pub = node.create_publisher(msg_module, topic_name, qos_profile)
+    def publisher():  # on the current node: waiting for subscriptions may replace it
+        if 'publisher' not in direct.cache:
+            direct.cache['publisher'] = direct.node.create_publisher(
+                msg_module, topic_name, qos_profile)
+        return direct.cache['publisher']
+
+    def matched() -> bool:
+        return publisher().get_subscription_count() >= wait_matching_subscriptions
+
+    publisher()
 
     if wait_matching_subscriptions == 0 and max_wait_time is not None:
         return '--max-wait-time-secs option is only effective' \
@@ -695,18 +704,20 @@ def _publisher(direct: DirectNode, message_type: str, topic_name: str, values: s
 
     times_since_last_log = 0
     total_wait_time = 0.0
-    while pub.get_subscription_count() < wait_matching_subscriptions:
+    while not matched():
         # Print a message reporting we're waiting each 1s, check condition each 100ms.
         if not times_since_last_log:
             print(
                 f'Waiting for at least {wait_matching_subscriptions} matching subscription(s)...')
         if max_wait_time is not None and max_wait_time <= total_wait_time:
             return f'Timed out waiting for subscribers: Expected {wait_matching_subscriptions}' \
-                f' subcribers but only got {pub.get_subscription_count()} subscribers'
+                f' subcribers but only got {publisher().get_subscription_count()} subscribers'
         times_since_last_log = (times_since_last_log + 1) % 10
-        time.sleep(DEFAULT_WAIT_TIME)
+        direct.spin_until(matched, DEFAULT_WAIT_TIME, restart=True)
         total_wait_time += DEFAULT_WAIT_TIME
 
+    node = direct.node
+    pub = publisher()
     msg = msg_module()
     try:
         timestamp_fields = set_message_fields(
