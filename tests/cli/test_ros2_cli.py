@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from .conftest import PROBE_PACKAGE, start_ros2, stop
-from .helpers import NODE_TIMEOUT, REFERENCE_PACKAGE, run_ros2, wait_until
+from .helpers import NODE_TIMEOUT, REFERENCE_PACKAGE, run_beside, run_ros2, wait_until
 
 
 def _param(ros2_exe, env, verb, *args):
@@ -221,13 +221,16 @@ def test_signal_mid_callback_stops_a_2khz_node_without_errors(ros2_exe, cli_env,
 
 
 def test_sigint_to_ros2_run_stops_reference_cleanly(ros2_exe, cli_env):
-    """SIGINT sent to `ros2 run` alone (kill -INT) is forwarded and reference exits with 0."""
-    # Its own node name: the module's reference_node fixture may be running beside it.
-    process = start_ros2(ros2_exe, cli_env, 'run', REFERENCE_PACKAGE, 'reference', '--ros-args',
-                         '-r', '__node:=reference_sigint')
+    """SIGINT sent to `ros2 run` alone (kill -INT) is forwarded and reference exits with 0.
+
+    The node gets a name of its own: the module's /reference may still run, and answering
+    for it would let the signal reach this one while it is still importing.
+    """
+    process = start_ros2(ros2_exe, cli_env, 'run', REFERENCE_PACKAGE, 'reference',
+                         '--ros-args', '-r', '__node:=sigint_reference')
     assert wait_until(
         lambda: process.poll() is not None or run_ros2(
-            ros2_exe, cli_env, 'param', 'get', 'reference_sigint', 'rate_hz', '--timeout', '5',
+            ros2_exe, cli_env, 'param', 'get', 'sigint_reference', 'rate_hz', '--timeout', '5',
         ).stdout == 'Double value is: 100.0\n',
         timeout=30.0)
     assert process.poll() is None
@@ -274,17 +277,10 @@ def _lossy_parameter_server(ros, lost: int):
     return node, requests
 
 
-def _run_beside(ros, ros2_exe, cli_env, *args, timeout=30.0):
-    """``ros2 <args>`` as a subprocess while this process spins its nodes; (rc, out, err)."""
-    process = start_ros2(ros2_exe, cli_env, *args)
-    ros.spin_until(lambda: process.poll() is not None, timeout=timeout)
-    return stop(process, signal.SIGKILL, timeout=5.0)
-
-
 def test_param_get_sends_again_when_a_response_is_lost(ros, ros2_exe, cli_env):
     """The first request goes unanswered: the second copy (after 1 s) gets the value."""
     _, requests = _lossy_parameter_server(ros, lost=1)
-    rc, out, err = _run_beside(ros, ros2_exe, cli_env, 'param', 'get', '/lossy_params', 'x',
+    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'param', 'get', '/lossy_params', 'x',
                                '--timeout', NODE_TIMEOUT)
     assert (rc, out, err) == (0, 'Double value is: 2.5\n', '')
     assert requests == [['x'], ['x']]
@@ -293,8 +289,37 @@ def test_param_get_sends_again_when_a_response_is_lost(ros, ros2_exe, cli_env):
 def test_param_get_gives_up_with_an_error_when_never_answered(ros, ros2_exe, cli_env):
     """No answer at all: exit 1 after 10 s with a line naming the node (ros2cli hangs)."""
     _, requests = _lossy_parameter_server(ros, lost=1000)
-    rc, out, err = _run_beside(ros, ros2_exe, cli_env, 'param', 'get', '/lossy_params', 'x',
+    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'param', 'get', '/lossy_params', 'x',
                                '--timeout', NODE_TIMEOUT)
     assert (rc, out) == (1, '')
     assert err == 'No answer from the parameter services of node /lossy_params within 10 s\n'
     assert 9 <= len(requests) <= 10  # one request per second of the 10 s
+
+
+# --------------------------------------------------------------------------- unknown commands
+
+COMMANDS = "'bag', 'node', 'param', 'run', 'topic'"
+INVALID = 'ros2: error: argument Call `ros2 <command> -h` for more detailed usage.: invalid choice'
+
+
+def test_unknown_command_points_launch_users_to_ros2_run(ros2_exe, cli_env):
+    """`ros2 launch` fails as argparse does (status 2), listing the commands, with the hint."""
+    result = run_ros2(ros2_exe, cli_env, 'launch', 'mrfob_control', 'stack.launch.py')
+    assert (result.returncode, result.stdout) == (2, '')
+    assert result.stderr.startswith('usage: ros2 ')
+    assert result.stderr.splitlines()[-1] == (
+        f"{INVALID}: 'launch' (choose from {COMMANDS}); ros2 launch is not available here "
+        '(launch and launch_ros are not on PyPI): start each node with '
+        '`ros2 run <package> <executable>`')
+
+
+@pytest.mark.parametrize(('command', 'hint'), [
+    ('doctor', '; `ros2 doctor` is a ros2cli command this stand-in does not provide'),
+    ('no_such_command', ''),
+])
+def test_unknown_command_lists_the_commands(ros2_exe, cli_env, command, hint):
+    """Another ros2cli command is named as one this stand-in lacks; a made-up one just listed."""
+    result = run_ros2(ros2_exe, cli_env, command)
+    assert (result.returncode, result.stdout) == (2, '')
+    assert result.stderr.splitlines()[-1] == (
+        f"{INVALID}: '{command}' (choose from {COMMANDS}){hint}")
