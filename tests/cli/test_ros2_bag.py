@@ -125,7 +125,7 @@ def test_bag_verbs_say_when_mrfob_tools_is_missing(tmp_path, monkeypatch):
 
 @pytest.fixture(scope='module')
 def reference(ros2_exe, cli_env):
-    """Run a reference node publishing tau_ref at 100 Hz."""
+    """Run a reference node publishing a constant tau_ref (at its heartbeat)."""
     yield from running_reference(ros2_exe, cli_env, 'offset:=0.5')
 
 
@@ -140,10 +140,10 @@ def test_record_writes_what_info_counts(tmp_path, ros2_exe, cli_env, reference):
     rc, stdout, stderr = stop(process, signal.SIGINT)
     assert rc == 0, stderr
     assert f'recording to {out} (Ctrl-C to stop)\n' in stdout
-    assert 'recording /tau_ref [mrfob_interfaces/msg/TorqueReference] (best effort)' in stderr
+    assert 'recording /tau_ref [mrfob_interfaces/msg/TorqueReference] (reliable)' in stderr
     written = int(stdout.split('/tau_ref [mrfob_interfaces/msg/TorqueReference]: ')[1]
                   .split('written ')[1].split(',')[0])
-    assert written > 20  # at 100 Hz, at least one 0.5 s chunk
+    assert written > 20  # more than 1 s at the 20 Hz heartbeat
     result = run_ros2(ros2_exe, cli_env, 'bag', 'info', str(out))
     assert (f'Topic: /tau_ref | Type: mrfob_interfaces/msg/TorqueReference | Count: {written} '
             '| Serialization Format: cdr\n') in result.stdout

@@ -13,11 +13,13 @@ import time
 import pytest
 import yaml
 
+from mrfob_control.reference_node import HEARTBEAT
+
 from .conftest import running_reference, start_ros2, stop
 from .helpers import run_beside, run_ros2
 
 OFFSET = 0.35  # [N m] constant reference: every tau_ref sample equals it
-RATE = 50.0  # [Hz] the reference's publication rate
+RATE = 1.0 / HEARTBEAT  # [Hz] a constant reference is re-sent at the heartbeat only
 REF_TYPE = 'mrfob_interfaces/msg/TorqueReference'
 HZ_BLOCK = re.compile(
     r'average rate: (\d+\.\d{3})\n\tmin: \d+\.\d{3}s max: \d+\.\d{3}s std dev: \d+\.\d{5}s '
@@ -26,8 +28,8 @@ HZ_BLOCK = re.compile(
 
 @pytest.fixture(scope='module')
 def reference(ros2_exe, cli_env):
-    """Run a reference node publishing tau_ref = 0.35 N m (constant profile) at 50 Hz."""
-    yield from running_reference(ros2_exe, cli_env, f'offset:={OFFSET}', f'rate_hz:={RATE}')
+    """Run a reference node publishing tau_ref = 0.35 N m (constant profile: at the heartbeat)."""
+    yield from running_reference(ros2_exe, cli_env, f'offset:={OFFSET}')
 
 
 def _topic(ros2_exe, env, verb, *args, timeout=60.0):
@@ -64,7 +66,7 @@ def test_list_verbose_counts_publishers(ros2_exe, cli_env, reference):
 
 
 def test_info_counts_and_verbose_endpoint(ros2_exe, cli_env, reference):
-    """info: type and one publisher, no subscription; -v names the node and its best effort."""
+    """info: type and one publisher, no subscription; -v names the node and its reliability."""
     result = _topic(ros2_exe, cli_env, 'info', '/tau_ref')
     assert (result.returncode, result.stdout) == (
         0, f'Type: {REF_TYPE}\nPublisher count: 1\nSubscription count: 0\n')
@@ -73,7 +75,7 @@ def test_info_counts_and_verbose_endpoint(ros2_exe, cli_env, reference):
     assert result.stdout.startswith(f'Type: {REF_TYPE}\n\nPublisher count: 1\n\n'
                                     'Node name: reference\nNode namespace: /\n')
     assert 'Endpoint type: PUBLISHER\n' in result.stdout
-    assert '  Reliability: BEST_EFFORT\n' in result.stdout
+    assert '  Reliability: RELIABLE\n' in result.stdout  # publisher_qos in real time
     assert result.stdout.endswith('Subscription count: 0\n\n')
     result = _topic(ros2_exe, cli_env, 'info', '/no_such_topic', '--spin-time', '0.5')
     assert (result.returncode, result.stdout, result.stderr) == (
@@ -123,11 +125,23 @@ def test_echo_errors(ros2_exe, cli_env, reference):
     assert (result.returncode, result.stderr) == (1, "Invalid field value '..'\n")
 
 
-def test_echo_reliable_request_misses_a_best_effort_publisher(ros2_exe, cli_env, reference):
+def test_echo_reliable_request_misses_a_best_effort_publisher(ros, ros2_exe, cli_env):
     """Forcing --qos-reliability reliable matches no best-effort writer: nothing in 2 s."""
-    result = _topic(ros2_exe, cli_env, 'echo', '--once', '/tau_ref', '--timeout', '2',
-                    '--qos-reliability', 'reliable')
-    assert (result.returncode, result.stdout) == (0, '')
+    from mrfob_interfaces.msg import TorqueReference
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    node = ros.add(Node('best_effort_reference', context=ros.context))
+    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+    pub = node.create_publisher(TorqueReference, '/best_effort_tau_ref', qos)
+    node.create_timer(0.02, lambda: pub.publish(TorqueReference(tau_ref=0.5)))
+    rc, out, _ = run_beside(ros, ros2_exe, cli_env, 'topic', 'echo', '--once',
+                            '/best_effort_tau_ref', '--field', 'tau_ref', '--timeout', '20')
+    assert (rc, out) == (0, '0.5\n---\n')  # the writer is there and publishing
+    rc, out, _ = run_beside(ros, ros2_exe, cli_env, 'topic', 'echo', '--once',
+                            '/best_effort_tau_ref', '--timeout', '2', '--qos-reliability',
+                            'reliable')
+    assert (rc, out) == (0, '')
 
 
 def test_echo_adapts_to_a_reliable_transient_local_publisher(ros, ros2_exe, cli_env):
