@@ -114,7 +114,7 @@ else
   if stamp_ok ros2 "$shim_hash" && [ -x "$VENV/bin/ros2" ]; then
     log 'ros2 stand-in: up to date'
   else
-    log 'installing the ros2 stand-in (run, param, topic, node, bag) into the virtual environment'
+    log 'installing the ros2 stand-in (run, param, topic, node, lifecycle, bag) into the virtual environment'
     pip_quiet install --no-deps --no-build-isolation "$ROOT/devtools/ros2_pip" \
       || fail 'pip install of devtools/ros2_pip failed'
     [ -x "$VENV/bin/ros2" ] || fail 'the ros2 stand-in did not install'

@@ -1,4 +1,4 @@
-"""ros2_pip: ``ros2 run|param|topic|node|bag`` for pip-installed ROS 2 Jazzy (no ros2cli)."""
+"""ros2_pip: ``ros2 run|param|topic|node|lifecycle|bag`` for ROS 2 Jazzy from PyPI (no ros2cli)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Entry point of the ``ros2`` console script: ``bag``, ``node``, ``param``, ``run``, ``topic``.
+"""Entry point of the ``ros2`` console script: bag, lifecycle, node, param, run, topic.
 
 Mirrors ``ros2cli/cli.py`` of ros2cli 0.32 (Jazzy): an argparse parser named ``ros2`` with one
 sub-parser per command (sorted by name) and ``--use-python-default-buffering`` (otherwise
@@ -26,6 +26,7 @@ import sys
 from collections.abc import Sequence
 
 from ros2_pip import bag as bag_command
+from ros2_pip import lifecycle as lifecycle_command
 from ros2_pip import node_command
 from ros2_pip import param as param_command
 from ros2_pip import run as run_command
@@ -35,7 +36,7 @@ __all__ = ['console_main', 'main', 'make_parser']
 
 # ros2cli commands of a full ROS 2 install that this stand-in does not provide.
 _ROS2CLI_COMMANDS = ('action', 'component', 'control', 'daemon', 'doctor', 'interface',
-                     'launch', 'lifecycle', 'multicast', 'pkg', 'security', 'service', 'wtf')
+                     'launch', 'multicast', 'pkg', 'security', 'service', 'wtf')
 _HINTS = {
     'launch': 'ros2 launch is not available here (launch and launch_ros are not on PyPI): '
               'start each node with `ros2 run <package> <executable>`',
@@ -59,6 +60,7 @@ class _RootParser(argparse.ArgumentParser):
 
 _COMMANDS = (
     ('bag', bag_command),
+    ('lifecycle', lifecycle_command),
     ('node', node_command),
     ('param', param_command),
     ('run', run_command),
