@@ -92,33 +92,40 @@ def stop(process: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 1
     return process.returncode, out, err
 
 
-def running_reference(ros2_exe: str, env: dict[str, str],
-                      *params: str) -> Iterator[subprocess.Popen]:
-    """``ros2 run mrfob_control reference`` with ``-p`` ``params``, ready for parameter calls.
+def running_node(ros2_exe: str, env: dict[str, str], executable: str, node_name: str,
+                 probe_parameter: str, *ros_args: str) -> Iterator[subprocess.Popen]:
+    """``ros2 run mrfob_control <executable> --ros-args <ros_args>``, ready for parameter calls.
 
-    A generator for a fixture: yields the process once ``ros2 param get`` answers, stops it
-    when resumed (also when a ``ros2`` call timed out: no node is left behind on the domain).
+    A generator for a fixture: yields the process once ``ros2 param get <node_name>
+    <probe_parameter> --include-hidden-nodes`` answers (the name may be hidden), stops it when
+    resumed (also when a ``ros2`` call timed out: no node is left behind on the domain).
     """
-    ros_args = [a for param in params for a in ('-p', param)]
-    process = start_ros2(ros2_exe, env, 'run', REFERENCE_PACKAGE, 'reference',
+    process = start_ros2(ros2_exe, env, 'run', REFERENCE_PACKAGE, executable,
                          '--ros-args', *ros_args)
 
     def ready() -> bool:
         if process.poll() is not None:
             out, err = process.communicate()
             pytest.fail(
-                f'`ros2 run {REFERENCE_PACKAGE} reference` exited with {process.returncode} '
+                f'`ros2 run {REFERENCE_PACKAGE} {executable}` exited with {process.returncode} '
                 f'(is the workspace built and sourced?):\n{out}\n{err}', pytrace=False)
-        result = run_ros2(ros2_exe, env, 'param', 'get', 'reference', 'offset',
-                          '--timeout', '5')
+        result = run_ros2(ros2_exe, env, 'param', 'get', node_name, probe_parameter,
+                          '--include-hidden-nodes', '--timeout', '5')
         return result.returncode == 0
 
     try:
         if not wait_until(ready, timeout=30.0):
-            pytest.fail('reference node did not answer `ros2 param get` within 30 s')
+            pytest.fail(f'{node_name} node did not answer `ros2 param get` within 30 s')
         yield process
     finally:
         stop(process)
+
+
+def running_reference(ros2_exe: str, env: dict[str, str],
+                      *params: str) -> Iterator[subprocess.Popen]:
+    """``ros2 run mrfob_control reference`` with ``-p`` ``params``, ready for parameter calls."""
+    ros_args = [a for param in params for a in ('-p', param)]
+    yield from running_node(ros2_exe, env, 'reference', 'reference', 'offset', *ros_args)
 
 
 @pytest.fixture(scope='module')

@@ -298,7 +298,7 @@ def test_param_get_gives_up_with_an_error_when_never_answered(ros, ros2_exe, cli
 
 # --------------------------------------------------------------------------- unknown commands
 
-COMMANDS = "'bag', 'node', 'param', 'run', 'topic'"
+COMMANDS = "'bag', 'lifecycle', 'node', 'param', 'run', 'topic'"
 INVALID = 'ros2: error: argument Call `ros2 <command> -h` for more detailed usage.: invalid choice'
 
 
