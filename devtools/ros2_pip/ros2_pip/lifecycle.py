@@ -143,8 +143,9 @@ def _call(direct: DirectNode, service: str, requests: dict) -> dict:
                 continue
             done = [f for f in futures.get(name, ()) if f.done()]
             if done:
-                response = done[0].result()
-                results[name] = response if response is not None else done[0].exception()
+                # rclpy's Future.result() raises the exception of a failed call
+                exception = done[0].exception()
+                results[name] = exception if exception is not None else done[0].result()
             elif name not in futures:
                 if client.service_is_ready():
                     futures[name] = [client.call_async(requests[name])]
