@@ -10,7 +10,7 @@ from __future__ import annotations
 import pytest
 
 from .conftest import running_node
-from .helpers import NODE_TIMEOUT, run_ros2
+from .helpers import NODE_TIMEOUT, run_beside, run_ros2
 
 # rcl_lifecycle's transition graph, in its order: (label, id, start state, goal state).
 GRAPH = (
@@ -165,3 +165,59 @@ def test_a_hidden_node(ros2_exe, cli_env):
                           '/_hidden_controller') == (0, UNCONFIGURED, '')
     finally:
         node.close()
+
+
+def _mute_change_state_server(ros) -> list:
+    """Start a lifecycle node /mute_lifecycle, unconfigured, that never answers change_state.
+
+    get_state and get_available_transitions answer (configure is available); return the list
+    of change_state requests it received. An unanswered request is an async callback awaiting
+    a future that never completes.
+    """
+    from lifecycle_msgs.msg import State, Transition, TransitionDescription
+    from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
+    from rclpy.callback_groups import ReentrantCallbackGroup
+    from rclpy.node import Node
+    from rclpy.task import Future
+
+    node = ros.add(Node('mute_lifecycle', context=ros.context))
+    unconfigured = State(id=State.PRIMARY_STATE_UNCONFIGURED, label='unconfigured')
+    configure = TransitionDescription(
+        transition=Transition(id=Transition.TRANSITION_CONFIGURE, label='configure'),
+        start_state=unconfigured,
+        goal_state=State(id=State.TRANSITION_STATE_CONFIGURING, label='configuring'))
+    requests = []
+
+    def get_state(_request, response):
+        response.current_state = unconfigured
+        return response
+
+    def get_available_transitions(_request, response):
+        response.available_transitions = [configure]
+        return response
+
+    async def change_state(request, response):
+        requests.append(request.transition.label)
+        await Future()  # never done: this request is never answered
+        return response
+
+    node.create_service(GetState, 'mute_lifecycle/get_state', get_state)
+    node.create_service(GetAvailableTransitions, 'mute_lifecycle/get_available_transitions',
+                        get_available_transitions)
+    node.create_service(ChangeState, 'mute_lifecycle/change_state', change_state,
+                        callback_group=ReentrantCallbackGroup())
+    return requests
+
+
+def test_set_sends_change_state_once(ros, ros2_exe, cli_env):
+    """An unanswered change_state is never sent again (a second configure could act twice).
+
+    After 10 s the command gives up as ros2cli reports a failed call, with exit status 1.
+    """
+    requests = _mute_change_state_server(ros)
+    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'lifecycle', 'set', '/mute_lifecycle',
+                              'configure', '--spin-time', NODE_TIMEOUT)
+    assert (rc, out, err) == (
+        1, '', "Exception while calling service of node '/mute_lifecycle': No answer from "
+               'service /mute_lifecycle/change_state within 10 s\n')
+    assert requests == ['configure']
