@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import datetime
 import functools
 import importlib
+import shlex
 import sys
 import time
 
@@ -42,7 +43,7 @@ from rclpy.qos import (
 )
 
 from mrfob_tools.bag import BagWriter, mrfob_typestore, STORAGES
-from mrfob_tools.bag.errors import BagError
+from mrfob_tools.bag.errors import BagError, BagExistsError
 from mrfob_tools.cli import CommandParser, report_error
 
 __all__ = ['MRFOB_TOPICS', 'RecordNode', 'TopicCounters', 'main']
@@ -258,6 +259,10 @@ def main(args=None) -> int:
         writer = BagWriter(output, storage=opts.storage, overwrite=opts.overwrite,
                            split_duration=opts.max_bag_duration,
                            split_size=opts.max_bag_size).open()
+    except BagExistsError as exc:
+        # The writer's message names its keyword argument; a user of this command needs the flag.
+        return report_error('record', f'{exc.path} exists already; not overwriting (use record '
+                            f'-o {shlex.quote(str(exc.path))} --overwrite)', 1)
     except BagError as exc:
         return report_error('record', exc, 1)
     with stop_signals(argv) as stop:

@@ -11,6 +11,7 @@ import textwrap
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from mrfob_tools.bag import (
+    BagExistsError,
     BagReadError,
     BagWriteError,
     BagWriter,
@@ -78,8 +79,9 @@ def test_overwrite_is_refused_unless_asked_and_never_for_other_directories(tmp_p
     """An existing bag raises; overwrite replaces it; a non-bag directory is never removed."""
     bag = tmp_path / 'run'
     _write(bag, 10)
-    with pytest.raises(BagWriteError, match='exists already'):
+    with pytest.raises(BagExistsError, match='exists already') as refused:
         BagWriter(bag).open()
+    assert isinstance(refused.value, BagWriteError) and refused.value.path == bag
     _write(bag, 20, overwrite=True)
     assert open_bag(bag).message_count == 20
     other = tmp_path / 'precious'

@@ -179,6 +179,9 @@ def test_record_refuses_to_overwrite_an_existing_bag(tmp_path):
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 1
     assert proc.stderr.strip().count('\n') == 0 and 'exists already' in proc.stderr
+    # It names the command's own flag, not the writer's keyword argument.
+    assert f'(use record -o {bag} --overwrite)' in proc.stderr
+    assert 'overwrite=True' not in proc.stderr
     proc = subprocess.run([_ros2(), 'run', 'mrfob_tools', 'record', '-o', str(bag),
                            '--overwrite', '--duration', '0.5'],
                           capture_output=True, text=True, timeout=60)

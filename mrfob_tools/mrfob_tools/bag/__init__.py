@@ -8,7 +8,14 @@ decoding of fixed-layout CDR messages), :func:`mrfob_typestore`, and the errors.
 from __future__ import annotations
 
 from .decode import decode_messages, is_fixed_layout, stamp_ns
-from .errors import BagError, BagReadError, BagWriteError, DecodeError, NoDataError
+from .errors import (
+    BagError,
+    BagExistsError,
+    BagReadError,
+    BagWriteError,
+    DecodeError,
+    NoDataError,
+)
 from .reader import Bag, open_bag, RawTopic, read_raw, TopicInfo
 from .synthetic import encode_messages, parameter_event, write_run_bag
 from .typestore import interface_msg_dir, mrfob_typestore
@@ -20,6 +27,7 @@ __all__ = [
     'STORAGES',
     'Bag',
     'BagError',
+    'BagExistsError',
     'BagReadError',
     'BagWriteError',
     'BagWriter',

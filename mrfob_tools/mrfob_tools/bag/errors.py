@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-__all__ = ['BagError', 'BagReadError', 'BagWriteError', 'DecodeError', 'NoDataError']
+__all__ = ['BagError', 'BagExistsError', 'BagReadError', 'BagWriteError', 'DecodeError',
+           'NoDataError']
 
 
 class BagError(Exception):
@@ -11,6 +12,18 @@ class BagError(Exception):
 
 class BagWriteError(BagError):
     """A bag cannot be created or written (exists already, bad option, closed)."""
+
+
+class BagExistsError(BagWriteError):
+    """The bag directory exists and overwriting was not asked for; ``path`` names it.
+
+    A command that offers overwriting catches this one to name its own flag (``record``:
+    ``--overwrite``).
+    """
+
+    def __init__(self, message: str, path) -> None:
+        super().__init__(message)
+        self.path = path
 
 
 class BagReadError(BagError):

@@ -57,7 +57,7 @@ from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys.store import Typestore
 from ruamel.yaml import YAML
 
-from .errors import BagWriteError
+from .errors import BagExistsError, BagWriteError
 from .typestore import mrfob_typestore
 
 __all__ = ['CHUNK_AGE', 'CHUNK_SIZE', 'STORAGES', 'BagWriter', 'FileInfo']
@@ -233,8 +233,8 @@ class BagWriter:
         """Create the bag directory and the first storage file; refuse to overwrite."""
         if self.path.exists() or self.path.is_symlink():
             if not self.overwrite:
-                msg = f'{self.path} exists already; not overwriting (use overwrite)'
-                raise BagWriteError(msg)
+                msg = f'{self.path} exists already; not overwriting (overwrite=True replaces it)'
+                raise BagExistsError(msg, self.path)
             # A symlink is refused too: rmtree cannot remove one (an OSError with a traceback
             # in `record --overwrite`), and following it would delete somewhere else.
             if self.path.is_symlink() or not self.path.is_dir() \
