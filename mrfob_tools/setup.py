@@ -33,6 +33,7 @@ setup(
             'experiment = mrfob_tools.experiment:main',
             'live_tuning = mrfob_tools.live_tuning:main',
             'presets = mrfob_tools.presets:main',
+            'bringup = mrfob_tools.bringup:main',
         ],
     },
 )

@@ -1,0 +1,154 @@
+"""`ros2 run mrfob_tools bringup`: four `ros2 run` nodes and the recorder from one command."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import signal
+import subprocess
+import threading
+
+from mrfob_tools.analyze import load_run
+from mrfob_tools.bag import open_bag
+from mrfob_tools.processes import signal_group, start_group, stop_groups
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy', reason='bringup tests need rclpy (run: make test)')
+from mrfob_tools.bringup import Bringup, BringupError  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+pytestmark = pytest.mark.ros
+NODES = {'actuator', 'environment', 'controller', 'reference'}
+PREFIX = re.compile(r'^(\[(actuator|environment|controller|reference|recorder)\] |bringup: )')
+
+
+class _Lines:
+    """Collect a process's output lines in a thread; wait for one that matches."""
+
+    def __init__(self, stream) -> None:
+        self.lines: list[str] = []
+        self._new = threading.Condition()
+        self._thread = threading.Thread(target=self._read, args=(stream,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream) -> None:
+        for line in stream:
+            with self._new:
+                self.lines.append(line.rstrip('\n'))
+                self._new.notify_all()
+
+    def wait_for(self, pattern: str, timeout: float) -> bool:
+        with self._new:
+            return self._new.wait_for(lambda: any(re.search(pattern, ln) for ln in self.lines),
+                                      timeout=timeout)
+
+    def join(self) -> list[str]:
+        self._thread.join(timeout=30)
+        return self.lines
+
+
+def _bringup(*args) -> subprocess.Popen:
+    return start_group(['ros2', 'run', 'mrfob_tools', 'bringup', *args], stdout=subprocess.PIPE,
+                       stderr=subprocess.STDOUT, text=True)
+
+
+def _graph_nodes(node) -> set[str]:
+    return {name for name, ns in node.get_node_names_and_namespaces() if ns == '/'}
+
+
+def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros, tmp_path):
+    """Up: all in the graph, one ready line, lines prefixed; SIGINT: all gone, 0, bag closed."""
+    bag = tmp_path / 'my_run'
+    probe = ros.add(Node('bringup_probe', context=ros.context))
+    proc = _bringup('--record', str(bag))
+    out = _Lines(proc.stdout)
+    try:
+        assert out.wait_for(r'^bringup: 4 nodes up', timeout=120), '\n'.join(out.lines)
+        assert ros.spin_until(lambda: NODES | {'mrfob_recorder'} <= _graph_nodes(probe), 30)
+        # Let it run: the recorder writes every topic at 2 kHz meanwhile.
+        ros.spin_for(2.0)
+        signal_group(proc, signal.SIGINT)
+        assert proc.wait(timeout=90) == 0
+    finally:
+        stop_groups([proc])
+    lines = out.join()
+    ready = [ln for ln in lines if ln.startswith('bringup: 4 nodes up')]
+    assert ready == [f'bringup: 4 nodes up (realtime, preset validation), recording {bag}; '
+                     'Ctrl-C to stop']
+    # Unprefixed: only the outer `ros2 run` wrapper's own note that it forwarded the SIGINT.
+    assert {ln for ln in lines if not PREFIX.match(ln)} <= {
+        '[ros2run]: Received signal:  Interrupt'}
+    for name in NODES:  # each node's own ready line, under its name
+        assert any(ln.startswith(f'[{name}] ') and f'[{name}]: ready: realtime' in ln
+                   for ln in lines), name
+    # Nodes first, then the recorder: its summary comes after the stop, with nothing lost.
+    summary = next(i for i, ln in enumerate(lines) if ln.startswith(f'[recorder] recorded {bag}'))
+    assert summary > lines.index('bringup: stopping the nodes, then the recorder')
+    assert lines[-1] == 'bringup: all processes stopped'
+    assert ros.spin_until(lambda: not NODES & _graph_nodes(probe), 30), _graph_nodes(probe)
+    b = open_bag(bag)
+    assert not b.recovered  # closed cleanly: metadata.yaml and the MCAP summary are there
+    counts = {t.name: t.count for t in b.topics.values()}
+    assert counts['/controller_state'] > 1000 and counts['/actuator_state'] > 1000, counts
+
+
+def test_lockstep_bringup_with_duration_records_the_exact_run_and_ends_itself(tmp_path):
+    """Lockstep --duration 0.2 ends by itself, exit 0; the bag holds the offline run exactly."""
+    from mrfob_tools.offline.runner import simulate
+    from mrfob_tools.offline.scenario import load_scenario
+
+    bag = tmp_path / 'lockstep'
+    proc = _bringup('--timing', 'lockstep', '--duration', '0.2', '--record', str(bag))
+    out = _Lines(proc.stdout)
+    try:
+        assert proc.wait(timeout=240) == 0, '\n'.join(out.lines)
+    finally:
+        stop_groups([proc])
+    lines = out.join()
+    assert sum(ln.startswith('bringup: 4 nodes up (lockstep, preset validation)')
+               for ln in lines) == 1
+    run = load_run(bag)
+    sc = load_scenario('fig7')  # the validation preset is its controller 3
+    plant = dataclasses.replace(sc.plant, duration=0.2, coupling='split_extrapolate')
+    offline = simulate(plant, sc.controllers[3].params, sc.reference)
+    assert run.t.size == offline.t.size == 401
+    np.testing.assert_allclose(run.tau_e, offline.tau_e, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(run.tau_m, offline.tau_m, rtol=0, atol=1e-12)
+
+
+def test_a_node_that_dies_is_named_with_its_last_lines_and_the_rest_are_stopped():
+    """A SIGKILLed controller: watch() names it with its last lines; stop() reaps the rest."""
+    lines: list[str] = []
+    bringup = Bringup('validation', output=lines.append)
+    with bringup:
+        assert bringup.wait_ready(timeout=120)
+        signal_group(bringup.processes['controller'], signal.SIGKILL)
+        with pytest.raises(BringupError, match=r'^controller exited on its own \(signal 9\)') \
+                as died:
+            bringup.watch(lambda: False)
+        assert '[controller]: ready: realtime' in str(died.value)
+    assert sorted(bringup.exited()) == sorted(NODES)
+    assert any(ln.startswith('[actuator] ') for ln in lines)
+
+
+def test_lockstep_commands_use_the_installed_presets_and_wait_for_the_recorder(tmp_path):
+    """Lockstep flags on the right nodes; the actuator waits for 3 subscribers (joint_state: 2)."""
+    b = Bringup('validation', timing='lockstep', record=tmp_path / 'bag', duration=1.5)
+    cmds = b.commands()
+    assert list(cmds) == ['recorder', 'controller', 'reference', 'environment', 'actuator']
+    assert cmds['recorder'][1:] == ['run', 'mrfob_tools', 'record', '-o', str(tmp_path / 'bag'),
+                                    '--ros-args', '-p', 'use_sim_time:=true']
+    for name in NODES:
+        cmd = ' '.join(cmds[name])
+        package = 'mrfob_sim' if name in ('actuator', 'environment') else 'mrfob_control'
+        assert f'run {package} {name} --ros-args --params-file ' in cmd
+        assert f'share/{package}/config/validation.yaml -p timing:=lockstep' in cmd
+        assert ('use_sim_time:=true' in cmd) == (name in ('controller', 'reference'))
+    assert cmds['actuator'][-6:] == ['-p', 'duration:=1.5', '-p', 'wait_for_subscribers:=3',
+                                     '-p', 'start_delay:=0.5']
+    two = Bringup('two_joints', timing='lockstep', record=tmp_path / 'bag').commands()
+    assert two['actuator'][-4:] == ['-p', 'wait_for_subscribers:=2', '-p', 'start_delay:=0.5']
+    assert 'timing:=lockstep' not in ' '.join(Bringup('simulation').commands()['actuator'])
+    with pytest.raises(ValueError, match="preset 'fig9' is not installed"):
+        Bringup('fig9')
