@@ -12,22 +12,38 @@ the recorder node, analyses each bag and compares them, and writes a report fold
 
 It ends by printing the table and the report path. No argument is needed; the default
 folder is ``reports/experiment`` (replaced on each run, being this command's own output).
+
+The four runs go at once, one process each (``python -m mrfob_tools.experiment --_run I``),
+so that both cores of a 2-core machine work; on a terminal each has a progress bar with its
+ETA. Each process is isolated from the others and from anything else on the machine: its
+four nodes and recorder share one process and one DDS participant, so they need no discovery
+and run with ``ROS_AUTOMATIC_DISCOVERY_RANGE=OFF`` (no other process can join them), in a
+domain of its own claimed with :func:`mrfob_tools.ros_domains.claim_domain_ids` (the lock
+files the test sessions use). A lockstep run computes the same numbers however slowly it runs,
+so running them side by side changes no number.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import argparse
+from collections.abc import Callable, Sequence
 import dataclasses
 import math
+import os
 from pathlib import Path
+import queue
 import re
 import shutil
+import subprocess
 import sys
+import tempfile
+import threading
 import time
 
 import numpy as np
 
 from mrfob_tools.cli import CommandParser, report_error
+from mrfob_tools.processes import start_group, stop_groups
 
 __all__ = ['main', 'run_experiment']
 
@@ -40,8 +56,13 @@ def _slug(label: str) -> str:
     return re.sub(r'[^a-z0-9]+', '_', label.lower()).strip('_')
 
 
-def _record_run(scenario, spec, bag: Path, duration: float | None, log) -> None:
-    """Run one controller through the nodes in lockstep while the recorder writes ``bag``."""
+def _record_run(scenario, spec, bag: Path, duration: float | None,
+                progress: Callable[[float], None] | None = None) -> str:
+    """Run one controller through the nodes in lockstep while the recorder writes ``bag``.
+
+    ``progress(t)`` gets the simulation time [s] about once a second; returns the recorder's
+    summary line.
+    """
     from rclpy.parameter import Parameter
 
     from mrfob_tools.bag import BagWriter
@@ -63,11 +84,144 @@ def _record_run(scenario, spec, bag: Path, duration: float | None, log) -> None:
                   # the machine was slow (simulation time waits meanwhile, no physics lost).
                   actuator_overrides={'wait_for_subscribers': _SUBSCRIBERS,
                                       'start_delay': 0.5, 'lockstep_timeout': 60.0},
-                  progress=lambda t: log(f'    t = {t:5.1f} s'), timeout=600.0, drain=0.3)
+                  progress=progress, timeout=600.0, drain=0.3)
     finally:
         for recorder in recorders:
             recorder.close()
-    log('    ' + recorders[0].summary().splitlines()[0])
+    return recorders[0].summary().splitlines()[0]
+
+
+def _run_main(scenario_name: str, index: int, bag: Path, duration: float | None) -> int:
+    """Hidden role ``--_run INDEX``: one recorded run; protocol lines on stdout.
+
+    ``progress T`` about once a second (T: simulation time [s]) and ``done SUMMARY`` at the
+    end; the nodes' log goes to stderr.
+    """
+    from mrfob_tools.offline.scenario import load_scenario
+
+    scenario = load_scenario(scenario_name)
+    try:
+        summary = _record_run(scenario, scenario.controllers[index], bag, duration,
+                              progress=lambda t: print(f'progress {t:.6g}', flush=True))
+    except KeyboardInterrupt:  # stopped by the parent (its Ctrl-C): quietly
+        return 130
+    print(f'done {summary}', flush=True)
+    return 0
+
+
+class _Bars:
+    """One tqdm progress bar per run (simulated seconds, with ETA) on a terminal, else lines."""
+
+    def __init__(self, labels: Sequence[str], total: float, enabled: bool, log) -> None:
+        self.log = log
+        self.bars = []
+        self.started: set[int] = set()
+        if enabled:
+            from tqdm import tqdm
+
+            self._tqdm = tqdm
+            width = max(len(label) for label in labels)
+            self.bars = [tqdm(total=total, desc=label.ljust(width), position=i, leave=True,
+                              file=sys.stderr, dynamic_ncols=True, mininterval=0.5,
+                              bar_format='{desc} {percentage:3.0f}%|{bar}| {n:.1f}/{total:g} s '
+                                         'simulated [{elapsed}<{remaining}]')
+                         for i, label in enumerate(labels)]
+
+    def update(self, i: int, t: float) -> None:
+        if self.bars:
+            bar = self.bars[i]
+            if i not in self.started:
+                # Elapsed time and ETA count from the run's start, not from its process's
+                # (imports and node construction take seconds).
+                self.started.add(i)
+                bar.reset(total=bar.total)
+            bar.update(min(t, bar.total) - bar.n)
+
+    def finish(self, i: int) -> None:
+        if self.bars:
+            self.update(i, self.bars[i].total)
+            self.bars[i].refresh()
+
+    def write(self, message: str) -> None:
+        if self.bars:
+            self._tqdm.write(message, file=sys.stderr)
+        else:
+            self.log(message)
+
+    def close(self) -> None:
+        for bar in self.bars:
+            bar.close()
+        self.bars = []
+
+
+def _pipe_lines(i: int, stream, events: queue.Queue) -> None:
+    for line in stream:
+        events.put((i, line.rstrip('\n')))
+    events.put((i, None))
+
+
+def _tail(path: Path, n: int = 15) -> str:
+    try:
+        lines = path.read_text(encoding='utf-8', errors='replace').splitlines()
+    except OSError:
+        return '  (no log)'
+    return '\n'.join(f'  {line}' for line in lines[-n:]) or '  (empty log)'
+
+
+def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path],
+                 duration: float | None, total: float, log, bars: bool) -> None:
+    """Record every run at once, each in its own process and ROS domain (module docstring)."""
+    from mrfob_tools.ros_domains import claim_domain_ids
+
+    n = len(bags)
+    processes: list[subprocess.Popen] = []
+    events: queue.Queue = queue.Queue()
+    progress = None
+    with claim_domain_ids(n) as domains, \
+            tempfile.TemporaryDirectory(prefix='mrfob_experiment_') as tmp:
+        logs = [Path(tmp) / f'run_{i}.log' for i in range(n)]
+        log(f'{n} lockstep runs at once, one process each (ROS domains '
+            f'{", ".join(map(str, domains.ids))}, discovery off)')
+        for i, (label, bag) in enumerate(zip(labels, bags, strict=True)):
+            log(f'[{i + 1}/{n}] {label}: recording {bag}')
+        try:
+            for i, (bag, domain) in enumerate(zip(bags, domains.ids, strict=True)):
+                env = {**os.environ, 'ROS_DOMAIN_ID': str(domain),
+                       'ROS_AUTOMATIC_DISCOVERY_RANGE': 'OFF', 'PYTHONUNBUFFERED': '1'}
+                env.pop('ROS_STATIC_PEERS', None)
+                cmd = [sys.executable, '-m', 'mrfob_tools.experiment', '--scenario',
+                       scenario_name, '--_run', str(i), '--_bag', str(bag)]
+                if duration is not None:
+                    cmd += ['--duration', repr(duration)]
+                with open(logs[i], 'w', encoding='utf-8') as err:
+                    processes.append(start_group(cmd, env=env, stdout=subprocess.PIPE,
+                                                 stderr=err, text=True))
+                threading.Thread(target=_pipe_lines, args=(i, processes[-1].stdout, events),
+                                 daemon=True).start()
+            progress = _Bars([f'[{i + 1}/{n}] {label}' for i, label in enumerate(labels)],
+                             total, bars, log)
+            open_pipes = n
+            while open_pipes:
+                i, line = events.get()
+                if line is None:
+                    open_pipes -= 1
+                elif line.startswith('progress '):
+                    progress.update(i, float(line.split()[1]))
+                elif line.startswith('done '):
+                    progress.finish(i)
+                    progress.write(f'[{i + 1}/{n}] {line[5:]}')
+            for p in processes:
+                p.wait()
+        finally:
+            if progress is not None:
+                progress.close()
+            stop_groups(processes, grace=10.0)  # reaps; stops the others if one failed
+        failed = [(i, p.returncode) for i, p in enumerate(processes) if p.returncode != 0]
+        if failed:
+            i, status = failed[0]
+            msg = (f'run {i + 1} ({labels[i]}) failed with status {status}; the end of its '
+                   f'log:\n{_tail(logs[i])}')
+            raise RuntimeError(msg)
 
 
 def _offline_rmse(scenario, duration: float | None) -> list[float]:
@@ -80,8 +234,12 @@ def _offline_rmse(scenario, duration: float | None) -> list[float]:
 
 
 def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | None = None,
-                   log=print) -> Path:
-    """Run, record, analyse and compare; return the path of report.md."""
+                   log=print, bars: bool | None = None) -> Path:
+    """Run, record, analyse and compare; return the path of report.md.
+
+    ``bars``: progress bars on stderr (None: when stderr is a terminal); ``log`` gets the
+    other progress lines.
+    """
     from mrfob_tools.analyze import compare_bags
     from mrfob_tools.offline.scenario import load_scenario
 
@@ -89,20 +247,17 @@ def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | 
     if out.exists():
         shutil.rmtree(out)
     (out / 'bags').mkdir(parents=True)
-    bags, labels = [], []
     t0 = time.monotonic()
     n = len(scenario.controllers)
-    for i, spec in enumerate(scenario.controllers):
-        bag = out / 'bags' / f'{i}_{_slug(spec.label)}'
-        log(f'[{i + 1}/{n}] {spec.label}: lockstep run, recording {bag}')
-        _record_run(scenario, spec, bag, duration, log)
-        bags.append(bag)
-        labels.append(spec.label)
+    labels = [spec.label for spec in scenario.controllers]
+    bags = [out / 'bags' / f'{i}_{_slug(label)}' for i, label in enumerate(labels)]
+    sim = scenario.plant.duration if duration is None else duration
+    _record_runs(scenario_name, labels, bags, duration, sim,
+                 log, sys.stderr.isatty() if bars is None else bars)
     log(f'analysing {n} bags')
     comparison = compare_bags(bags, out / 'runs', labels=labels)
     offline = _offline_rmse(scenario, duration)
     wall = time.monotonic() - t0
-    sim = scenario.plant.duration if duration is None else duration
 
     rows = ['| controller | RMSE tau_err, bag [N m] | RMSE tau_err, offline runner [N m] |',
             '|---|---|---|']
@@ -115,7 +270,8 @@ def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | 
     text = '\n'.join([
         f'# {scenario.title}: through the ROS nodes (lockstep)', '',
         f'{n} runs of {sim:g} s simulated at {1 / scenario.plant.controller_period:g} Hz in '
-        f'{wall:.0f} s wall time. Bags: `bags/`; per-run analysis: `runs/`.', '',
+        f'{wall:.0f} s wall time, all at once (one process each). Bags: `bags/`; per-run '
+        'analysis: `runs/`.', '',
         '## Metrics from the bags (per segment)', '', comparison.markdown(), '',
         '## Bag against the offline runner (same split coupling)', '', *rows, '',
         '![Fig. 7 through the nodes](comparison.png)', ''])
@@ -134,7 +290,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--scenario', default='fig7', help='scenario name (default: fig7)')
     parser.add_argument('--duration', type=float, default=None,
                         help='simulated seconds per run (default: the whole protocol, 30 s)')
+    parser.add_argument('--_run', type=int, default=None, help=argparse.SUPPRESS)
+    parser.add_argument('--_bag', type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args._run is not None:
+        return _run_main(args.scenario, args._run, args._bag, args.duration)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         return report_error('experiment', f'--duration {args.duration} must be > 0', 2)
     try:
@@ -142,6 +302,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                                 log=lambda m: print(m, file=sys.stderr, flush=True))
     except ValueError as exc:
         return report_error('experiment', exc, 2)
+    except RuntimeError as exc:
+        return report_error('experiment', exc, 1)
+    except KeyboardInterrupt:
+        return report_error('experiment', 'interrupted', 130)
     print(report.read_text(encoding='utf-8').split('![')[0].rstrip())
     print(f'\nreport: {report.resolve()}')
     return 0
