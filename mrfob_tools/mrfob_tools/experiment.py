@@ -255,7 +255,8 @@ def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | 
     _record_runs(scenario_name, labels, bags, duration, sim,
                  log, sys.stderr.isatty() if bars is None else bars)
     log(f'analysing {n} bags')
-    comparison = compare_bags(bags, out / 'runs', labels=labels)
+    # A paper scenario: its figures keep the paper's names (fig7_compare.png, runs/*/fig7.png).
+    comparison = compare_bags(bags, out / 'runs', labels=labels, protocol=scenario.name)
     offline = _offline_rmse(scenario, duration)
     wall = time.monotonic() - t0
 

@@ -52,14 +52,18 @@ def plot_fig4(result, path: Path | str, title: str = '') -> Path:
 
 
 def plot_fig5(results: Sequence, path: Path | str, title: str = '') -> Path:
-    """Fig. 5: one column per controller; tau_ref/tau_e, tau_err, tau_frc vs its estimate."""
+    """Fig. 5: one column per controller; tau_ref/tau_e, tau_err, tau_frc vs its estimate.
+
+    Each column is titled with its run's label, unless there is one run and a ``title``.
+    """
     n = len(results)
     fig, axes = plt.subplots(3, n, figsize=(4.0 * n, 5.5), sharex=True, squeeze=False)
     for j, r in enumerate(results):
         a1, a2, a3 = axes[:, j]
         a1.plot(r.t, r.tau_e, **_OUT)
         a1.plot(r.t, r.tau_ref, **_REF)
-        a1.set_title(r.label, fontsize=9)
+        if n > 1 or not title:  # one run under a title: the title names it
+            a1.set_title(r.label, fontsize=9)
         a2.plot(r.t, r.tau_err, color='tab:green', lw=1.0)
         a3.plot(r.t, r.tau_frc, color='tab:red', lw=1.0, label=r'$\tau_{frc}$')
         if any(abs(v) > 0.0 for v in r.tau_frc_hat[:: max(1, r.t.size // 200)]):
@@ -79,9 +83,65 @@ def plot_fig5(results: Sequence, path: Path | str, title: str = '') -> Path:
     return _save(fig, path)
 
 
+def _label_switches(ax, times: Sequence[float], labels: Sequence[str], fontsize: float = 7.0,
+                    gap: float = 6.0) -> int:
+    """Write ``labels[i]`` above the axes at its line x = ``times[i]``; return the rows used.
+
+    A label starts at its line (ends there when it would leave the axes on the right) and goes
+    in the lowest row where it stays ``gap`` [points] clear of every label already in that row,
+    so that none overlaps another however close the change points are (text extents measured
+    with the figure's renderer; a wider axes later only moves the lines further apart). A
+    dotted leader continues the line up to its label, behind the other labels (which have a
+    white background), so that each label reads against its own line. Rows are
+    ``fontsize + 3`` points apart.
+    """
+    fig = ax.figure
+    renderer = fig.canvas.get_renderer()
+    right = ax.get_window_extent(renderer).x1
+    pad = gap * fig.dpi / 72.0
+    rows: list[list[tuple[float, float]]] = []  # occupied [x0, x1] per row [display units]
+    style = {'xycoords': ('data', 'axes fraction'), 'textcoords': 'offset points',
+             'va': 'bottom', 'annotation_clip': False}
+    for t, label in sorted(zip(times, labels, strict=False)):
+        if not label:
+            continue
+        for row in range(len(rows) + 1):
+            y = 2.0 + row * (fontsize + 3.0)
+            text = None
+            for ha in ('left', 'right'):
+                if text is not None:
+                    text.remove()
+                text = ax.annotate(label, xy=(t, 1.0), xytext=(0.0, y), ha=ha,
+                                   fontsize=fontsize, color='darkred', zorder=4,
+                                   bbox={'boxstyle': 'square,pad=0.15', 'fc': 'white',
+                                         'ec': 'none'}, **style)
+                box = text.get_window_extent(renderer)
+                if box.x1 <= right:
+                    break
+            taken = rows[row] if row < len(rows) else []
+            if all(box.x1 + pad <= x0 or box.x0 >= x1 + pad for x0, x1 in taken):
+                if row == len(rows):
+                    rows.append([])
+                rows[row].append((box.x0, box.x1))
+                if row:
+                    ax.annotate('', xy=(t, 1.0), xytext=(0.0, y), zorder=3, **style,
+                                arrowprops={'arrowstyle': '-', 'color': 'red', 'lw': 0.6,
+                                            'ls': ':', 'shrinkA': 0, 'shrinkB': 0})
+                break
+            text.remove()
+    return len(rows)
+
+
 def plot_fig7(results: Sequence, path: Path | str, switch_times: Sequence[float] = (),
-              env_labels: Sequence[str] = (), title: str = '') -> Path:
-    """Fig. 7: one row per controller, tau_ref and tau_e [N m]; red dashed environment switch."""
+              env_labels: Sequence[str] = (), title: str = '',
+              switch_labels: Sequence[str] = ()) -> Path:
+    """Fig. 7: one row per controller, tau_ref and tau_e [N m]; red dashed environment switch.
+
+    ``env_labels`` name the spans between the switches (the paper's "soft" / "stiff");
+    ``switch_labels`` say what changed at each switch time, written at its line, in as many
+    rows as keep them from overlapping. Rows are titled "(a) label", ... unless there is one
+    run and a ``title``.
+    """
     n = len(results)
     fig, axes = plt.subplots(n, 1, figsize=(7.0, 1.9 * n), sharex=True, squeeze=False)
     for i, r in enumerate(results):
@@ -91,7 +151,8 @@ def plot_fig7(results: Sequence, path: Path | str, switch_times: Sequence[float]
         for ts in switch_times:
             a.axvline(ts, color='red', ls='--', lw=1.0)
         a.set_ylabel('torque [N m]', fontsize=8)
-        a.set_title(f'({chr(97 + i)}) {r.label}', fontsize=9, loc='left')
+        panel = f'({chr(97 + i)}) {r.label}' if n > 1 or not title else ''
+        a.set_title(panel, fontsize=9, loc='left')
         _style(a)
         if i == 0:
             a.legend(fontsize=7, loc='upper right', ncol=2)
@@ -99,6 +160,12 @@ def plot_fig7(results: Sequence, path: Path | str, switch_times: Sequence[float]
             for label, t0, t1 in zip(env_labels, edges[:-1], edges[1:], strict=False):
                 a.text(0.5 * (t0 + t1), 1.02, label, transform=a.get_xaxis_transform(),
                        ha='center', va='bottom', fontsize=7)
+            if switch_labels:
+                a.set_xlim(*a.get_xlim())  # fixed now: the labels are placed in data x
+                rows = _label_switches(a, switch_times, switch_labels)
+                # The row's title goes above the label rows, the figure grows by them.
+                a.set_title(panel, fontsize=9, loc='left', pad=6.0 + 10.0 * rows)
+                fig.set_figheight(1.9 * n + 0.14 * rows)
     axes[-1, 0].set_xlabel('t [s]', fontsize=8)
     if title:
         fig.suptitle(title, fontsize=10)

@@ -203,8 +203,42 @@ def test_outputs_are_written_and_consistent(run_bag, tmp_path):
     assert csv.shape == (8000,)
     assert np.allclose(csv['tau_e'], run_bag[3], rtol=1e-9, atol=1e-12)
     assert csv['segment'][[0, 2000, 5000, 6000]].tolist() == [0, 1, 2, 3]
-    for name in ('fig4.png', 'fig5.png', 'fig7.png'):
+    # A run of its own: figures named after the run (the bag's name), not the paper's.
+    assert sorted(f.name for f in out.glob('*.png')) == [
+        'steps_changes.png', 'steps_energy.png', 'steps_tracking.png']
+    for name in ('steps_changes.png', 'steps_energy.png', 'steps_tracking.png'):
         assert (out / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert rep.files['fig5'] == out / 'steps_tracking.png'
+    assert rep.files['fig7'] == out / 'steps_changes.png'
+    assert rep.files['fig4'] == out / 'steps_energy.png'
+
+
+def test_a_paper_scenario_keeps_the_paper_figure_names(run_bag, tmp_path):
+    """protocol='fig7' (as experiment runs it) gives fig4/5/7.png; else the label names them."""
+    out = tmp_path / 'paper'
+    analyze_bag(run_bag[0], out, progress=False, protocol='fig7')
+    assert sorted(f.name for f in out.glob('*.png')) == ['fig4.png', 'fig5.png', 'fig7.png']
+    own = analyze_bag(run_bag[0], tmp_path / 'own', progress=False, label='live tuning (rt)')
+    assert own.files['fig5'].name == 'live_tuning_rt_tracking.png'
+
+
+def test_change_points_are_labelled_with_what_changed(run_bag):
+    """Each boundary's label: the state changes with old and new value, parameter sets too."""
+    from mrfob_tools.analyze.report import _change_label
+
+    rep = analyze_bag(run_bag[0], None, progress=False)
+    segs = rep.segments
+    labels = [_change_label(s.reason, prev.params)
+              for prev, s in zip(segs, segs[1:], strict=False)]
+    assert labels == ['k_e 100 \u2192 1000', 'J_r 0.154 \u2192 0.126', 'P := 7']
+    # A parameter set with its old value known, shown once when the state shows it too.
+    before = {'J_r': 0.154, 'P': 5.0, 'k_e': 5.0}
+    assert _change_label('controller: J_r 0.154 -> 0.2; controller.J_r := 0.2; '
+                         'controller.P := 7', before) == 'J_r 0.154 \u2192 0.2, P 5 \u2192 7'
+    assert _change_label('environment: J_e 0.001 -> 1; environment: d_e 0.141421 -> 20; '
+                         'environment: k_e 5 -> 100', before) == (
+        'J_e 0.001 \u2192 1, d_e 0.1414 \u2192 20, k_e 5 \u2192 100')
+    assert _change_label('controller: mode mrfob -> dob', before) == 'mode mrfob \u2192 dob'
 
 
 def test_compare_puts_runs_side_by_side(run_bag, tmp_path):
@@ -216,7 +250,13 @@ def test_compare_puts_runs_side_by_side(run_bag, tmp_path):
     assert [r['run'] for r in cmp.rows] == ['a'] * 5 + ['b'] * 5
     assert cmp.rows[0]['metrics'] == cmp.rows[5]['metrics']
     assert (tmp_path / 'cmp' / 'a' / 'metrics.json').is_file()
-    assert (tmp_path / 'cmp' / 'fig7_compare.png').read_bytes()[:4] == b'\x89PNG'
+    assert (tmp_path / 'cmp' / 'comparison_changes.png').read_bytes()[:4] == b'\x89PNG'
+    assert (tmp_path / 'cmp' / 'comparison_tracking.png').read_bytes()[:4] == b'\x89PNG'
+    assert not list((tmp_path / 'cmp').glob('fig*.png'))
+    paper = compare_bags([run_bag[0], other], tmp_path / 'paper', labels=['a', 'b'],
+                         progress=False, protocol='fig7')
+    assert paper.files['fig7_compare'] == tmp_path / 'paper' / 'fig7_compare.png'
+    assert paper.files['fig5_compare'].name == 'fig5_compare.png'
     assert compare_main([str(run_bag[0]), str(other), '--out', str(tmp_path / 'c2'),
                          '--quiet', '--no-figures']) == 0
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+import re
 
 import numpy as np
 
@@ -152,24 +153,88 @@ def _write_csv(run: Run, segs: list[Segment], path: Path) -> Path:
     return path
 
 
-def _figures(rep: Report, out: Path) -> dict[str, Path]:
+_STATE_CHANGE = re.compile(r'^(?:controller|environment): (\S+) (.+) -> (.+)$')
+_PARAMETER_SET = re.compile(r'^(?:[^.\s]+)\.(\S+) := (.+)$')
+
+
+def _short(value: str) -> str:
+    """Return a number of a change-point reason in 4 significant digits, other text as is."""
+    try:
+        return format(float(value), '.4g')
+    except ValueError:
+        return value
+
+
+def _change_label(reason: str, before: dict) -> str:
+    """Say what changed at a segment boundary, for a figure: ``J_r 0.154 → 0.2, k_e 5 → 100``.
+
+    ``reason`` is the segment's (``Segment.reason``: parts joined by '; ', each a state change
+    ``who: name a -> b`` or a parameter set ``node.name := value``); ``before`` holds the
+    parameters of the previous segment, which give a parameter set its old value. A parameter
+    set that a state change already shows is left out.
+    """
+    parts, names = [], set()
+    items = [r.strip() for r in reason.split(';') if r.strip() and r.strip() != 'start of run']
+    for item in items:
+        m = _STATE_CHANGE.match(item)
+        if m:
+            names.add(m[1])
+            parts.append(f'{m[1]} {_short(m[2])} \u2192 {_short(m[3])}')
+    for item in items:
+        if _STATE_CHANGE.match(item):
+            continue
+        m = _PARAMETER_SET.match(item)
+        if m is None:
+            parts.append(item)
+        elif m[1] not in names:
+            names.add(m[1])
+            old = before.get(m[1])
+            parts.append(f'{m[1]} {_short(str(old))} \u2192 {_short(m[2])}'
+                         if isinstance(old, (int, float)) else f'{m[1]} := {_short(m[2])}')
+    return ', '.join(parts)
+
+
+def _file_stem(label: str) -> str:
+    """``label`` as the start of a file name: letters, digits, '.', '-', runs of others '_'."""
+    return re.sub(r'[^A-Za-z0-9.-]+', '_', label).strip('_') or 'run'
+
+
+# The figures of one run: key (the kind of figure, the paper's that it is drawn like), its
+# file in a run of its own, its title there.
+_RUN_FIGURES = {'fig5': ('tracking', r'$\tau_{ref}$, $\tau_e$, $\tau_{err}$ and friction'),
+                'fig7': ('changes', r'$\tau_{ref}$ and $\tau_e$ at the change points'),
+                'fig4': ('energy', r'energy balance $\epsilon_{frc} = E_{frc} - E_{MR-FOB}$')}
+
+
+def _figures(rep: Report, out: Path, protocol: str | None) -> dict[str, Path]:
+    """Draw the run's figures into ``out``; their names and titles: see :func:`analyze_bag`."""
     from mrfob_tools import figures
 
     run = rep.run
     switches = [s.t0 for s in rep.segments[1:]]
-    labels = [f'seg {s.index}' for s in rep.segments]
-    files = {'fig5': figures.plot_fig5([run], out / 'fig5.png', title=rep.label),
-             'fig7': figures.plot_fig7([run], out / 'fig7.png', switch_times=switches,
-                                       env_labels=labels, title=rep.label)}
+    labels = [_change_label(s.reason, prev.params)
+              for prev, s in zip(rep.segments, rep.segments[1:], strict=False)]
+    label = rep.label.replace('$', r'\$')  # text, not mathtext
+    if protocol is not None:
+        names = {key: f'{key}.png' for key in _RUN_FIGURES}
+        titles = dict.fromkeys(_RUN_FIGURES, label)
+    else:
+        stem = _file_stem(rep.label)
+        names = {key: f'{stem}_{name}.png' for key, (name, _) in _RUN_FIGURES.items()}
+        titles = {key: f'{label}: {what}' for key, (_, what) in _RUN_FIGURES.items()}
+    files = {'fig5': figures.plot_fig5([run], out / names['fig5'], title=titles['fig5']),
+             'fig7': figures.plot_fig7([run], out / names['fig7'], switch_times=switches,
+                                       switch_labels=labels, title=titles['fig7'])}
     if run.has_truth:
-        files['fig4'] = figures.plot_fig4(run, out / 'fig4.png', title=rep.label)
+        files['fig4'] = figures.plot_fig4(run, out / names['fig4'], title=titles['fig4'])
     return files
 
 
 def analyze_bag(path: Path | str, out_dir: Path | str | None = None, *, recover: bool = False,
                 energy: bool | None = None, J_m: float = J_M_DEFAULT, k: float = K_DEFAULT,
                 merge: float = 0.02, min_step: float = 0.05, label: str | None = None,
-                figures: bool = True, progress: bool = True) -> Report:
+                figures: bool = True, progress: bool = True,
+                protocol: str | None = None) -> Report:
     """Analyse one bag; write metrics.json/.md, signals.csv and figures into ``out_dir``.
 
     Parameters
@@ -184,6 +249,13 @@ def analyze_bag(path: Path | str, out_dir: Path | str | None = None, *, recover:
     min_step : shortest reference step counted by the step metrics [s].
     label : run name (default: the bag's directory name). progress : print progress on
         stderr while reading.
+    protocol : the paper's scenario the run follows (e.g. 'fig7', as ``experiment`` runs it):
+        the figures are then named after the paper's (``fig5.png``, ``fig7.png``, ``fig4.png``
+        with ground truth) and titled with the label. None (a run of its own): named and
+        titled after the label, ``<label>_tracking.png`` (tau_ref, tau_e, tau_err, friction),
+        ``<label>_changes.png`` (torques with each change point labelled with what changed)
+        and ``<label>_energy.png`` (eps_frc). ``Report.files`` keys are 'fig5', 'fig7', 'fig4'
+        (the paper's figure each is drawn like) either way.
     """
     path = Path(path)
     show = _progress_printer(str(path)) if progress else None
@@ -202,11 +274,11 @@ def analyze_bag(path: Path | str, out_dir: Path | str | None = None, *, recover:
                      'the bag)')
     rep = Report(path, run.label, run, segs, overall, notes)
     if out_dir is not None:
-        _write_outputs(rep, Path(out_dir), figures)
+        _write_outputs(rep, Path(out_dir), figures, protocol)
     return rep
 
 
-def _write_outputs(rep: Report, out: Path, figures: bool) -> None:
+def _write_outputs(rep: Report, out: Path, figures: bool, protocol: str | None) -> None:
     """Write the outputs into a temporary sibling folder, then move them into ``out``.
 
     Nothing is written half-way: a failure while writing (disk full, a figure error) leaves
@@ -223,7 +295,7 @@ def _write_outputs(rep: Report, out: Path, figures: bool) -> None:
         files['metrics.md'].write_text(rep.markdown())
         files['signals.csv'] = _write_csv(rep.run, rep.segments, tmp / 'signals.csv')
         if figures:
-            files.update(_figures(rep, tmp))
+            files.update(_figures(rep, tmp, protocol))
         out.mkdir(exist_ok=True)
         for key, f in files.items():
             rep.files[key] = f.replace(out / f.name)
@@ -248,6 +320,9 @@ def compare_bags(paths: Sequence[Path | str], out_dir: Path | str | None = None,
     """Analyse several bags and put them side by side (Fig. 7 panels plus one table).
 
     ``kwargs`` go to :func:`analyze_bag`; each bag's own outputs go to ``out_dir/<label>/``.
+    The side-by-side figures are ``fig7_compare.png`` and ``fig5_compare.png`` for a paper
+    scenario (``protocol``), ``comparison_changes.png`` and ``comparison_tracking.png``
+    otherwise (``CompareReport.files`` keys 'fig7_compare' and 'fig5_compare' either way).
     """
     if not paths:
         msg = 'compare needs at least one bag'
@@ -293,9 +368,13 @@ def compare_bags(paths: Sequence[Path | str], out_dir: Path | str | None = None,
                 env_labels.append(f'k_e = {format_number(s.params.get("k_e"))}'
                                   if 'k_e' in s.params
                                   else '')
+            paper = kwargs.get('protocol') is not None
+            title = '' if paper else f'Comparison: {", ".join(r.label for r in reports)}'
             cmp.files['fig7_compare'] = figures.plot_fig7(
-                [r.run for r in reports], out / 'fig7_compare.png',
-                switch_times=[s.t0 for s in env_cuts], env_labels=env_labels)
+                [r.run for r in reports],
+                out / ('fig7_compare.png' if paper else 'comparison_changes.png'),
+                switch_times=[s.t0 for s in env_cuts], env_labels=env_labels, title=title)
             cmp.files['fig5_compare'] = figures.plot_fig5(
-                [r.run for r in reports], out / 'fig5_compare.png')
+                [r.run for r in reports],
+                out / ('fig5_compare.png' if paper else 'comparison_tracking.png'), title=title)
     return cmp
