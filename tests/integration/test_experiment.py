@@ -84,3 +84,15 @@ def test_bag_opens_with_anyreader_and_mcap_without_registration(experiment):
             assert msg.mode == 'mrfob' and msg.j_r == 0.154
             decoded += 1
         assert decoded == round(DURATION * 2000) + 1
+
+
+def test_a_failing_run_is_named_with_the_end_of_its_log(tmp_path):
+    """A run whose process fails raises naming the run, its status and its log's last lines."""
+    from mrfob_tools.experiment import _record_runs
+
+    lines = []
+    with pytest.raises(RuntimeError, match=r'^run 1 \(PD\) failed with status 1') as failed:
+        _record_runs('no_such_scenario', ['PD'], [tmp_path / 'bag'], 0.1, 0.1, lines.append,
+                     bars=False)
+    assert 'no_such_scenario' in str(failed.value).split('\n', 1)[1]  # the worker's error
+    assert lines[-1] == f'[1/1] PD: recording {tmp_path / "bag"}'
