@@ -170,7 +170,12 @@ def _tail(path: Path, n: int = 15) -> str:
 
 def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path],
                  duration: float | None, total: float, log, bars: bool) -> None:
-    """Record every run at once, each in its own process and ROS domain (module docstring)."""
+    """Record every run at once, each in its own process and ROS domain (module docstring).
+
+    The first run that fails stops the others and raises RuntimeError naming it, with its exit
+    status and the end of its log. All at once rather than one per core: the same CPU time,
+    less wall time on a shared 2-core machine (README, ``make experiment``).
+    """
     from mrfob_tools.ros_domains import claim_domain_ids
 
     n = len(bags)
@@ -184,6 +189,7 @@ def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path]
             f'{", ".join(map(str, domains.ids))}, discovery off)')
         for i, (label, bag) in enumerate(zip(labels, bags, strict=True)):
             log(f'[{i + 1}/{n}] {label}: recording {bag}')
+        failed = None
         try:
             for i, (bag, domain) in enumerate(zip(bags, domains.ids, strict=True)):
                 env = {**os.environ, 'ROS_DOMAIN_ID': str(domain),
@@ -200,27 +206,26 @@ def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path]
                                  daemon=True).start()
             progress = _Bars([f'[{i + 1}/{n}] {label}' for i, label in enumerate(labels)],
                              total, bars, log)
-            open_pipes = n
-            while open_pipes:
+            running = n
+            while running:
                 i, line = events.get()
-                if line is None:
-                    open_pipes -= 1
+                if line is None:  # its process is ending
+                    running -= 1
+                    if processes[i].wait() != 0:
+                        failed = i
+                        break
                 elif line.startswith('progress '):
                     progress.update(i, float(line.split()[1]))
                 elif line.startswith('done '):
                     progress.finish(i)
                     progress.write(f'[{i + 1}/{n}] {line[5:]}')
-            for p in processes:
-                p.wait()
         finally:
             if progress is not None:
                 progress.close()
-            stop_groups(processes, grace=10.0)  # reaps; stops the others if one failed
-        failed = [(i, p.returncode) for i, p in enumerate(processes) if p.returncode != 0]
-        if failed:
-            i, status = failed[0]
-            msg = (f'run {i + 1} ({labels[i]}) failed with status {status}; the end of its '
-                   f'log:\n{_tail(logs[i])}')
+            stop_groups(processes, grace=10.0)  # reaps; stops the others after a failure
+        if failed is not None:
+            msg = (f'run {failed + 1} ({labels[failed]}) failed with status '
+                   f'{processes[failed].returncode}; the end of its log:\n{_tail(logs[failed])}')
             raise RuntimeError(msg)
 
 
