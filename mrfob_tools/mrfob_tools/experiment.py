@@ -31,6 +31,7 @@ import dataclasses
 import math
 import os
 from pathlib import Path
+import pickle
 import queue
 import re
 import shutil
@@ -91,21 +92,27 @@ def _record_run(scenario, spec, bag: Path, duration: float | None,
     return recorders[0].summary().splitlines()[0]
 
 
-def _run_main(scenario_name: str, index: int, bag: Path, duration: float | None) -> int:
-    """Hidden role ``--_run INDEX``: one recorded run; protocol lines on stdout.
+def _run_main(scenario_name: str, index: int, bag: Path, duration: float | None,
+              analysis: Path, label: str, report: Path) -> int:
+    """Hidden role ``--_run INDEX``: one recorded run, then its analysis; lines on stdout.
 
-    ``progress T`` about once a second (T: simulation time [s]) and ``done SUMMARY`` at the
-    end; the nodes' log goes to stderr.
+    ``progress T`` about once a second (T: simulation time [s]), ``done SUMMARY`` once the
+    bag is closed, ``analysed`` once ``analysis`` is written (:func:`analyze_bag` with the
+    scenario as protocol) and the Report pickled to ``report``; the nodes' log goes to stderr.
     """
+    from mrfob_tools.analyze import analyze_bag
     from mrfob_tools.offline.scenario import load_scenario
 
     scenario = load_scenario(scenario_name)
     try:
         summary = _record_run(scenario, scenario.controllers[index], bag, duration,
                               progress=lambda t: print(f'progress {t:.6g}', flush=True))
+        print(f'done {summary}', flush=True)
+        rep = analyze_bag(bag, analysis, label=label, progress=False, protocol=scenario.name)
     except KeyboardInterrupt:  # stopped by the parent (its Ctrl-C): quietly
         return 130
-    print(f'done {summary}', flush=True)
+    report.write_bytes(pickle.dumps(rep))
+    print('analysed', flush=True)
     return 0
 
 
@@ -124,7 +131,7 @@ class _Bars:
             self.bars = [tqdm(total=total, desc=label.ljust(width), position=i, leave=True,
                               file=sys.stderr, dynamic_ncols=True, mininterval=0.5,
                               bar_format='{desc} {percentage:3.0f}%|{bar}| {n:.1f}/{total:g} s '
-                                         'simulated [{elapsed}<{remaining}]')
+                                         'simulated [{elapsed}<{remaining}]{postfix}')
                          for i, label in enumerate(labels)]
 
     def update(self, i: int, t: float) -> None:
@@ -137,10 +144,10 @@ class _Bars:
                 bar.reset(total=bar.total)
             bar.update(min(t, bar.total) - bar.n)
 
-    def finish(self, i: int) -> None:
+    def finish(self, i: int, what: str) -> None:
         if self.bars:
             self.update(i, self.bars[i].total)
-            self.bars[i].refresh()
+            self.bars[i].set_postfix_str(what)
 
     def write(self, message: str) -> None:
         if self.bars:
@@ -169,8 +176,12 @@ def _tail(path: Path, n: int = 15) -> str:
 
 
 def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path],
-                 duration: float | None, total: float, log, bars: bool) -> None:
+                 duration: float | None, total: float, log, bars: bool,
+                 analyses: Sequence[Path]) -> list:
     """Record every run at once, each in its own process and ROS domain (module docstring).
+
+    Each process then analyses its bag into ``analyses[i]`` (labelled ``labels[i]``), while
+    the others may still run; returns the Reports in run order.
 
     The first run that fails stops the others and raises RuntimeError naming it, with its exit
     status and the end of its log. All at once rather than one per core: the same CPU time,
@@ -185,6 +196,7 @@ def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path]
     with claim_domain_ids(n) as domains, \
             tempfile.TemporaryDirectory(prefix='mrfob_experiment_') as tmp:
         logs = [Path(tmp) / f'run_{i}.log' for i in range(n)]
+        reports = [Path(tmp) / f'run_{i}.report' for i in range(n)]
         log(f'{n} lockstep runs at once, one process each (ROS domains '
             f'{", ".join(map(str, domains.ids))}, discovery off)')
         for i, (label, bag) in enumerate(zip(labels, bags, strict=True)):
@@ -196,7 +208,8 @@ def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path]
                        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'OFF', 'PYTHONUNBUFFERED': '1'}
                 env.pop('ROS_STATIC_PEERS', None)
                 cmd = [sys.executable, '-m', 'mrfob_tools.experiment', '--scenario',
-                       scenario_name, '--_run', str(i), '--_bag', str(bag)]
+                       scenario_name, '--_run', str(i), '--_bag', str(bag), '--_analysis',
+                       str(analyses[i]), '--_label', labels[i], '--_report', str(reports[i])]
                 if duration is not None:
                     cmd += ['--duration', repr(duration)]
                 with open(logs[i], 'w', encoding='utf-8') as err:
@@ -217,8 +230,10 @@ def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path]
                 elif line.startswith('progress '):
                     progress.update(i, float(line.split()[1]))
                 elif line.startswith('done '):
-                    progress.finish(i)
+                    progress.finish(i, 'analysing')
                     progress.write(f'[{i + 1}/{n}] {line[5:]}')
+                elif line == 'analysed':
+                    progress.finish(i, 'analysed')
         finally:
             if progress is not None:
                 progress.close()
@@ -227,6 +242,7 @@ def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path]
             msg = (f'run {failed + 1} ({labels[failed]}) failed with status '
                    f'{processes[failed].returncode}; the end of its log:\n{_tail(logs[failed])}')
             raise RuntimeError(msg)
+        return [pickle.loads(path.read_bytes()) for path in reports]
 
 
 def _offline_rmse(scenario, duration: float | None) -> list[float]:
@@ -245,7 +261,7 @@ def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | 
     ``bars``: progress bars on stderr (None: when stderr is a terminal); ``log`` gets the
     other progress lines.
     """
-    from mrfob_tools.analyze import compare_bags
+    from mrfob_tools.analyze.report import compare_reports, run_names
     from mrfob_tools.offline.scenario import load_scenario
 
     scenario = load_scenario(scenario_name)
@@ -257,11 +273,13 @@ def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | 
     labels = [spec.label for spec in scenario.controllers]
     bags = [out / 'bags' / f'{i}_{_slug(label)}' for i, label in enumerate(labels)]
     sim = scenario.plant.duration if duration is None else duration
-    _record_runs(scenario_name, labels, bags, duration, sim,
-                 log, sys.stderr.isatty() if bars is None else bars)
-    log(f'analysing {n} bags')
+    names = run_names(bags, labels)  # as compare_bags names runs and their folders
+    reports = _record_runs(scenario_name, names, bags, duration, sim, log,
+                           sys.stderr.isatty() if bars is None else bars,
+                           [out / 'runs' / name for name in names])
+    log(f'comparing {n} runs')
     # A paper scenario: its figures keep the paper's names (fig7_compare.png, runs/*/fig7.png).
-    comparison = compare_bags(bags, out / 'runs', labels=labels, protocol=scenario.name)
+    comparison = compare_reports(reports, out / 'runs', protocol=scenario.name)
     offline = _offline_rmse(scenario, duration)
     wall = time.monotonic() - t0
 
@@ -297,10 +315,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--duration', type=float, default=None,
                         help='simulated seconds per run (default: the whole protocol, 30 s)')
     parser.add_argument('--_run', type=int, default=None, help=argparse.SUPPRESS)
-    parser.add_argument('--_bag', type=Path, default=None, help=argparse.SUPPRESS)
+    for hidden in ('--_bag', '--_analysis', '--_report'):
+        parser.add_argument(hidden, type=Path, default=None, help=argparse.SUPPRESS)
+    parser.add_argument('--_label', default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args._run is not None:
-        return _run_main(args.scenario, args._run, args._bag, args.duration)
+        return _run_main(args.scenario, args._run, args._bag, args.duration, args._analysis,
+                         args._label, args._report)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         return report_error('experiment', f'--duration {args.duration} must be > 0', 2)
     try:

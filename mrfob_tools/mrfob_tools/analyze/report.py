@@ -15,7 +15,8 @@ from mrfob_tools.cli import format_number, to_json
 from .loading import _progress_printer, load_run, Run
 from .segments import J_M_DEFAULT, K_DEFAULT, Segment, segment_run
 
-__all__ = ['CSV_COLUMNS', 'CompareReport', 'Report', 'analyze_bag', 'compare_bags']
+__all__ = ['CSV_COLUMNS', 'CompareReport', 'Report', 'analyze_bag', 'compare_bags',
+           'compare_reports', 'run_names']
 
 CSV_COLUMNS = ('t', 'segment', 'tau_ref', 'tau_e', 'tau_err', 'u', 'tau_frc_hat', 'tau_m',
                'theta_dot', 'j_r', 'f_r', 'omega_q', 'j_e', 'd_e', 'k_e', 'q', 'tau_frc',
@@ -315,30 +316,53 @@ def _compare_markdown(cmp: CompareReport) -> str:
     return '\n'.join(text) + '\n'
 
 
-def compare_bags(paths: Sequence[Path | str], out_dir: Path | str | None = None, *,
-                 labels: Sequence[str] | None = None, **kwargs) -> CompareReport:
-    """Analyse several bags and put them side by side (Fig. 7 panels plus one table).
+def run_names(paths: Sequence[Path | str], labels: Sequence[str] | None = None) -> list[str]:
+    """Return the runs' names (``labels``, then the bags' folder names), made unique.
 
-    ``kwargs`` go to :func:`analyze_bag`; each bag's own outputs go to ``out_dir/<label>/``.
-    The side-by-side figures are ``fig7_compare.png`` and ``fig5_compare.png`` for a paper
-    scenario (``protocol``), ``comparison_changes.png`` and ``comparison_tracking.png``
-    otherwise (``CompareReport.files`` keys 'fig7_compare' and 'fig5_compare' either way).
+    These are the labels :func:`compare_bags` gives the runs and the names of their folders.
     """
-    if not paths:
-        msg = 'compare needs at least one bag'
-        raise NoDataError(msg)
     labels = list(labels) if labels else []
     names = labels + [Path(p).name for p in paths[len(labels):]]
     seen: dict[str, int] = {}
-    for i, name in enumerate(names):  # unique folder names
+    for i, name in enumerate(names):
         if name in seen:
             seen[name] += 1
             names[i] = f'{name}_{seen[name]}'
         else:
             seen[name] = 0
+    return names
+
+
+def compare_bags(paths: Sequence[Path | str], out_dir: Path | str | None = None, *,
+                 labels: Sequence[str] | None = None, **kwargs) -> CompareReport:
+    """Analyse several bags and put them side by side (Fig. 7 panels plus one table).
+
+    ``kwargs`` go to :func:`analyze_bag`; each bag's own outputs go to ``out_dir/<name>/``
+    (:func:`run_names`); then :func:`compare_reports`.
+    """
+    if not paths:
+        msg = 'compare needs at least one bag'
+        raise NoDataError(msg)
     out = None if out_dir is None else Path(out_dir)
     reports = [analyze_bag(p, None if out is None else out / name, label=name, **kwargs)
-               for p, name in zip(paths, names, strict=True)]
+               for p, name in zip(paths, run_names(paths, labels), strict=True)]
+    return compare_reports(reports, out, figures=kwargs.get('figures', True),
+                           protocol=kwargs.get('protocol'))
+
+
+def compare_reports(reports: Sequence[Report], out_dir: Path | str | None = None, *,
+                    figures: bool = True, protocol: str | None = None) -> CompareReport:
+    """Put analysed runs side by side: one table, comparison.md/.json and two figures.
+
+    The side-by-side figures are ``fig7_compare.png`` and ``fig5_compare.png`` for a paper
+    scenario (``protocol``), ``comparison_changes.png`` and ``comparison_tracking.png``
+    otherwise (``CompareReport.files`` keys 'fig7_compare' and 'fig5_compare' either way).
+    """
+    if not reports:
+        msg = 'compare needs at least one run'
+        raise NoDataError(msg)
+    reports = list(reports)
+    out = None if out_dir is None else Path(out_dir)
     rows = []
     for rep in reports:
         for s in rep.segments:
@@ -352,15 +376,15 @@ def compare_bags(paths: Sequence[Path | str], out_dir: Path | str | None = None,
                      'params': {}, 'metrics': rep.overall, 'passivity': None})
     cmp = CompareReport(reports, rows)
     if out is not None:
-        from mrfob_tools import figures
-
         out.mkdir(parents=True, exist_ok=True)
         cmp.files['comparison.md'] = out / 'comparison.md'
         cmp.files['comparison.md'].write_text(cmp.markdown())
         cmp.files['comparison.json'] = out / 'comparison.json'
         cmp.files['comparison.json'].write_text(to_json(
             [{k: v for k, v in r.items() if k != 'cells'} for r in rows]) + '\n')
-        if kwargs.get('figures', True):
+        if figures:
+            from mrfob_tools import figures as plots
+
             first = reports[0]
             env_cuts = [s for s in first.segments[1:] if 'environment' in s.reason]
             env_labels = []
@@ -368,13 +392,13 @@ def compare_bags(paths: Sequence[Path | str], out_dir: Path | str | None = None,
                 env_labels.append(f'k_e = {format_number(s.params.get("k_e"))}'
                                   if 'k_e' in s.params
                                   else '')
-            paper = kwargs.get('protocol') is not None
+            paper = protocol is not None
             title = '' if paper else f'Comparison: {", ".join(r.label for r in reports)}'
-            cmp.files['fig7_compare'] = figures.plot_fig7(
+            cmp.files['fig7_compare'] = plots.plot_fig7(
                 [r.run for r in reports],
                 out / ('fig7_compare.png' if paper else 'comparison_changes.png'),
                 switch_times=[s.t0 for s in env_cuts], env_labels=env_labels, title=title)
-            cmp.files['fig5_compare'] = figures.plot_fig5(
+            cmp.files['fig5_compare'] = plots.plot_fig5(
                 [r.run for r in reports],
                 out / ('fig5_compare.png' if paper else 'comparison_tracking.png'), title=title)
     return cmp
