@@ -16,6 +16,11 @@ Lockstep (simulation time; real-time factor RTF = simulated time / wall time):
   (default thread count), driven by ``spin_once`` in a loop.
 - ``processes``: ``ros2 run`` of each node (EventsExecutor of ``run_node``), parameters passed
   as ``-p name:=value``.
+- ``rclpy floor``: what rclpy itself costs for that message pattern (:func:`_floor_nodes`):
+  four bare nodes in one process on one EventsExecutor driven by ``spin_once``, the same 7
+  messages per period on the same topics with the same types and QoS, callbacks that only
+  republish. The run_stack set-ups are printed as a fraction of its RTF (goal >= 0.9): what
+  is left to gain in the nodes' own Python, as opposed to rclpy's.
 
 In one process the wall time is taken from the actuator's first to its last state publication
 (a subclass of ActuatorNode that records ``time.perf_counter()`` in ``_publish_state``; for
@@ -99,6 +104,8 @@ RATE_HZ = 2000.0
 PERIOD_NS = 500_000
 FIFO_PRIORITY = 50  # the pinned set-ups' SCHED_FIFO priority (mrfob_control.ros.scheduling)
 SCENARIO, CONTROLLER = 'fig7', 3
+FLOOR = 'rclpy floor (republish only)'  # the lockstep set-up the stack is compared with
+FLOOR_GOAL = 0.9  # the stack's RTF as a fraction of the floor's that counts as close to it
 _NODES = (('mrfob_control', 'controller'), ('mrfob_control', 'reference'),
           ('mrfob_sim', 'environment'), ('mrfob_sim', 'actuator'))  # actuator (starts) last
 
@@ -324,6 +331,163 @@ def lockstep_processes(sc, spec, seconds: float, wall_limit: float, workdir: Pat
     wall = times[last] - times[0]
     return {'rtf': sim / wall if wall > 0 else 0.0, 'sim_s': float(sim), 'wall_s': float(wall),
             'finished': bool(stamps[last] >= end_ns)}
+
+
+def _floor_nodes(context, n_periods: int) -> list:
+    """Build the lockstep stack's message pattern with callbacks that only republish (floor).
+
+    Per period k, as the nodes do it (topics, message types and QoS of
+    :mod:`mrfob_control.ros.timing`'s lockstep profile): the actuator publishes
+    ``actuator_state`` k and ``/clock`` k; the environment answers ``actuator_state`` k with
+    ``environment_state`` k+1; the reference answers ``/clock`` k with ``tau_ref`` k; the
+    controller, once it has ``/clock``, ``actuator_state`` and ``tau_ref`` of step k, publishes
+    ``tau_m_cmd`` k and ``controller_state`` k; the actuator, once it has ``tau_m_cmd`` k and
+    ``environment_state`` k+1, publishes ``sim_ground_truth`` k and starts period k+1: 7
+    messages per period. No physics, no control law, no bookkeeping: preallocated messages,
+    a stamp set, a publish. The actuator records ``time.perf_counter()`` at its first and
+    last ``actuator_state``, as :func:`_timed_actuator` does for the real one.
+    """
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+
+    from mrfob_control.ros.timing import ns_from_stamp, publisher_qos, set_stamp, state_qos
+    from mrfob_interfaces.msg import (
+        ActuatorState,
+        ControllerState,
+        EnvironmentState,
+        SimGroundTruth,
+        TorqueCommand,
+        TorqueReference,
+    )
+
+    sub_qos, pub_qos = state_qos('lockstep'), publisher_qos('lockstep')
+
+    def step(stamp) -> int:
+        return ns_from_stamp(stamp) // PERIOD_NS
+
+    class Actuator(Node):
+        def __init__(self):
+            super().__init__('floor_actuator', context=context)
+            self.state_pub = self.create_publisher(ActuatorState, 'actuator_state', pub_qos)
+            self.truth_pub = self.create_publisher(SimGroundTruth, 'sim_ground_truth', pub_qos)
+            self.clock_pub = self.create_publisher(Clock, '/clock', sub_qos)
+            self.create_subscription(TorqueCommand, 'tau_m_cmd', self._on_cmd, sub_qos)
+            self.create_subscription(EnvironmentState, 'environment_state', self._on_env,
+                                     sub_qos)
+            self.state, self.truth, self.clock = ActuatorState(), SimGroundTruth(), Clock()
+            self.step, self.cmd, self.env = 0, -1, -1
+            self.t_first = self.t_last = None
+            self.k_first = self.k_last = 0
+            self.period = PERIOD_NS * 1e-9
+            self.finished = False
+
+        def publish_state(self):
+            ns = self.step * PERIOD_NS
+            set_stamp(self.state.header.stamp, ns)
+            set_stamp(self.clock.clock, ns)
+            self.state_pub.publish(self.state)
+            self.clock_pub.publish(self.clock)
+            now = time.perf_counter()
+            if self.t_first is None:
+                self.t_first, self.k_first = now, self.step
+            self.t_last, self.k_last = now, self.step
+
+        def _on_cmd(self, m):
+            self.cmd = step(m.header.stamp)
+            self._advance()
+
+        def _on_env(self, m):
+            self.env = step(m.header.stamp)
+            self._advance()
+
+        def _advance(self):
+            if self.cmd == self.step and self.env == self.step + 1 and not self.finished:
+                set_stamp(self.truth.header.stamp, self.step * PERIOD_NS)
+                self.truth_pub.publish(self.truth)
+                self.step += 1
+                self.publish_state()
+                self.finished = self.step >= n_periods
+
+    class Environment(Node):
+        def __init__(self):
+            super().__init__('floor_environment', context=context)
+            self.pub = self.create_publisher(EnvironmentState, 'environment_state', pub_qos)
+            self.create_subscription(ActuatorState, 'actuator_state', self._on_state, sub_qos)
+            self.msg = EnvironmentState()
+
+        def _on_state(self, m):
+            set_stamp(self.msg.header.stamp, (step(m.header.stamp) + 1) * PERIOD_NS)
+            self.pub.publish(self.msg)
+
+    class Reference(Node):
+        def __init__(self):
+            super().__init__('floor_reference', context=context)
+            self.pub = self.create_publisher(TorqueReference, 'tau_ref', pub_qos)
+            self.create_subscription(Clock, '/clock', self._on_clock, sub_qos)
+            self.msg = TorqueReference()
+
+        def _on_clock(self, m):
+            set_stamp(self.msg.header.stamp, ns_from_stamp(m.clock))
+            self.pub.publish(self.msg)
+
+    class Controller(Node):
+        def __init__(self):
+            super().__init__('floor_controller', context=context)
+            self.cmd_pub = self.create_publisher(TorqueCommand, 'tau_m_cmd', pub_qos)
+            self.state_pub = self.create_publisher(ControllerState, 'controller_state', pub_qos)
+            self.create_subscription(ActuatorState, 'actuator_state', self._on_state, sub_qos)
+            self.create_subscription(TorqueReference, 'tau_ref', self._on_ref, sub_qos)
+            self.create_subscription(Clock, '/clock', self._on_clock, sub_qos)
+            self.cmd, self.out = TorqueCommand(), ControllerState()
+            self.got = {'state': -1, 'ref': -1, 'clock': -1}
+            self.done = -1
+
+        def _on_state(self, m):
+            self._have('state', step(m.header.stamp))
+
+        def _on_ref(self, m):
+            self._have('ref', step(m.header.stamp))
+
+        def _on_clock(self, m):
+            self._have('clock', step(m.clock))
+
+        def _have(self, what, k):
+            self.got[what] = k
+            if k > self.done and all(v == k for v in self.got.values()):
+                self.done = k
+                ns = k * PERIOD_NS
+                set_stamp(self.cmd.header.stamp, ns)
+                set_stamp(self.out.header.stamp, ns)
+                self.cmd_pub.publish(self.cmd)
+                self.state_pub.publish(self.out)
+
+    return [Controller(), Reference(), Environment(), Actuator()]
+
+
+def lockstep_floor(seconds: float, wall_limit: float) -> dict:
+    """Run the rclpy floor of the lockstep pattern (:func:`_floor_nodes`, EventsExecutor)."""
+    n_periods = round(seconds * RATE_HZ)
+    context = _new_context()
+    nodes, executor = [], None
+    try:
+        nodes = _floor_nodes(context, n_periods)
+        executor = _executor('events', context)
+        for node in nodes:
+            executor.add_node(node)
+        actuator = nodes[-1]
+        # Start once every reader is matched, as the real actuator waits for its subscribers.
+        pubs = [actuator.state_pub, actuator.clock_pub, nodes[0].cmd_pub, nodes[1].pub,
+                nodes[2].pub]
+        _spin(executor, lambda: all(p.get_subscription_count() for p in pubs), 30.0)
+        actuator.publish_state()
+        _spin(executor, lambda: actuator.finished, wall_limit)
+        out = _actuator_rtf(actuator)
+        out['finished'] = actuator.finished
+        if out['sim_s'] > 0:
+            out['us_per_period'] = out['wall_s'] / (actuator.k_last - actuator.k_first) * 1e6
+        return out
+    finally:
+        _close(nodes, executor, context)
 
 
 # ------------------------------------------------------------------------- real time
@@ -580,6 +744,7 @@ def _load_line() -> str:
 
 def run_lockstep(sc, spec, args, workdir: Path) -> dict:
     setups = {
+        FLOOR: lambda: lockstep_floor(args.lockstep_seconds, args.wall_cap),
         'events run_stack collect=False': lambda: lockstep_run_stack(
             sc, spec, args.lockstep_seconds, False),
         'events run_stack collect=True': lambda: lockstep_run_stack(
@@ -612,6 +777,19 @@ def run_lockstep(sc, spec, args, workdir: Path) -> dict:
         ok = 'yes' if rtf['median'] >= 1.0 else 'no'
         print(f"{name:32s} {_fmt(rtf):24s} {sim['median']:6.2f} {wall['median']:7.2f}  {ok}"
               + (f'  ({errors})' if errors else ''))
+    floor = summary.get(FLOOR, {}).get('rtf', {}).get('median', math.nan)
+    if math.isfinite(floor) and floor > 0:
+        per_period = _summary([r.get('us_per_period') for r in results[FLOOR]])
+        print(f'floor: 4 bare rclpy nodes in one process, EventsExecutor via spin_once, 7 '
+              f'messages per 2 kHz period, callbacks that only republish: '
+              f'{_fmt(per_period, 0)} us per period, RTF {_fmt(summary[FLOOR]["rtf"])}')
+        for name in setups:
+            rtf = summary[name]['rtf']['median']
+            if name == FLOOR or not name.startswith('events run_stack'):
+                continue
+            summary[name]['floor_ratio'] = rtf / floor
+            print(f'{name}: {rtf / floor:.2f} of the floor (goal >= {FLOOR_GOAL:g}: '
+                  f"{'met' if rtf / floor >= FLOOR_GOAL else 'not met'})")
     return summary
 
 
