@@ -36,6 +36,7 @@ setup(
             'identify = mrfob_tools.identification.cli:main',
             'tune = mrfob_tools.tuning.cli:main',
             'close_loop = mrfob_tools.tuning.close_loop:main',
+            'bringup = mrfob_tools.bringup:main',
         ],
     },
 )

@@ -10,7 +10,14 @@ decoding of fixed-layout CDR messages), :func:`summarize` / :func:`format_summar
 from __future__ import annotations
 
 from .decode import decode_messages, is_fixed_layout, stamp_ns
-from .errors import BagError, BagReadError, BagWriteError, DecodeError, NoDataError
+from .errors import (
+    BagError,
+    BagExistsError,
+    BagReadError,
+    BagWriteError,
+    DecodeError,
+    NoDataError,
+)
 from .info import BagSummary, format_summary, summarize, TopicSummary
 from .reader import Bag, open_bag, RawTopic, read_raw, TopicInfo
 from .synthetic import encode_messages, parameter_event, write_run_bag
@@ -23,6 +30,7 @@ __all__ = [
     'STORAGES',
     'Bag',
     'BagError',
+    'BagExistsError',
     'BagReadError',
     'BagSummary',
     'BagWriteError',
