@@ -48,7 +48,7 @@ import math
 import time
 
 from mrfob_control.interfaces import array_step, COMMAND_QOS
-from mrfob_control.ros.diagnostics import Diagnostics, OK, RateMeter, Status, WARN
+from mrfob_control.ros.diagnostics import Diagnostics, GapMeter, OK, RateMeter, Status, WARN
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
     rejected
 from mrfob_control.ros.runner import run_node
@@ -150,6 +150,8 @@ class ActuatorNode(Node):
             self._loop_latency = math.nan  # of the newest command this period [s]
             self.plant_clock = PlantClock(p['h'], self.catch_up_limit)
             self._rate = RateMeter()
+            self._command_gaps = GapMeter()
+            self._environment_gaps = GapMeter()
             self._behind_warned = False
             self.create_timer(self.period, self._tick_realtime)
             Diagnostics(self, self._diagnostics)
@@ -220,6 +222,7 @@ class ActuatorNode(Node):
         if values is None:
             return
         now_ns = self.get_clock().now().nanoseconds
+        self._command_gaps.arrive(now_ns)
         if self.interface == 'mrfob':
             # A delayed command (stamp older than the newest one) must not replace a newer
             # one: a burst of late messages would otherwise replay old torques.
@@ -232,7 +235,9 @@ class ActuatorNode(Node):
             self._cmd_in.value, self._cmd_in.arrival = values, now_ns
 
     def _on_environment_realtime(self, joint: SimJoint, msg) -> None:
-        joint.offer_environment(msg, self.get_clock().now().nanoseconds)
+        now_ns = self.get_clock().now().nanoseconds
+        self._environment_gaps.arrive(now_ns)  # of any joint: the node's watchdog view
+        joint.offer_environment(msg, now_ns)
 
     def _tick_realtime(self) -> None:
         """Integrate the wall time elapsed since the plant's time; publish the states.
@@ -295,8 +300,15 @@ class ActuatorNode(Node):
         rate, _, _ = self._rate.take()
         if not self.plant_clock.started:
             return [Status(WARN, 'plant', 'not started', {})]
-        rtf, overruns = self.plant_clock.take(self.get_clock().now().nanoseconds)
+        now_ns = self.get_clock().now().nanoseconds
+        rtf, overruns = self.plant_clock.take(now_ns)
+        command_gap = self._command_gaps.take(now_ns)
+        environment_gap = self._environment_gaps.take(now_ns)
         values = {'states per second': rate, 'nominal rate [Hz]': 1.0 / self.period,
+                  'longest command gap [s]': command_gap,
+                  'longest command gap ever [s]': self._command_gaps.longest,
+                  'longest environment gap [s]': environment_gap,
+                  'longest environment gap ever [s]': self._environment_gaps.longest,
                   'real-time factor': rtf, 'overruns': overruns,
                   'overruns total': self.plant_clock.overruns,
                   'time lost [s]': self.plant_clock.lost_ns * 1e-9,

@@ -17,7 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-__all__ = ['ERROR', 'OK', 'STALE', 'WARN', 'Diagnostics', 'RateMeter', 'Status']
+__all__ = ['ERROR', 'OK', 'STALE', 'WARN', 'Diagnostics', 'GapMeter', 'RateMeter', 'Status']
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 
@@ -49,6 +49,35 @@ class RateMeter:
         window, count = now - self._since, self._count
         self._count, self._since = 0, now
         return (count / window if window > 0 else 0.0), count, window
+
+
+class GapMeter:
+    """Longest time between two arrivals [s]: in the last report window, and ever.
+
+    What a watchdog on arrival time (command_timeout, environment_timeout) must exceed so that
+    load does not trip it; ``benchmarks/bench_failsafe.py --timeouts`` collects it.
+    """
+
+    def __init__(self) -> None:
+        self._last_ns: int | None = None
+        self._window = 0
+        self.longest = 0.0  # [s] since the first arrival
+
+    def arrive(self, now_ns: int) -> None:
+        """Record an arrival at ``now_ns`` [ns] (the node's clock)."""
+        if self._last_ns is not None:
+            gap = now_ns - self._last_ns
+            self._window = max(self._window, gap)
+        self._last_ns = now_ns
+
+    def take(self, now_ns: int) -> float:
+        """Return the longest gap [s] of the window (the one still open counts) and reset."""
+        if self._last_ns is None:
+            return 0.0
+        gap = max(self._window, now_ns - self._last_ns) * 1e-9
+        self._window = 0
+        self.longest = max(self.longest, gap)
+        return gap
 
 
 def _fmt(value: object) -> str:

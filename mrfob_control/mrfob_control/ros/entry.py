@@ -4,7 +4,8 @@ Importing a node module (rclpy, numpy, scipy, the numba cache) takes a second or
 SIGINT or SIGTERM in that time would print a KeyboardInterrupt traceback from deep inside an
 import. The entry point installs its own handlers first, with nothing but the standard library
 imported, and only then imports the node; :func:`mrfob_control.ros.runner.run_node` takes over
-the signals once the node is built.
+the signals once the node is built. It also sets the DDS transport the nodes use unless the
+user chose one (:mod:`mrfob_control.ros.transport`).
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ from __future__ import annotations
 import importlib
 import os
 import signal
+
+from mrfob_control.ros.transport import choose_transport
 
 __all__ = ['controller', 'launch', 'reference']
 
@@ -30,6 +33,7 @@ def launch(module: str) -> None:
     """
     for var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
         os.environ.setdefault(var, '1')
+    choose_transport()  # before rclpy creates the participant (mrfob_control.ros.transport)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _exit)
     importlib.import_module(module).main()

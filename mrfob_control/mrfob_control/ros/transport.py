@@ -1,14 +1,13 @@
-"""The DDS transport the nodes use unless the user chose one: UDP on the loopback, no SHM.
+"""The DDS transport the nodes use unless the user chose one: UDP, no shared memory.
 
-Fast DDS's default pairs shared memory with UDP. After a peer dies (SIGKILL, a crash),
-a send to it over shared memory can block for the port health check (about 1 s by
-default) — the send of the very state that tells the loop its torque was cut. Measured with
-``benchmarks/bench_failsafe.py`` (docs/reliability.md): the controller killed 30 times, the
-first zero-torque state reached a reader after up to 539 ms with the default transports
-and within the command timeout plus one send with UDP only, at the same loop rate and
-latency. So every node starts with ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` — Fast DDS's own
-switch, read when the participant is created — unless the user configured Fast DDS
-(that variable, an XML profiles file) or another middleware.
+Fast DDS's default pairs shared memory with UDP. After a peer dies (SIGKILL, a crash), a send
+to it over shared memory can block for the port health check (about 1 s by default): the send
+of the very state that says the torque was cut (docs/reliability.md, "Killed nodes"). So every
+node starts with ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` (Fast DDS's own switch, read when the
+participant is created) unless the user configured Fast DDS (that variable, an XML profiles
+file) or another middleware. Under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps
+8.4 maps its shared-memory segments whatever the variable or an XML profile says (checked
+with /proc/<pid>/maps); that is reported, not hidden.
 """
 
 from __future__ import annotations
@@ -37,4 +36,7 @@ def choose_transport(environ: MutableMapping[str, str] | None = None) -> str | N
         if env.get(name):
             return f'{name}={env[name]} (yours)'
     env['FASTDDS_BUILTIN_TRANSPORTS'] = DEFAULT_TRANSPORT
+    if env.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '').upper() == 'LOCALHOST':
+        return ('shared memory and UDP (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST: rmw_fastrtps '
+                'adds shared memory itself)')
     return f'FASTDDS_BUILTIN_TRANSPORTS={DEFAULT_TRANSPORT} (default)'
