@@ -62,6 +62,9 @@ _CONTROLLER_NODE = (
     spec('commands_topic', 'string', '/effort_controller/commands', 'joint_state: topic of '
          'the effort commands (a ForwardCommandController with interface_name effort)',
          read_only=True, pattern=TOPIC_NAME),
+    # A stability guard, not a link watchdog: computing on a state this old is a loop delay
+    # the force loop does not tolerate (with 50 ms, two CPU hogs drove tau_frc_hat to
+    # hundreds of N m and saturated tau_m; docs/reliability.md), so it stays a few periods.
     spec('stale_periods', 'integer', 4, 'realtime: zero torque when the newest actuator state '
          'is older than this many periods', '1', ge=1, le=100000),
     spec('trigger', 'string', 'timer', 'realtime: timer = tick on the rate_hz timer with the '

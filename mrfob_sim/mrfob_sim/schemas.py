@@ -90,11 +90,15 @@ _ACTUATOR_NODE = (
     _h('RK4 integration step; the control period must be a multiple of it'),
     _coupling('how the spring torque is formed from the partner value (must match the '
               'environment node)'),
-    spec('command_timeout', 'double', 0.01, 'realtime: zero torque when the newest command is '
+    # Timeouts from the arrival gaps measured by benchmarks/bench_failsafe.py --timeouts
+    # (docs/reliability.md): above the longest gap of an idle 2-core machine, so that only a
+    # real loss cuts; a loaded machine needs more (or a real-time kernel), at the cost of a
+    # later cut.
+    spec('command_timeout', 'double', 0.05, 'realtime: zero torque when the newest command is '
          'older than this', 's', ge=1e-4, le=10.0),
     # A lost environment node must be flagged and fail safe (not stepped against a frozen q);
     # realtime only, lockstep waits for the environment state anyway.
-    spec('environment_timeout', 'double', 0.05, 'realtime: once an environment state was '
+    spec('environment_timeout', 'double', 0.075, 'realtime: once an environment state was '
          'received, zero torque and environment_lost when the newest one is older than this',
          's', ge=1e-4, le=10.0),
     spec('catch_up_limit', 'double', 0.1, 'realtime: the plant integrates the wall time that '

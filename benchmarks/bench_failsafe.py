@@ -1,0 +1,117 @@
+"""Kill -> zero torque, measured: SIGKILL the controller or the environment N times in a run.
+
+    scripts/in_env python benchmarks/bench_failsafe.py [--kills 30] [--only idle|hogs]
+        [--node controller|environment] [--transport nodes|DEFAULT|UDPv4|SHM] [--timeouts]
+
+The four nodes run as `ros2 run` processes in real time with the validation presets (Fig. 7
+set-up, 2 kHz), the actuator with its preset's ``command_timeout`` and
+``environment_timeout``. A probe in this process takes every ``actuator_state``. Each round
+waits for a clean loop (0.5 s of states without a flag), SIGKILLs the node's process group
+at a random phase, and times, in wall time from the kill:
+
+- controller kill: the first state received with ``command_timeout`` (and tau_m = 0);
+- environment kill: the first state received with ``environment_lost`` (and tau_m = 0);
+
+then restarts the node and waits for the loop to recover. The delay is what a monitor on
+the bus sees: the actuator's decision plus one send, so a send that blocks behind a dead
+peer shows in it. The same run prints the loop's health before the kills (actuator states
+per second, median and 99th percentile ``loop_latency``), so that a transport is judged on
+both. ``--transport`` sets ``FASTDDS_BUILTIN_TRANSPORTS`` for every process; ``nodes`` (the
+default) leaves it to the nodes (what a user gets).
+
+``--timeouts`` instead records ``--seconds`` (60) of undisturbed loop and prints the
+distribution of the longest gap between command arrivals and between environment states in
+each second, as the actuator itself measures them (its /diagnostics): what
+``command_timeout`` and ``environment_timeout`` must exceed so that load does not cut the
+torque (docs/reliability.md).
+
+Prints tables; never asserts. A ROS domain of its own (ROS_DOMAIN_ID, default 87), the
+default discovery range (under LOCALHOST rmw_fastrtps maps shared memory whatever the
+transport setting; ``mrfob_control.ros.transport``). The machinery: ``mrfob_tools.failsafe``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+from pathlib import Path
+import sys
+import tempfile
+
+import numpy as np
+
+from mrfob_tools.failsafe import arrival_gaps, run_kills
+from mrfob_tools.processes import CpuHogs
+
+def _summary(label: str, node: str, r: dict) -> str:
+    d = np.array(r['delays'])
+    if not d.size:
+        return f'| {label} | {node} | 0 | {r["misses"]} | - | - | - | - | - | - | - |'
+    return (f'| {label} | {node} | {d.size} | {r["misses"]} | {d.min():.1f} | '
+            f'{np.median(d):.1f} | {np.percentile(d, 90):.1f} | {d.max():.1f} | '
+            f'{r["states/s"]:.0f} | {r["latency p50 [ms]"]:.2f} | {r["latency p99 [ms]"]:.2f} |')
+
+
+def main() -> int:
+    """Command line entry point; see the module docstring."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument('--kills', type=int, default=30)
+    p.add_argument('--only', choices=('idle', 'hogs'), default=None)
+    p.add_argument('--node', choices=('controller', 'environment'), default=None)
+    p.add_argument('--transport', default='nodes',
+                   help='FASTDDS_BUILTIN_TRANSPORTS for every process (nodes: their default)')
+    p.add_argument('--timeouts', action='store_true',
+                   help='print the gap distributions of an undisturbed 60 s run instead')
+    p.add_argument('--seconds', type=float, default=60.0, help='--timeouts: run length [s]')
+    p.add_argument('--seed', type=int, default=1)
+    p.add_argument('--pinned', action='store_true',
+                   help='every node at sched_priority 50 (SCHED_FIFO), on any CPU')
+    args = p.parse_args()
+    env = dict(os.environ)
+    env.setdefault('ROS_DOMAIN_ID', '87')
+    # Not LOCALHOST: under it rmw_fastrtps configures shared memory itself, whatever
+    # FASTDDS_BUILTIN_TRANSPORTS says (mrfob_control.ros.transport); the domain isolates the run.
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
+    env['PYTHONUNBUFFERED'] = '1'
+    if args.transport != 'nodes':
+        env['FASTDDS_BUILTIN_TRANSPORTS'] = args.transport
+    os.environ.update(env)  # the probe's own participant uses the same transport
+    loads = [args.only] if args.only else ['idle', 'hogs']
+    nodes = [args.node] if args.node else ['controller', 'environment']
+    rows = []
+    tmp = tempfile.mkdtemp(prefix='failsafe_')  # kept: the nodes' logs
+    for load in loads:
+        hogs = CpuHogs(2, seconds=3600.0) if load == 'hogs' else contextlib.nullcontext()
+        with hogs:
+            if args.timeouts:
+                for g in arrival_gaps(args.seconds, Path(tmp), env, args.pinned):
+                    over = ' | '.join(str(n) for n in g['over'].values())
+                    rows.append(f'| {load} | {g["topic"]} | {g["windows"]} | '
+                                f'{g["p50"]:.2f} | {g["p90"]:.2f} | {g["max"]:.1f} | '
+                                f'{over} |')
+                continue
+            for node in nodes:
+                print(f'{load}: {args.kills} kills of the {node} (transport '
+                      f'{args.transport})', file=sys.stderr, flush=True)
+                r = run_kills(node, args.kills, Path(tmp), env, args.seed, args.pinned,
+                          log=lambda line: print(line, file=sys.stderr, flush=True))
+                rows.append(_summary(load, node, r))
+    if args.timeouts:
+        print(f'longest arrival gap at the actuator per 1 s window, over {args.seconds:g} s '
+              f'(transport {args.transport}); the last columns count windows whose gap exceeds')
+        print('| load | input | windows | p50 [ms] | p90 [ms] | max [ms] | > 10 ms | > 25 ms | '
+              '> 50 ms | > 75 ms | > 100 ms | > 150 ms |')
+        print('|---|---|---|---|---|---|---|---|---|---|---|---|')
+    else:
+        print(f'transport: {args.transport}; kill -> first actuator_state received with the '
+              'flag and tau_m = 0 [ms, wall time]')
+        print('| load | killed | flagged | not flagged | min | median | p90 | worst | '
+              'states/s | latency p50 [ms] | p99 [ms] |')
+        print('|---|---|---|---|---|---|---|---|---|---|---|')
+    print('\n'.join(rows))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,50 @@
+"""SIGKILL the controller, then the environment, 3 times each: zero torque within a bound.
+
+The kill-to-zero-torque path of benchmarks/bench_failsafe.py on a small count: the four nodes as
+``ros2 run`` processes at 2 kHz with the validation presets and the nodes' default transport
+(UDP only), the default discovery range (under LOCALHOST rmw_fastrtps adds shared memory
+itself, which can block a send to a dead peer for ~1 s: tests/faults/test_killed_nodes.py
+allows for that). The delay is kill -> the first actuator_state *received* with the flag and
+tau_m = 0, so a send blocked behind the dead peer would show.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from mrfob_sim.schemas import actuator_schema
+from mrfob_tools.failsafe import run_kills
+import pytest
+
+KILLS = 3
+# Measured idle (docs/reliability.md): timeout + 0.7-16 ms. The margin covers a loaded CI
+# machine; a shared-memory stall (~1000 ms) stays far outside it.
+MARGIN = 0.1  # s
+
+
+def _default(name: str) -> float:
+    return actuator_schema(['joint1'])[name].default
+
+
+@pytest.fixture
+def subnet_env(monkeypatch):
+    """Return this session's environment with the default discovery range (nodes and probe)."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
+    monkeypatch.delenv('FASTDDS_BUILTIN_TRANSPORTS', raising=False)
+    return {**os.environ, 'PYTHONUNBUFFERED': '1'}
+
+
+@pytest.mark.parametrize(('node', 'timeout_name'), [('controller', 'command_timeout'),
+                                                    ('environment', 'environment_timeout')])
+def test_a_killed_node_means_zero_torque_within_its_timeout_plus_margin(
+        tmp_path, subnet_env, node, timeout_name):
+    """Every kill is flagged at 0 N m, each within the timeout + 100 ms, none blocked ~1 s."""
+    timeout = _default(timeout_name)
+    r = run_kills(node, KILLS, tmp_path, subnet_env, seed=3,
+                  log=lambda line: print(line, file=sys.stderr))
+    print(f'\n{node} SIGKILL x{KILLS}: flagged after {[round(d, 1) for d in r["delays"]]} ms '
+          f'({timeout_name} {timeout * 1e3:g} ms)')
+    assert r['misses'] == 0
+    assert len(r['delays']) == KILLS
+    assert max(r['delays']) <= (timeout + MARGIN) * 1e3, r['delays']
