@@ -17,7 +17,7 @@ figures printed are the ones a run must meet:
   ticks), and the recorder's own summary.
 
 Prints a table; never asserts. ``python benchmarks/bench_realtime.py [--seconds 20]
-[--only idle|hogs] [--ceiling]``.
+[--only idle|hogs] [--ceiling] [-p stale_periods:=4 ...]``.
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ def _ceiling(seconds: float) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def run_once(seconds: float, workdir: Path, label: str) -> dict:
+def run_once(seconds: float, workdir: Path, label: str, controller_params=()) -> dict:
     """Run the four nodes and the recorder for ``seconds``; return the figures of the bag."""
     sim, ctl = _share('mrfob_sim'), _share('mrfob_control')
     bag = workdir / f'bag_{label}'
@@ -88,8 +88,9 @@ def run_once(seconds: float, workdir: Path, label: str) -> dict:
                              ('mrfob_control', 'reference', ctl),
                              ('mrfob_sim', 'environment', sim),
                              ('mrfob_sim', 'actuator', sim)):
-        procs.append(_start(['ros2', 'run', pkg, exe, '--ros-args', '--params-file', preset],
-                            workdir / f'{exe}_{label}.log'))
+        extra = [a for kv in controller_params for a in ('-p', kv)] if exe == 'controller' else []
+        procs.append(_start(['ros2', 'run', pkg, exe, '--ros-args', '--params-file', preset,
+                             *extra], workdir / f'{exe}_{label}.log'))
     time.sleep(seconds)
     _stop(procs[1:])
     _stop(procs[:1])
@@ -145,8 +146,12 @@ def main() -> int:
     p.add_argument('--only', choices=('idle', 'hogs'), default=None)
     p.add_argument('--ceiling', action='store_true',
                    help='also measure a bare rclpy 2 kHz timer beside the run')
+    p.add_argument('-p', '--controller-param', action='append', default=[], metavar='NAME:=V',
+                   help='an extra -p for the controller (repeatable), e.g. stale_periods:=4')
     args = p.parse_args()
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    # The default range, as a user runs it (under LOCALHOST rmw_fastrtps adds shared memory
+    # whatever the nodes' transport default; mrfob_control.ros.transport); own domain.
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
     os.environ.setdefault('ROS_DOMAIN_ID', str(50 + os.getpid() % 40))
     rows = {}
     with tempfile.TemporaryDirectory(prefix='bench_realtime_') as d:
@@ -155,7 +160,7 @@ def main() -> int:
                 continue
             with _hogs(2 if label == 'hogs' else 0):
                 load = os.getloadavg()[0]
-                rows[label] = run_once(args.seconds, Path(d), label)
+                rows[label] = run_once(args.seconds, Path(d), label, args.controller_param)
                 if args.ceiling:
                     rows[label]['bare timer %'] = 100.0 * _ceiling(min(args.seconds, 5.0))
                 rows[label]['load avg'] = load
