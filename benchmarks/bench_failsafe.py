@@ -65,7 +65,7 @@ def main() -> int:
                    help='print the gap distributions of an undisturbed 60 s run instead')
     p.add_argument('--seconds', type=float, default=60.0, help='--timeouts: run length [s]')
     p.add_argument('--seed', type=int, default=1)
-    p.add_argument('--pinned', action='store_true',
+    p.add_argument('--fifo', action='store_true',
                    help='every node at sched_priority 50 (SCHED_FIFO), on any CPU')
     args = p.parse_args()
     env = dict(os.environ)
@@ -85,7 +85,7 @@ def main() -> int:
         hogs = CpuHogs(2, seconds=3600.0) if load == 'hogs' else contextlib.nullcontext()
         with hogs:
             if args.timeouts:
-                for g in arrival_gaps(args.seconds, Path(tmp), env, args.pinned):
+                for g in arrival_gaps(args.seconds, Path(tmp), env, args.fifo):
                     over = ' | '.join(str(n) for n in g['over'].values())
                     rows.append(f'| {load} | {g["topic"]} | {g["windows"]} | '
                                 f'{g["p50"]:.2f} | {g["p90"]:.2f} | {g["max"]:.1f} | '
@@ -94,7 +94,7 @@ def main() -> int:
             for node in nodes:
                 print(f'{load}: {args.kills} kills of the {node} (transport '
                       f'{args.transport})', file=sys.stderr, flush=True)
-                r = run_kills(node, args.kills, Path(tmp), env, args.seed, args.pinned,
+                r = run_kills(node, args.kills, Path(tmp), env, args.seed, args.fifo,
                           log=lambda line: print(line, file=sys.stderr, flush=True))
                 rows.append(_summary(load, node, r))
     if args.timeouts:

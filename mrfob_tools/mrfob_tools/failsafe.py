@@ -30,7 +30,7 @@ import numpy as np
 
 from mrfob_tools.processes import signal_group, start_group, stop_groups
 
-__all__ = ['FLAG', 'OVER_MS', 'Probe', 'Stack', 'arrival_gaps', 'run_kills']
+__all__ = ['FLAG', 'LoopProcesses', 'OVER_MS', 'Probe', 'arrival_gaps', 'run_kills']
 
 NODES = {
     'controller': ('mrfob_control', 'controller', 'mrfob_control'),
@@ -47,12 +47,12 @@ def _preset(package: str) -> str:
     return os.path.join(get_package_share_directory(package), 'config', 'validation.yaml')
 
 
-class Stack:
+class LoopProcesses:
     """The four nodes as `ros2 run` process groups, restartable one by one."""
 
-    def __init__(self, workdir: Path, env: dict[str, str], pinned: bool = False) -> None:
+    def __init__(self, workdir: Path, env: dict[str, str], fifo: bool = False) -> None:
         self.workdir, self.env, self.procs, self.starts = workdir, env, {}, {}
-        self.pinned = pinned
+        self.fifo = fifo
 
     def start(self, name: str) -> None:
         """Start (or restart) ``name``; its log goes to ``<name>_<n>.log``."""
@@ -60,7 +60,7 @@ class Stack:
         self.starts[name] = self.starts.get(name, 0) + 1
         log = self.workdir / f'{name}_{self.starts[name]}.log'
         extra = []
-        if self.pinned:  # SCHED_FIFO, no CPU pinning (three 2 kHz nodes overload one core)
+        if self.fifo:  # SCHED_FIFO, no CPU pinning (three 2 kHz nodes overload one core)
             extra = ['-p', 'sched_priority:=50']
         self.procs[name] = start_group(['ros2', 'run', pkg, exe, '--ros-args', '--params-file',
                                         _preset(share), *extra], log=log, env=self.env)
@@ -166,7 +166,7 @@ def loop_health(rows: list[tuple]) -> dict:
 
 
 def run_kills(node: str, kills: int, workdir: Path, env: dict, seed: int = 1,
-              pinned: bool = False, log: Callable[[str], None] | None = None) -> dict:
+              fifo: bool = False, log: Callable[[str], None] | None = None) -> dict:
     """Start the stack, kill ``node`` ``kills`` times; return the delays [ms] and loop health.
 
     Returns ``delays`` (kill -> flagged state received) and ``stamps`` (kill -> its source
@@ -175,7 +175,7 @@ def run_kills(node: str, kills: int, workdir: Path, env: dict, seed: int = 1,
     recover (the nodes' logs are in ``workdir``).
     """
     rng = random.Random(seed)
-    stack, probe = Stack(workdir, env, pinned), Probe()
+    stack, probe = LoopProcesses(workdir, env, fifo), Probe()
     delays, stamps, misses = [], [], 0  # [ms] kill -> received, kill -> published
     try:
         for name in ('environment', 'reference', 'controller', 'actuator'):
@@ -216,7 +216,7 @@ def run_kills(node: str, kills: int, workdir: Path, env: dict, seed: int = 1,
     return {'delays': delays, 'stamps': stamps, 'misses': misses, **health}
 
 
-def arrival_gaps(seconds: float, workdir: Path, env: dict, pinned: bool = False) -> list[dict]:
+def arrival_gaps(seconds: float, workdir: Path, env: dict, fifo: bool = False) -> list[dict]:
     """Return the longest arrival gaps [ms] the actuator saw, per second, over ``seconds``.
 
     From the actuator's own /diagnostics ('longest command gap [s]', 'longest environment
@@ -228,7 +228,7 @@ def arrival_gaps(seconds: float, workdir: Path, env: dict, pinned: bool = False)
 
     from diagnostic_msgs.msg import DiagnosticArray
 
-    stack = Stack(workdir, env, pinned)
+    stack = LoopProcesses(workdir, env, fifo)
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node('failsafe_gaps', context=context)
