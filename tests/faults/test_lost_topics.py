@@ -233,7 +233,11 @@ def test_realtime_controller_lost_gives_zero_torque_within_the_timeout_and_recov
     t_zero = _first_after(states, t_stop, lambda m: m.command_timeout)
     ros.spin_for(0.2)
     later = [m for t, m in states if t > t_zero]
-    assert later and all(m.tau_m == 0.0 and m.command_timeout for m in later)
+    # All at 0 N m. The flag may drop for a period: the removed controller's last word is an
+    # explicit 0 N m (ControllerNode.destroy_node), which can arrive after the cut and is
+    # then applied as a command; once it is older than the timeout the flag is back.
+    assert later and all(m.tau_m == 0.0 for m in later)
+    assert later[-1].command_timeout
     delay_ms = (t_zero - t_stop) * 1e3
     bound_ms = (timeout + 1.0 / RT_RATE) * 1e3 + 150.0  # + scheduling slack, loaded machine
     print(f'\nrealtime, controller lost: zero torque after {delay_ms:.1f} ms (command_timeout '

@@ -61,6 +61,10 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
     """Up: all in the graph, one ready line, lines prefixed; SIGINT: all gone, 0, bag closed."""
     bag = tmp_path / 'my_run'
     probe = ros.add(Node('bringup_probe', context=ros.context))
+    ros.spin_for(2.0)
+    # Names already in the graph are not bringup's (an earlier test of this session may leave
+    # a node of the same name behind); only the ones it brought must leave.
+    earlier = NODES & _graph_nodes(probe)
     proc = _bringup('--record', str(bag))
     out = _Lines(proc.stdout)
     try:
@@ -86,7 +90,9 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
     summary = next(i for i, ln in enumerate(lines) if ln.startswith(f'[recorder] recorded {bag}'))
     assert summary > lines.index('bringup: stopping the nodes, then the recorder')
     assert lines[-1] == 'bringup: all processes stopped'
-    assert ros.spin_until(lambda: not NODES & _graph_nodes(probe), 30), _graph_nodes(probe)
+    # A participant whose goodbye is lost leaves the graph at its DDS lease (20 s) only.
+    assert ros.spin_until(lambda: not (NODES - earlier) & _graph_nodes(probe), 60), (
+        _graph_nodes(probe), earlier)
     b = open_bag(bag)
     assert not b.recovered  # closed cleanly: metadata.yaml and the MCAP summary are there
     counts = {t.name: t.count for t in b.topics.values()}
