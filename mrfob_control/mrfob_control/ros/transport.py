@@ -7,7 +7,9 @@ node starts with ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` (Fast DDS's own switch, re
 participant is created) unless the user configured Fast DDS (that variable, an XML profiles
 file) or another middleware. Under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps
 8.4 maps its shared-memory segments whatever the variable or an XML profile says (checked
-with /proc/<pid>/maps); that is reported, not hidden.
+with /proc/<pid>/maps): :func:`choose_transport` returns what is then in force, and
+docs/reliability.md says what it costs. Nothing is printed, since a node's start-up output
+stays its ready line.
 """
 
 from __future__ import annotations
