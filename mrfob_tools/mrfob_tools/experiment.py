@@ -64,32 +64,14 @@ def _record_run(scenario, spec, bag: Path, duration: float | None,
     ``progress(t)`` gets the simulation time [s] about once a second; returns the recorder's
     summary line.
     """
-    from rclpy.parameter import Parameter
+    from mrfob_tools.stack import run_recorded
 
-    from mrfob_tools.bag import BagWriter
-    from mrfob_tools.record_node import RecordNode
-    from mrfob_tools.stack import run_stack
-
-    writer = BagWriter(bag, storage='mcap')
-    writer.open()
-    recorders = []
-
-    def extra(context):
-        recorders.append(RecordNode(writer, context=context, parameter_overrides=[
-            Parameter('use_sim_time', value=True)]))
-        return recorders
-
-    try:
-        run_stack(scenario, spec, extra_nodes=extra, collect=False, duration=duration,
-                  # lockstep_timeout: an exact run must never take a zero-torque step because
-                  # the machine was slow (simulation time waits meanwhile, no physics lost).
-                  actuator_overrides={'wait_for_subscribers': _SUBSCRIBERS,
-                                      'start_delay': 0.5, 'lockstep_timeout': 60.0},
-                  progress=progress, timeout=600.0, drain=0.3)
-    finally:
-        for recorder in recorders:
-            recorder.close()
-    return recorders[0].summary().splitlines()[0]
+    # lockstep_timeout: an exact run must never take a zero-torque step because the machine
+    # was slow (simulation time waits meanwhile, no physics lost).
+    return run_recorded(scenario, spec, bag, duration=duration, progress=progress,
+                        actuator_overrides={'wait_for_subscribers': _SUBSCRIBERS,
+                                            'start_delay': 0.5, 'lockstep_timeout': 60.0},
+                        timeout=600.0)
 
 
 def _run_main(scenario_name: str, index: int, bag: Path, duration: float | None,

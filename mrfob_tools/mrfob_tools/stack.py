@@ -311,6 +311,39 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
             rclpy.try_shutdown(context=context)
 
 
+
+def run_recorded(scenario, spec, bag, *, actuator_overrides: dict, timeout: float,
+                 duration: float | None = None,
+                 progress: Callable[[float], None] | None = None) -> str:
+    """Run :func:`run_stack` in lockstep with the recorder writing MCAP ``bag``.
+
+    The recorder runs on simulation time in the stack's context, so the bag holds every step;
+    returns the recorder's summary line. Used by the experiment and the identification
+    protocol.
+    """
+    from rclpy.parameter import Parameter
+
+    from mrfob_tools.bag import BagWriter
+    from mrfob_tools.record_node import RecordNode
+
+    writer = BagWriter(bag, storage='mcap')
+    writer.open()
+    recorders = []
+
+    def extra(context):
+        recorders.append(RecordNode(writer, context=context, parameter_overrides=[
+            Parameter('use_sim_time', value=True)]))
+        return recorders
+
+    try:
+        run_stack(scenario, spec, extra_nodes=extra, collect=False, duration=duration,
+                  actuator_overrides=actuator_overrides, progress=progress, timeout=timeout,
+                  drain=0.3)
+    finally:
+        for recorder in recorders:
+            recorder.close()
+    return recorders[0].summary().splitlines()[0]
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``ros2 run mrfob_tools stack``: one scenario controller through the ROS nodes."""
     from mrfob_tools.offline.scenario import available_scenarios, load_scenario

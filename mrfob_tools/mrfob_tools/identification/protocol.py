@@ -132,31 +132,6 @@ def _params_file(params: dict[str, dict]) -> str:
     return '\n'.join(lines) + '\n' + yaml.safe_dump(body, sort_keys=False, width=99)
 
 
-def _record(scenario, spec, bag: Path, overrides: dict, log) -> str:
-    from rclpy.parameter import Parameter
-
-    from mrfob_tools.bag import BagWriter
-    from mrfob_tools.record_node import RecordNode
-    from mrfob_tools.stack import run_stack
-
-    writer = BagWriter(bag, storage='mcap')
-    writer.open()
-    recorders = []
-
-    def extra(context):
-        recorders.append(RecordNode(writer, context=context, parameter_overrides=[
-            Parameter('use_sim_time', value=True)]))
-        return recorders
-
-    try:
-        run_stack(scenario, spec, extra_nodes=extra, collect=False, actuator_overrides=overrides,
-                  progress=lambda t: log(f'    t = {t:5.1f} s'), timeout=1800.0, drain=0.3)
-    finally:
-        for recorder in recorders:
-            recorder.close()
-    return recorders[0].summary().splitlines()[0]
-
-
 FULL = ExcitationParams()  # the full protocol
 
 
@@ -165,7 +140,7 @@ def run_protocol(out: Path, *, excitation: ExcitationParams = FULL,
                  rate_hz: float = 2000.0, J_m_nominal: float = 0.14, seed: int = 0,
                  log: Callable[[str], None] = print) -> Path:
     """Run the protocol in lockstep, record it; return the bag path (``out``/bag)."""
-    from mrfob_tools.stack import node_parameters
+    from mrfob_tools.stack import node_parameters, run_recorded
 
     scenario = protocol_scenario(excitation, rate_hz=rate_hz, J_m_nominal=J_m_nominal)
     spec = scenario.controllers[0]
@@ -188,7 +163,8 @@ def run_protocol(out: Path, *, excitation: ExcitationParams = FULL,
         log(f'identification protocol: {excitation.duration:.1f} s simulated at {rate_hz:g} Hz, '
             'lockstep, recording')
         t0 = time.monotonic()
-        summary = _record(scenario, spec, tmp / 'bag', run_overrides, log)
+        summary = run_recorded(scenario, spec, tmp / 'bag', actuator_overrides=run_overrides,
+                               progress=lambda t: log(f'    t = {t:5.1f} s'), timeout=1800.0)
         wall = time.monotonic() - t0
         log('    ' + summary)
         speeds = ', '.join(f'{v:.3g}' for v in speed_levels(excitation))
