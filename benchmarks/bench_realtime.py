@@ -38,11 +38,6 @@ import numpy as np
 NOMINAL_HZ = 2000.0
 
 
-def _share(package: str) -> str:
-    from ament_index_python.packages import get_package_share_directory
-    return os.path.join(get_package_share_directory(package), 'config', 'validation.yaml')
-
-
 def _start(cmd: list[str], log: Path) -> subprocess.Popen:
     fh = open(log, 'w', encoding='utf-8')  # noqa: SIM115 (closed with the process)
     return subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
@@ -79,7 +74,9 @@ def _ceiling(seconds: float) -> float:
 
 def run_once(seconds: float, workdir: Path, label: str, controller_params=()) -> dict:
     """Run the four nodes and the recorder for ``seconds``; return the figures of the bag."""
-    sim, ctl = _share('mrfob_sim'), _share('mrfob_control')
+    from mrfob_tools.presets import installed_config
+    sim, ctl = (str(installed_config(p) / 'validation.yaml')
+                for p in ('mrfob_sim', 'mrfob_control'))
     bag = workdir / f'bag_{label}'
     procs = [_start(['ros2', 'run', 'mrfob_tools', 'record', '-o', str(bag)],
                     workdir / f'record_{label}.log')]

@@ -41,6 +41,7 @@ import threading
 import time
 
 from mrfob_tools.cli import CommandParser, report_error
+from mrfob_tools.presets import installed_config
 from mrfob_tools.processes import start_group, stop_groups
 
 __all__ = ['NODES', 'RECORDER', 'Bringup', 'BringupError', 'available_presets', 'main']
@@ -57,17 +58,11 @@ class BringupError(RuntimeError):
     """The system did not come up, or a process of it ended on its own; the message says which."""
 
 
-def _config_dir(package: str) -> Path:
-    from ament_index_python.packages import get_package_share_directory
-
-    return Path(get_package_share_directory(package)) / 'config'
-
-
 def available_presets() -> list[str]:
     """Names of the presets both node packages install (``share/<pkg>/config/*.yaml``)."""
     names = None
     for package in {p for p, _ in NODES}:
-        found = {f.stem for f in _config_dir(package).glob('*.yaml')}
+        found = {f.stem for f in installed_config(package).glob('*.yaml')}
         names = found if names is None else names & found
     return sorted(names or ())
 
@@ -164,7 +159,7 @@ class Bringup:
             if extra:
                 cmds[RECORDER] += ['--ros-args', *extra]
         for package, name in NODES:
-            preset = _config_dir(package) / f'{self.preset}.yaml'
+            preset = installed_config(package) / f'{self.preset}.yaml'
             args = ['--params-file', str(preset)]
             if lockstep:
                 args += ['-p', 'timing:=lockstep']

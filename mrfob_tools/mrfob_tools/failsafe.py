@@ -20,7 +20,6 @@ chooses the ROS environment (domain, discovery range, transport) through ``env``
 from __future__ import annotations
 
 from collections.abc import Callable
-import os
 from pathlib import Path
 import random
 import signal
@@ -28,6 +27,7 @@ import time
 
 import numpy as np
 
+from mrfob_tools.presets import installed_config
 from mrfob_tools.processes import signal_group, start_group, stop_groups
 
 __all__ = ['FLAG', 'LoopProcesses', 'OVER_MS', 'Probe', 'arrival_gaps', 'run_kills']
@@ -40,11 +40,6 @@ NODES = {
 }
 OVER_MS = (10, 25, 50, 75, 100, 150)  # [ms] --timeouts: windows whose longest gap exceeds
 FLAG = {'controller': 'command_timeout', 'environment': 'environment_lost'}
-
-
-def _preset(package: str) -> str:
-    from ament_index_python.packages import get_package_share_directory
-    return os.path.join(get_package_share_directory(package), 'config', 'validation.yaml')
 
 
 class LoopProcesses:
@@ -62,8 +57,9 @@ class LoopProcesses:
         extra = []
         if self.fifo:  # SCHED_FIFO, no CPU pinning (three 2 kHz nodes overload one core)
             extra = ['-p', 'sched_priority:=50']
+        preset = installed_config(share) / 'validation.yaml'
         self.procs[name] = start_group(['ros2', 'run', pkg, exe, '--ros-args', '--params-file',
-                                        _preset(share), *extra], log=log, env=self.env)
+                                        str(preset), *extra], log=log, env=self.env)
 
     def kill(self, name: str) -> int:
         """SIGKILL ``name``'s group; return the wall time of the kill [ns, system clock]."""

@@ -33,6 +33,7 @@ import sys
 import time
 
 from mrfob_tools.cli import CommandParser, report_error
+from mrfob_tools.presets import installed_config
 from mrfob_tools.processes import start_group, stop_groups
 
 __all__ = ['CHANGES', 'main', 'run_demo']
@@ -48,11 +49,6 @@ CHANGES = (
 NODES = ('controller', 'reference', 'environment', 'actuator')
 READY_TIMEOUT = 60.0  # [s] for the nodes' "ready:" lines (a loaded 2-core machine is slow)
 DISCOVERY_TIMEOUT = 20.0  # [s] for the controller's parameter service before each set
-
-
-def _share(package: str) -> Path:
-    from ament_index_python.packages import get_package_share_directory
-    return Path(get_package_share_directory(package)) / 'config'
 
 
 def _ros2(*args: str, timeout: float = 30.0) -> tuple[int, str]:
@@ -125,7 +121,8 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> tuple[Path, lis
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
-    sim, ctl = _share('mrfob_sim') / 'validation.yaml', _share('mrfob_control') / 'validation.yaml'
+    sim = installed_config('mrfob_sim') / 'validation.yaml'
+    ctl = installed_config('mrfob_control') / 'validation.yaml'
     commands = {
         'controller': ['mrfob_control', 'controller', '--params-file', str(ctl)],
         # A 100 Hz reference is plenty for a 0.2 Hz square wave and leaves CPU to the loop.

@@ -23,7 +23,14 @@ from pathlib import Path
 import sys
 import textwrap
 
-__all__ = ['JOINT_PRESETS', 'PRESETS', 'main', 'render']
+__all__ = ['JOINT_PRESETS', 'PRESETS', 'installed_config', 'main', 'render']
+
+
+def installed_config(package: str) -> Path:
+    """Return the folder where ``package`` installs its presets (``share/<package>/config``)."""
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory(package)) / 'config'
 
 # preset name -> (scenario, index of its controller, what it sets up)
 PRESETS = {

@@ -40,7 +40,7 @@ def test_a_node_that_does_not_start_fails_the_demo_and_main_exits_one(tmp_path, 
     data = yaml.safe_load(ctl.read_text())
     data['controller']['ros__parameters']['J_r'] = -1.0
     ctl.write_text(yaml.safe_dump(data))
-    monkeypatch.setattr(live_tuning, '_share', lambda pkg: share / pkg)
+    monkeypatch.setattr(live_tuning, 'installed_config', lambda pkg: share / pkg)
     code = live_tuning.main(['--out', str(tmp_path / 'demo')])
     err = capsys.readouterr().err
     assert code == 1
