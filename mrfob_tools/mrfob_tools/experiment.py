@@ -13,9 +13,9 @@ the recorder node, analyses each bag and compares them, and writes a report fold
 It ends by printing the table and the report path. No argument is needed; the default
 folder is ``reports/experiment`` (replaced on each run, being this command's own output).
 
-The four runs go at once, one process each (``python -m mrfob_tools.experiment --_run I``),
-so that both cores of a 2-core machine work; on a terminal each has a progress bar with its
-ETA. Each process is isolated from the others and from anything else on the machine: its
+The runs go one per core (``--jobs``, default: the cores available), one process each
+(``python -m mrfob_tools.experiment --_run I``); on a terminal each has a progress bar with
+its ETA. Each process is isolated from the others and from anything else on the machine: its
 four nodes and recorder share one process and one DDS participant, so they need no discovery
 and run with ``ROS_AUTOMATIC_DISCOVERY_RANGE=OFF`` (no other process can join them), in a
 domain of its own claimed with :func:`mrfob_tools.ros_domains.claim_domain_ids` (the lock
@@ -157,51 +157,67 @@ def _tail(path: Path, n: int = 15) -> str:
     return '\n'.join(f'  {line}' for line in lines[-n:]) or '  (empty log)'
 
 
+def default_jobs() -> int:
+    """Return the runs to go at a time: the cores this process may use."""
+    return max(1, len(os.sched_getaffinity(0)))
+
+
 def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path],
                  duration: float | None, total: float, log, bars: bool,
-                 analyses: Sequence[Path]) -> list:
-    """Record every run at once, each in its own process and ROS domain (module docstring).
+                 analyses: Sequence[Path], jobs: int) -> list:
+    """Record every run, ``jobs`` at a time, each in its own process and ROS domain.
 
     Each process then analyses its bag into ``analyses[i]`` (labelled ``labels[i]``), while
     the others may still run; returns the Reports in run order.
 
     The first run that fails stops the others and raises RuntimeError naming it, with its exit
-    status and the end of its log. All at once rather than one per core: the same CPU time,
-    less wall time on a shared 2-core machine (README, ``make experiment``).
+    status and the end of its log. One run per core, not all at once: a lockstep run is a
+    chain of hand-offs between threads, and with more runs than cores every hand-off may wait
+    for a time slice. Measured on a 2-core machine (Dec 15): four at once took 128 s and 61 s
+    of CPU each, two at once 37 s and 35 s of CPU each.
     """
     from mrfob_tools.ros_domains import claim_domain_ids
 
     n = len(bags)
-    processes: list[subprocess.Popen] = []
+    jobs = max(1, min(jobs, n))
+    processes: list[subprocess.Popen | None] = [None] * n
     events: queue.Queue = queue.Queue()
     progress = None
-    with claim_domain_ids(n) as domains, \
+    with claim_domain_ids(jobs) as domains, \
             tempfile.TemporaryDirectory(prefix='mrfob_experiment_') as tmp:
         logs = [Path(tmp) / f'run_{i}.log' for i in range(n)]
         reports = [Path(tmp) / f'run_{i}.report' for i in range(n)]
-        log(f'{n} lockstep runs at once, one process each (ROS domains '
+        free = list(domains.ids)  # a domain per running process, reused when it ends
+        domain_of: dict[int, int] = {}
+        log(f'{n} lockstep runs, {jobs} at a time, one process each (ROS domains '
             f'{", ".join(map(str, domains.ids))}, discovery off)')
         for i, (label, bag) in enumerate(zip(labels, bags, strict=True)):
             log(f'[{i + 1}/{n}] {label}: recording {bag}')
+
+        def start(i: int) -> None:
+            domain_of[i] = free.pop(0)
+            env = {**os.environ, 'ROS_DOMAIN_ID': str(domain_of[i]),
+                   'ROS_AUTOMATIC_DISCOVERY_RANGE': 'OFF', 'PYTHONUNBUFFERED': '1'}
+            env.pop('ROS_STATIC_PEERS', None)
+            cmd = [sys.executable, '-m', 'mrfob_tools.experiment', '--scenario',
+                   scenario_name, '--_run', str(i), '--_bag', str(bags[i]), '--_analysis',
+                   str(analyses[i]), '--_label', labels[i], '--_report', str(reports[i])]
+            if duration is not None:
+                cmd += ['--duration', repr(duration)]
+            with open(logs[i], 'w', encoding='utf-8') as err:
+                processes[i] = start_group(cmd, env=env, stdout=subprocess.PIPE,
+                                           stderr=err, text=True)
+            threading.Thread(target=_pipe_lines, args=(i, processes[i].stdout, events),
+                             daemon=True).start()
+
         failed = None
         try:
-            for i, (bag, domain) in enumerate(zip(bags, domains.ids, strict=True)):
-                env = {**os.environ, 'ROS_DOMAIN_ID': str(domain),
-                       'ROS_AUTOMATIC_DISCOVERY_RANGE': 'OFF', 'PYTHONUNBUFFERED': '1'}
-                env.pop('ROS_STATIC_PEERS', None)
-                cmd = [sys.executable, '-m', 'mrfob_tools.experiment', '--scenario',
-                       scenario_name, '--_run', str(i), '--_bag', str(bag), '--_analysis',
-                       str(analyses[i]), '--_label', labels[i], '--_report', str(reports[i])]
-                if duration is not None:
-                    cmd += ['--duration', repr(duration)]
-                with open(logs[i], 'w', encoding='utf-8') as err:
-                    processes.append(start_group(cmd, env=env, stdout=subprocess.PIPE,
-                                                 stderr=err, text=True))
-                threading.Thread(target=_pipe_lines, args=(i, processes[-1].stdout, events),
-                                 daemon=True).start()
             progress = _Bars([f'[{i + 1}/{n}] {label}' for i, label in enumerate(labels)],
                              total, bars, log)
-            running = n
+            waiting = list(range(n))
+            while waiting and free:
+                start(waiting.pop(0))
+            running = n - len(waiting)
             while running:
                 i, line = events.get()
                 if line is None:  # its process is ending
@@ -209,6 +225,10 @@ def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path]
                     if processes[i].wait() != 0:
                         failed = i
                         break
+                    free.append(domain_of.pop(i))
+                    if waiting:
+                        start(waiting.pop(0))
+                        running += 1
                 elif line.startswith('progress '):
                     progress.update(i, float(line.split()[1]))
                 elif line.startswith('done '):
@@ -219,7 +239,8 @@ def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path]
         finally:
             if progress is not None:
                 progress.close()
-            stop_groups(processes, grace=10.0)  # reaps; stops the others after a failure
+            # reaps; stops the others after a failure
+            stop_groups([p for p in processes if p is not None], grace=10.0)
         if failed is not None:
             msg = (f'run {failed + 1} ({labels[failed]}) failed with status '
                    f'{processes[failed].returncode}; the end of its log:\n{_tail(logs[failed])}')
@@ -237,11 +258,11 @@ def _offline_rmse(scenario, duration: float | None) -> list[float]:
 
 
 def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | None = None,
-                   log=print, bars: bool | None = None) -> Path:
+                   log=print, bars: bool | None = None, jobs: int | None = None) -> Path:
     """Run, record, analyse and compare; return the path of report.md.
 
     ``bars``: progress bars on stderr (None: when stderr is a terminal); ``log`` gets the
-    other progress lines.
+    other progress lines; ``jobs``: runs at a time (None: :func:`default_jobs`).
     """
     from mrfob_tools.analyze.report import compare_reports, run_names
     from mrfob_tools.offline.scenario import load_scenario
@@ -255,10 +276,12 @@ def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | 
     labels = [spec.label for spec in scenario.controllers]
     bags = [out / 'bags' / f'{i}_{_slug(label)}' for i, label in enumerate(labels)]
     sim = scenario.plant.duration if duration is None else duration
+    jobs_used = max(1, min(default_jobs() if jobs is None else jobs, n))
     names = run_names(bags, labels)  # as compare_bags names runs and their folders
     reports = _record_runs(scenario_name, names, bags, duration, sim, log,
                            sys.stderr.isatty() if bars is None else bars,
-                           [out / 'runs' / name for name in names])
+                           [out / 'runs' / name for name in names],
+                           jobs_used)
     log(f'comparing {n} runs')
     # A paper scenario: its figures keep the paper's names (fig7_compare.png, runs/*/fig7.png).
     comparison = compare_reports(reports, out / 'runs', protocol=scenario.name)
@@ -276,8 +299,8 @@ def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | 
     text = '\n'.join([
         f'# {scenario.title}: through the ROS nodes (lockstep)', '',
         f'{n} runs of {sim:g} s simulated at {1 / scenario.plant.controller_period:g} Hz in '
-        f'{wall:.0f} s wall time, all at once (one process each). Bags: `bags/`; per-run '
-        'analysis: `runs/`.', '',
+        f'{wall:.0f} s wall time, {jobs_used} at a time (one process each). Bags: `bags/`; '
+        'per-run analysis: `runs/`.', '',
         '## Metrics from the bags (per segment)', '', comparison.markdown(), '',
         '## Bag against the offline runner (same split coupling)', '', *rows, '',
         '![Fig. 7 through the nodes](comparison.png)', ''])
@@ -306,6 +329,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='fig7 (default) or identification: record the identification '
                         'protocol (see mrfob_tools.identification.protocol; its options: '
                         '--protocol identification --help)')
+    parser.add_argument('--jobs', type=int, default=None,
+                        help='runs at a time, one process each (default: the cores this '
+                        f'process may use, here {default_jobs()})')
     parser.add_argument('--_run', type=int, default=None, help=argparse.SUPPRESS)
     for hidden in ('--_bag', '--_analysis', '--_report'):
         parser.add_argument(hidden, type=Path, default=None, help=argparse.SUPPRESS)
@@ -316,8 +342,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                          args._label, args._report)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         return report_error('experiment', f'--duration {args.duration} must be > 0', 2)
+    if args.jobs is not None and args.jobs < 1:
+        return report_error('experiment', f'--jobs {args.jobs} must be >= 1', 2)
     try:
         report = run_experiment(args.out, scenario_name=args.scenario, duration=args.duration,
+                                jobs=args.jobs,
                                 log=lambda m: print(m, file=sys.stderr, flush=True))
     except ValueError as exc:
         return report_error('experiment', exc, 2)

@@ -93,6 +93,6 @@ def test_a_failing_run_is_named_with_the_end_of_its_log(tmp_path):
     lines = []
     with pytest.raises(RuntimeError, match=r'^run 1 \(PD\) failed with status 1') as failed:
         _record_runs('no_such_scenario', ['PD'], [tmp_path / 'bag'], 0.1, 0.1, lines.append,
-                     bars=False, analyses=[tmp_path / 'runs' / 'PD'])
+                     bars=False, analyses=[tmp_path / 'runs' / 'PD'], jobs=2)
     assert 'no_such_scenario' in str(failed.value).split('\n', 1)[1]  # the worker's error
     assert lines[-1] == f'[1/1] PD: recording {tmp_path / "bag"}'
