@@ -17,22 +17,29 @@ __all__ = ['run_node', 'spin_nodes', 'stop_signals']
 
 
 def spin_nodes(nodes: Sequence[Node], until: Callable[[], bool] | None = None,
-               timeout_sec: float = 0.05, context=None) -> None:
+               timeout_sec: float = 0.05, context=None, batch: int = 4) -> None:
     """Spin ``nodes`` on one EventsExecutor until ``until()`` is true or the context shuts down.
 
     The EventsExecutor is driven by ``spin_once`` in a loop: its blocking ``spin()`` does not
     serve timers or subscriptions in the rclpy 7.1 wheels, and it is the fastest executor rclpy
     offers (lockstep real-time factor several times that of the SingleThreadedExecutor;
-    ``benchmarks/bench_nodes.py``).
+    ``benchmarks/bench_nodes.py``). ``until`` and the context are looked at every ``batch``
+    events: each spin_once serves one event (a lockstep period is ~16 of them), and checking
+    the context (a lock) after each cost 5 % of a lockstep run's time under cProfile. An end
+    is then seen at most ``batch`` events, or ``batch * timeout_sec`` when idle, late.
     """
     from rclpy.experimental import EventsExecutor
 
     executor = EventsExecutor(context=context)
     for node in nodes:
         executor.add_node(node)
+    ok = (context or rclpy.get_default_context()).ok
+    spin_once = executor.spin_once
+    rounds = range(max(1, batch))
     try:
-        while (context or rclpy.get_default_context()).ok() and not (until and until()):
-            executor.spin_once(timeout_sec=timeout_sec)
+        while ok() and not (until and until()):
+            for _ in rounds:
+                spin_once(timeout_sec)
     finally:
         for node in nodes:
             executor.remove_node(node)
