@@ -49,6 +49,8 @@ from mrfob_control.controller_io import ControllerOutputs
 from mrfob_control.core.compensation import (
     ControllerParams,
     I_DT,
+    I_DT_SAMPLE,
+    I_RESUME,
     I_TAU_REF,
     I_THETA_DOT,
     I_VALID,
@@ -275,6 +277,7 @@ class ControllerNode(LifecycleNode):
         else:
             self._state = NewestSample()  # newest state message
             self._last_update_ns = [None] * len(self.joints)  # per joint [ns, node clock]
+            self._last_sample_ns = [None] * len(self.joints)  # per joint [ns, state stamps]
             self._last_state_ns = -1  # stamp of the newest state used [ns]
 
     def on_activate(self, state) -> TransitionCallbackReturn:
@@ -441,7 +444,9 @@ class ControllerNode(LifecycleNode):
                 x[:, I_VALID] = 0.0
                 faults = ['environment lost'] * n
         x[:, I_TAU_REF] = tau_ref
-        self._elapsed(x, stamp_ns)
+        # Realtime: the state's stamp times its measurements (0: a driver that sets none).
+        self._elapsed(x, stamp_ns, self._last_state_ns if realtime and
+                      self._last_state_ns > 0 else None)
         taus = core.step(None, True)
         if any(faults) and not (stale or state is None or lost):
             self._warn_faults(faults)
@@ -454,21 +459,37 @@ class ControllerNode(LifecycleNode):
         self._rate.tick()
         return cmd, outs
 
-    def _elapsed(self, x, now_ns: int) -> None:
-        """Write each joint's time since its last update [s] into ``x`` (column I_DT).
+    def _elapsed(self, x, now_ns: int, sample_ns: int | None) -> None:
+        """Write each joint's time since its last update [s] into ``x`` (I_DT, I_DT_SAMPLE).
 
-        Lockstep: the period (the exact offline loop). Realtime: the time that really
-        elapsed since that joint last ran (a missed timer period is not one period).
+        Lockstep: the period (the exact offline loop). Realtime: dt is the time that really
+        elapsed since that joint last ran (a missed timer period is not one period), and
+        dt_sample the time between the stamps of the states used then and now
+        (``sample_ns``; None: dt). The observer and the filters integrate and difference the
+        measurements over dt_sample: a state that arrives late, or a tick that finds no new
+        state, is then not read as friction (with dt, a velocity change that reached the
+        controller one tick late entered tau_frc_hat as J_r omega_q delta(theta')).
+        A joint that did not run for longer than its input may be stale resumes as after a
+        hold (I_RESUME): the controller was starved, and integrating the whole gap at once
+        put 14 N m into tau_frc_hat after 33 ms without a tick (Dec 15).
         """
         if self.timing == 'lockstep':
-            x[:, I_DT] = self.period
+            x[:, I_DT] = x[:, I_DT_SAMPLE] = self.period
+            x[:, I_RESUME] = 0.0
             return
-        last = self._last_update_ns
+        gap = self.stale_periods * self.period
+        last, last_sample = self._last_update_ns, self._last_sample_ns
         for i in range(len(last)):
             if x[i, I_VALID]:
                 x[i, I_DT] = self.period if last[i] is None else \
                     max((now_ns - last[i]) * 1e-9, _MIN_DT)
                 last[i] = now_ns
+                if sample_ns is None or last_sample[i] is None:
+                    x[i, I_DT_SAMPLE] = x[i, I_DT]
+                else:
+                    x[i, I_DT_SAMPLE] = max((sample_ns - last_sample[i]) * 1e-9, _MIN_DT)
+                last_sample[i] = sample_ns
+                x[i, I_RESUME] = 1.0 if max(x[i, I_DT], x[i, I_DT_SAMPLE]) > gap else 0.0
 
     def _warn_faults(self, faults) -> None:
         now = time.monotonic()

@@ -97,11 +97,13 @@ class MrfobIO:
         ok = math.isfinite(msg.tau_e) and math.isfinite(msg.theta)
         row[I_VALID] = 1.0 if ok else 0.0
         self.faults[0] = '' if ok else 'theta or tau_e not finite'
-        # A new state saying the command was not applied as sent: its torque enters the
-        # observer instead (a clamp, a command timeout, a lost environment).
-        deviated = fresh and (msg.command_timeout or msg.environment_lost or msg.saturated)
+        # A new state (realtime) carries the torque applied over the actuator's last period
+        # before its stamp: that, not the last command, entered the plant over the interval
+        # the observer integrates up to this sample (a clamp, a command timeout, a lost
+        # environment, or a command that arrived after the sample was taken: a reference
+        # step then read 7.8 N m of friction, Dec 15). Lockstep: the command (exact loop).
         row[I_APPLIED] = msg.tau_m
-        row[I_USE_APPLIED] = 1.0 if deviated else 0.0
+        row[I_USE_APPLIED] = 1.0 if fresh else 0.0
 
     def reference(self, msg: TorqueReference):
         """Return (lockstep step index of its stamp, values) of a reference message."""

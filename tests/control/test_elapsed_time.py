@@ -13,8 +13,21 @@ import math
 import numpy as np
 import pytest
 
-from mrfob_control.core.compensation import ControllerParams, ForceController
+from mrfob_control.core.compensation import (
+    ControllerParams,
+    ForceController,
+    I_DT,
+    I_DT_SAMPLE,
+    I_RESUME,
+    I_TAU_E,
+    I_TAU_REF,
+    I_THETA_DOT,
+    I_VALID,
+    N_JOINT_INPUTS,
+    S_OBS,
+)
 from mrfob_control.core.friction import friction_from_preset
+from mrfob_control.core.joints import JointControllers
 from mrfob_control.core.observer import (
     N_OBSERVER_STATE,
     observer_advance,
@@ -104,3 +117,108 @@ def test_dropped_ticks_keep_the_estimate_bounded():
     assert np.max(np.abs(full)) < 1.0
     assert np.max(np.abs(dropped)) <= 2.0
     assert np.max(np.abs(nominal)) > 2.0 * np.max(np.abs(dropped))
+
+
+def _run_with_gaps(gap_ticks: int, every_ticks: int, seconds: float = 3.0,
+                   bumpless: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """As :func:`_run`, but the controller gets no input for ``gap_ticks`` every ``every_ticks``.
+
+    During a gap it holds (commands 0 N m, as the node does on stale input) while the plant
+    runs on; returns (tau_frc_hat, true friction torque) at the ticks that ran. Without
+    ``bumpless`` the observer's resume flag is cleared after each hold (the old behaviour).
+    """
+    env = EnvironmentSchedule.constant(EnvironmentParams(J_e=0.001, k_e=5.0, zeta=1.0))
+    plant = Plant(ActuatorParams(), friction_from_preset('stribeck', 'validation'), env)
+    ctl = ForceController(ControllerParams(compensation='mrfob', J_r=0.154, f_r=0.26,
+                                           omega_q=OMEGA_Q, tau_max=50.0))
+    tau_m, last, hats, truth = 0.0, 0.0, [], []
+    for k in range(int(seconds / T)):
+        t = k * T
+        if k % every_ticks >= every_ticks - gap_ticks:
+            ctl.hold()
+            if not bumpless:
+                ctl._cs[S_OBS + N_OBSERVER_STATE - 1] = 0.0
+            tau_m = 0.0
+        else:
+            x = plant.x
+            tau_ref = 0.6 + 0.2 * math.copysign(1.0, math.sin(2 * math.pi * 0.2 * t))
+            tau_m = ctl.update(tau_ref, plant.tau_e, x[0], x[1], (t - last) if k else T)
+            last = t
+            hats.append(ctl.tau_frc_hat)
+        plant.step(tau_m, T)
+        if len(truth) < len(hats):
+            truth.append(plant.tau_frc)  # over the period that tick's command was applied
+    return np.array(hats), np.array(truth)
+
+
+def test_a_hold_resumes_without_a_jump_of_the_estimate():
+    """50 ms without input every 250 ms (the plant runs on at 0 N m): |tau_frc_hat| <= 2 N m.
+
+    The true friction stays below 1 N m (its stiction peak here; 0.7 N m while sliding).
+
+    The gaps are what a starved actuator gave in a real-time run by hand. Resuming with the
+    held z, the velocity change over the gap enters tau_frc_hat as J_r omega_q delta(theta')
+    (here > 5 N m) and decays only with omega_q; the bumpless resume keeps the last estimate.
+    """
+    hats, truth = _run_with_gaps(gap_ticks=100, every_ticks=500)
+    jumped, _ = _run_with_gaps(gap_ticks=100, every_ticks=500, bumpless=False)
+    assert np.max(np.abs(truth)) < 1.0
+    assert np.max(np.abs(hats)) <= 2.0
+    assert np.max(np.abs(jumped)) > 5.0
+    # The estimate still tracks the friction between the gaps (RMSE over the ticks that ran).
+    assert np.sqrt(np.mean((hats - truth) ** 2)) < 0.5 * np.sqrt(np.mean(truth ** 2)) + 0.05
+
+
+def _joint(tau_ref: float, tau_e: float, theta_dot: float, dt: float, dt_sample: float,
+           resume: bool = False) -> np.ndarray:
+    """One row of JointControllers inputs (columns of compensation.I_*)."""
+    row = np.zeros(N_JOINT_INPUTS)
+    row[I_TAU_REF], row[I_TAU_E], row[I_THETA_DOT] = tau_ref, tau_e, theta_dot
+    row[I_VALID], row[I_DT], row[I_DT_SAMPLE] = 1.0, dt, dt_sample
+    row[I_RESUME] = 1.0 if resume else 0.0
+    return row
+
+
+def _controllers() -> JointControllers:
+    return JointControllers([ControllerParams(compensation='mrfob', J_r=0.154, f_r=0.26,
+                                              omega_q=OMEGA_Q)])
+
+
+def test_a_tick_without_a_new_measurement_changes_no_estimate():
+    """dt_sample ~ 0 (the state was already used): tau_frc_hat stays, u follows tau_ref's step.
+
+    With dt = dt_sample the same tick integrates the interval with the old velocity: the
+    estimate moves (what the real-time controller did before dt_sample, Dec 15).
+    """
+    a, b = _controllers(), _controllers()
+    for k in range(40):
+        for c in (a, b):
+            c.inputs[0] = _joint(0.6, 0.5, 0.2 + 0.01 * k, T, T)
+            c.step()
+    hat = a.tau_frc_hat[0]
+    a.inputs[0] = _joint(0.9, 0.5, 0.59, T, 1e-6)  # a new reference, no new state
+    b.inputs[0] = _joint(0.9, 0.5, 0.59, T, T)
+    a.step(), b.step()
+    assert abs(a.tau_frc_hat[0] - hat) < 1e-3 * abs(hat) + 1e-6
+    assert abs(b.tau_frc_hat[0] - hat) > 10 * abs(a.tau_frc_hat[0] - hat)
+    assert a.u[0] > 0.3  # the PD answered the reference step (P 5 * 0.3 ...)
+
+
+def test_a_starved_joint_resumes_with_the_estimate_it_had():
+    """33 ms without a tick while the velocity fell by 1.1 rad/s: resume keeps tau_frc_hat.
+
+    Integrating the whole gap at once (resume off) reads J_r omega_q delta(theta') as
+    friction: > 10 N m here, as measured in a real-time run by hand.
+    """
+    a, b = _controllers(), _controllers()
+    for _ in range(40):
+        for c in (a, b):
+            c.inputs[0] = _joint(0.6, 0.5, -0.3, T, T)
+            c.step()
+    hat = a.tau_frc_hat[0]
+    gap = 0.033
+    a.inputs[0] = _joint(0.6, 0.5, -1.4, gap, gap, resume=True)
+    b.inputs[0] = _joint(0.6, 0.5, -1.4, gap, gap, resume=False)
+    a.step(), b.step()
+    assert a.tau_frc_hat[0] == pytest.approx(hat, abs=1e-12)
+    assert abs(b.tau_frc_hat[0] - hat) > 10.0

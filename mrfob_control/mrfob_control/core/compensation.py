@@ -122,24 +122,28 @@ class ControllerParams:
 
 @njit(cache=True)
 def controller_step(cp, cs, tau_ref, tau_e, theta, theta_dot, has_theta_dot, dt, tau_applied,
-                    use_applied):
+                    use_applied, dt_sample):
     """One controller tick: return tau_m [N m]; outputs stored in ``cs[S_U:S_THETA_DOT+1]``.
 
     cp: parameter vector (:meth:`ControllerParams.as_array`), cs: state vector (zeros at start).
     tau_ref, tau_e [N m]; theta [rad]; theta_dot [rad/s] used if has_theta_dot and the
     velocity source is 'given'; dt [s] the time since the previous tick (the controller period
     at a fixed rate); tau_applied [N m] the torque the actuator applied since then, which
-    replaces the last command in the observer when ``use_applied`` (see :mod:`observer`).
+    replaces the last command in the observer when ``use_applied`` (see :mod:`observer`);
+    dt_sample [s] the time between the measurements of this tick and of the previous one (the
+    period, or dt, where ticks and samples go together). The filters and the observer run on
+    dt_sample: they difference and integrate the measurements, and a tick that found no new
+    measurement (dt_sample ~ 0) then changes neither; the rate limit runs on dt.
     """
-    v_est = lowpass_difference_step(cs, S_VEL, theta, cp[C_OMEGA_V], dt)
+    v_est = lowpass_difference_step(cs, S_VEL, theta, cp[C_OMEGA_V], dt_sample)
     v = theta_dot if (has_theta_dot and cp[C_VEL_EST] == 0.0) else v_est
-    u = pd_step(cs, S_PD, cp[C_P], cp[C_D], cp[C_OMEGA_D], tau_ref, tau_e, dt)
+    u = pd_step(cs, S_PD, cp[C_P], cp[C_D], cp[C_OMEGA_D], tau_ref, tau_e, dt_sample)
     comp = int(cp[C_COMP])
     if comp == COMP_MODEL:
         hat = static_friction_model(v, cp[C_M_F_M], cp[C_M_F_C], cp[C_M_F_S], cp[C_M_V_S],
                                     cp[C_M_V_EPS])
     elif comp == COMP_MRFOB or comp == COMP_DOB:
-        observer_advance(cs, S_OBS, dt, tau_applied, use_applied)
+        observer_advance(cs, S_OBS, dt_sample, tau_applied, use_applied)
         hat = observer_output(cs, S_OBS, cp[C_J_R], cp[C_OMEGA_Q], v)
     else:
         hat = 0.0
@@ -188,7 +192,8 @@ def controller_hold(cs):
 
 # Input columns of controller_step_joints: one row per joint.
 I_TAU_REF, I_TAU_E, I_THETA, I_THETA_DOT, I_APPLIED, I_USE_APPLIED, I_VALID, I_DT = range(8)
-N_JOINT_INPUTS = 8
+I_DT_SAMPLE, I_RESUME = 8, 9
+N_JOINT_INPUTS = 10
 
 
 @njit(cache=True)
@@ -197,17 +202,24 @@ def controller_step_joints(cp, cs, inputs, has_theta_dot, out):
 
     Row i of cp, cs and ``inputs`` belongs to joint i; the input columns (``I_*``) are
     tau_ref, tau_e [N m], theta [rad], theta_dot [rad/s], tau_applied [N m], use_applied and
-    valid (0/1) and dt [s] (the time since that joint's last update), as the arguments of
+    valid (0/1), dt [s] (the time since that joint's last update), dt_sample [s] (the time
+    between the measurements of that update and of the last) and resume (0/1), as the
+    arguments of
     :func:`controller_step` (one packed array: numba checks each argument's type on every
     call). A joint whose valid entry is 0 (its input is missing or broken this tick) commands
-    0 N m and holds its observer; the others run as usual.
+    0 N m and holds its observer; the others run as usual. ``resume``: the joint did not run
+    for longer than its input may be stale (a controller starved of CPU), so its observer
+    resumes as after a hold (bumplessly, see :mod:`observer`) instead of integrating the gap.
     """
     for i in range(cp.shape[0]):
         row = inputs[i]
         if row[I_VALID] != 0.0:
+            if row[I_RESUME] != 0.0:
+                observer_hold(cs[i], S_OBS)
             out[i] = controller_step(cp[i], cs[i], row[I_TAU_REF], row[I_TAU_E], row[I_THETA],
                                      row[I_THETA_DOT], has_theta_dot, row[I_DT],
-                                     row[I_APPLIED], row[I_USE_APPLIED] != 0.0)
+                                     row[I_APPLIED], row[I_USE_APPLIED] != 0.0,
+                                     row[I_DT_SAMPLE])
         else:
             controller_hold(cs[i])
             out[i] = 0.0
@@ -229,7 +241,7 @@ class ForceController:
         # Compile (or load from the numba cache) the kernel now on a scratch state, not in the
         # first real-time tick.
         controller_step(self._cp, np.zeros(N_CTRL_STATE), 0.0, 0.0, 0.0, 0.0, False, 1.0, 0.0,
-                        False)
+                        False, 1.0)
 
     def reset(self) -> None:
         """Return all filters and the observer to their initial state."""
@@ -261,7 +273,7 @@ class ForceController:
         use = tau_applied is not None
         return controller_step(self._cp, self._cs, float(tau_ref), float(tau_e), float(theta),
                                float(theta_dot) if has else 0.0, has, float(dt),
-                               float(tau_applied) if use else 0.0, use)
+                               float(tau_applied) if use else 0.0, use, float(dt))
 
     def hold(self) -> None:
         """Skip a tick (no input to use): the observer keeps z and drops its pending update."""

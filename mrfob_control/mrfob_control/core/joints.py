@@ -22,6 +22,7 @@ from mrfob_control.core.compensation import (
     controller_step_joints,
     I_APPLIED,
     I_DT,
+    I_DT_SAMPLE,
     I_TAU_E,
     I_TAU_REF,
     I_THETA,
@@ -56,7 +57,7 @@ class JointControllers:
         self.inputs = np.zeros((n, N_JOINT_INPUTS))
         # Compile (or load from the numba cache) the kernel now, not in the first real tick.
         scratch = self.inputs.copy()
-        scratch[:, I_DT] = 1.0
+        scratch[:, I_DT] = scratch[:, I_DT_SAMPLE] = 1.0
         controller_step_joints(self._cp, np.zeros_like(self._cs), scratch, False, np.zeros(n))
 
     @property
@@ -78,14 +79,15 @@ class JointControllers:
     def step(self, dt: float | None = None, has_theta_dot: bool = True) -> np.ndarray:
         """Run one tick on :attr:`inputs`; return tau_m [N m] of every joint (a view).
 
-        ``dt`` [s], the time since the last tick, is written into every row (None: each row
-        carries its own in column ``I_DT``); with ``has_theta_dot`` false every joint
-        estimates theta_dot from theta. The cheapest call: the caller fills ``inputs`` in
-        place (columns ``I_TAU_REF`` ... ``I_DT`` of :mod:`compensation`; dt > 0 where valid,
-        which :meth:`update` checks).
+        ``dt`` [s], the time since the last tick, is written into every row as both dt and
+        dt_sample (None: each row carries its own in columns ``I_DT``, ``I_DT_SAMPLE``);
+        with ``has_theta_dot`` false every joint estimates theta_dot from theta. The
+        cheapest call: the caller fills ``inputs`` in place (columns ``I_TAU_REF`` ...
+        ``I_DT_SAMPLE`` of :mod:`compensation`; dt > 0 where valid, which :meth:`update`
+        checks).
         """
         if dt is not None:
-            self.inputs[:, I_DT] = dt
+            self.inputs[:, I_DT] = self.inputs[:, I_DT_SAMPLE] = dt
         controller_step_joints(self._cp, self._cs, self.inputs, has_theta_dot, self._out)
         return self._out
 

@@ -30,6 +30,13 @@ loop did not run: stale input). A parameter change (J_r, f_r, omega_q -> new) is
 z <- z + (J_r' omega_q' - J_r omega_q) theta_dot[k-1] keeps the output unchanged for the last
 velocity seen; a follows the new omega_q from the next interval on.
 
+A hold is bumpless too: the first output after it keeps the last estimate,
+z <- z + J_r omega_q (theta_dot[k] - theta_dot[last update]). Without that, the velocity
+change over the gap (the plant ran on while no input arrived) appears in tau_frc_hat as
+J_r omega_q delta(theta_dot) in one step: measured in a real-time run by hand (Dec 15), 16 N m
+after a 50 ms gap where the true friction stays below 0.7 N m; 222 of the run's 240 ticks
+with |tau_frc_hat| > 2 N m came within 50 ticks after a hold.
+
 The DOB baseline (nominal inertia J_n, input tau_m only) is the same filter with tau_e := 0,
 f_r := 0, J_r := J_n:  d_hat = Q(s) [tau_m - J_n s theta_dot].
 """
@@ -63,14 +70,21 @@ __all__ = [
 
 # State layout at offset i0: z, theta_dot of the last update, whether an update of z is
 # pending, and its terms: tau_m[k-1], tau_e[k-1], (J_r omega_q - f_r) theta_dot[k-1],
-# omega_q in force at k-1, and the bumpless offset of retunes since k-1.
-N_OBSERVER_STATE = 8
-_Z, _V, _PENDING, _TAU, _TAU_E, _C, _OMEGA_Q, _OFFSET = range(N_OBSERVER_STATE)
+# omega_q in force at k-1, the bumpless offset of retunes since k-1, and whether the last
+# tick was a hold (the next output resumes bumplessly).
+N_OBSERVER_STATE = 9
+_Z, _V, _PENDING, _TAU, _TAU_E, _C, _OMEGA_Q, _OFFSET, _HELD = range(N_OBSERVER_STATE)
 
 
 @njit(cache=True)
 def observer_output(st, i0, J_r, omega_q, theta_dot):
-    """Return tau_frc_hat[k] = z[k] - J_r omega_q theta_dot[k] [N m] (after the advance)."""
+    """Return tau_frc_hat[k] = z[k] - J_r omega_q theta_dot[k] [N m] (after the advance).
+
+    The first output after a hold equals the last one before it (module docstring).
+    """
+    if st[i0 + _HELD] != 0.0:
+        st[i0 + _Z] += J_r * omega_q * (theta_dot - st[i0 + _V])
+        st[i0 + _HELD] = 0.0
     return st[i0 + _Z] - J_r * omega_q * theta_dot
 
 
@@ -106,11 +120,12 @@ def observer_commit(st, i0, J_r, f_r, omega_q, tau_m, tau_e, theta_dot):
 
 @njit(cache=True)
 def observer_hold(st, i0):
-    """Drop the pending update: z stays as it is until the next tick that commits."""
+    """Drop the pending update: the estimate stays as it is until the next tick that runs."""
     if st[i0 + _OFFSET] != 0.0:
         st[i0 + _Z] += st[i0 + _OFFSET]
     st[i0 + _PENDING] = 0.0
     st[i0 + _OFFSET] = 0.0
+    st[i0 + _HELD] = 1.0
 
 
 @njit(cache=True)
@@ -129,6 +144,7 @@ def observer_reset_to(st, i0, z):
     st[i0 + _Z] = z
     st[i0 + _PENDING] = 0.0
     st[i0 + _OFFSET] = 0.0
+    st[i0 + _HELD] = 0.0
 
 
 def observer_step(st, J_r, f_r, omega_q, u, tau_e, theta_dot, dt, tau_max):

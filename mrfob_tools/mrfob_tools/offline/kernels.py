@@ -62,7 +62,7 @@ def closed_loop(x0, act_p, fr_code, fr_p, env_t, env_p, cp, cs, tau_ref, T, n_su
         theta_dot = x[X_THETA_DOT]
         tau_e = k_spring * (theta - x[X_Q])
         tau_m = controller_step(cp, cs, tau_ref[k], tau_e, theta, theta_dot, velocity_given, T,
-                                0.0, False)
+                                0.0, False, T)
         applied = saturate(tau_prev if delay else tau_m, tau_max)
         tau_prev = tau_m
         hat = cs[S_HAT]
