@@ -7,7 +7,8 @@ and once beside two CPU hogs (``sh -c 'while :; do :; done'``). The bag is read 
 figures printed are the ones a run must meet:
 
 - when the environment's scheduled switch (15 s of its time) came, in wall time after its
-  first state (plant time keeps wall time: 15 +- 0.15 s);
+  start (the recorder's receive times from the first recorded environment state on, plus the
+  plant time before it; plant time keeps wall time: 15 +- 0.15 s);
 - controller ticks recorded per second against the nominal 2 kHz, and against what a bare
   rclpy 2 kHz timer reaches in the same run (``--ceiling``);
 - stale_input, environment_lost, command_timeout and saturated ticks;
@@ -109,10 +110,16 @@ def _figures(bag: Path, seconds: float, summary: str) -> dict:
                           'mrfob_interfaces/msg/EnvironmentState', b.typestore)
     act = decode_messages(raw[topics['actuator_state'].name].data,
                           'mrfob_interfaces/msg/ActuatorState', b.typestore)
-    te = np.sort(stamp_ns(env))
-    j_e = env['j_e'][np.argsort(stamp_ns(env), kind='stable')]
+    by_stamp = np.argsort(stamp_ns(env), kind='stable')
+    te = stamp_ns(env)[by_stamp]
+    received = raw[topics['environment_state'].name].log_time[by_stamp]
+    j_e = env['j_e'][by_stamp]
     switched = np.flatnonzero(j_e > 0.5)
-    switch_at = (te[switched[0]] - te[0]) * 1e-9 if switched.size else float('nan')
+    # Wall time from the first recorded state to the switch (the recorder's clock), plus
+    # the plant time before that first state: 15 s exactly when plant time keeps wall time.
+    # (Stamps alone are plant time: their difference is 15 s whatever the wall time did.)
+    switch_at = ((received[switched[0]] - received[0]) * 1e-9 + (15.0 - (te[switched[0]]
+                 - te[0]) * 1e-9)) if switched.size else float('nan')
     tc = stamp_ns(cs)
     order = np.argsort(tc, kind='stable')
     t = (tc[order] - te[0]) * 1e-9  # on the environment's time base: 15 s = the switch
