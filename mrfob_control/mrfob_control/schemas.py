@@ -66,7 +66,9 @@ _CONTROLLER_NODE = (
     # the force loop does not tolerate (with 50 ms, two CPU hogs drove tau_frc_hat to
     # hundreds of N m and saturated tau_m; docs/reliability.md), so it stays a few periods.
     spec('stale_periods', 'integer', 4, 'realtime: zero torque when the newest actuator state '
-         'is older than this many periods', '1', ge=1, le=100000),
+         'is older than this many periods; a tick or state interval longer than this resumes '
+         'the observer bumplessly, so keep it above the interval of your states', '1', ge=1,
+         le=100000),
     spec('trigger', 'string', 'timer', 'realtime: timer = tick on the rate_hz timer with the '
          "newest actuator state (the paper's sampled controller; the state waits up to one "
          'period for the timer); state = tick on each new actuator state (no wait; the timer '
