@@ -147,6 +147,10 @@ class ActuatorNode(Node):
             # Arrival times on this node's clock [ns] (system time in real time).
             self._cmd_in = NewestSample()  # commanded tau_m per joint
             self._cmd_in.value = (0.0,) * len(self.joints)
+            # Realtime: the command in force at the plant's time, and the commands that
+            # arrived since [(arrival ns, values)]: each applies from its arrival on.
+            self._cmd_at_t0 = self._cmd_in.value
+            self._cmd_arrivals: list[tuple[int, tuple[float, ...]]] = []
             self._loop_latency = math.nan  # of the newest command this period [s]
             self.plant_clock = PlantClock(p['h'], self.catch_up_limit)
             self._rate = RateMeter()
@@ -233,6 +237,7 @@ class ActuatorNode(Node):
                 self._loop_latency = (now_ns - source) * 1e-9
         else:  # no stamp: reliable and in order, the newest received is the newest sent
             self._cmd_in.value, self._cmd_in.arrival = values, now_ns
+        self._cmd_arrivals.append((now_ns, self._cmd_in.value))
 
     def _on_environment_realtime(self, joint: SimJoint, msg) -> None:
         now_ns = self.get_clock().now().nanoseconds
@@ -242,10 +247,12 @@ class ActuatorNode(Node):
     def _tick_realtime(self) -> None:
         """Integrate the wall time elapsed since the plant's time; publish the states.
 
-        The torque over that interval is the newest command until command_timeout after its
+        The torque over that interval is each command from its arrival on (the one in force
+        before it until then: a driver applies a command when it comes, not from the start of
+        an interval this callback was late for), until command_timeout after the newest
         arrival (and, once the environment was heard from, until environment_timeout after its
         newest state), then 0 N m: the cut falls where a watchdog would cut, whenever this
-        callback runs.
+        callback runs. The state's tau_m is the mean applied over the interval.
         """
         now_ns = self.get_clock().now().nanoseconds
         clock = self.plant_clock
@@ -262,24 +269,41 @@ class ActuatorNode(Node):
         self._timed_out = cut_cmd <= t0
         any_lost = False
         latency, self._loop_latency = self._loop_latency, math.nan
-        for joint, tau_cmd in zip(self.joints, self._cmd_in.value, strict=True):
+        # Step boundaries of the commands over [t0, t0 + n h]: (first step, values).
+        pieces = [(0, self._cmd_at_t0)]
+        for arrival, values in self._cmd_arrivals:
+            k = min(n, max(0, math.ceil((arrival - t0) / h_ns)))
+            if k == pieces[-1][0]:
+                pieces[-1] = (k, values)
+            else:
+                pieces.append((k, values))
+        self._cmd_arrivals.clear()
+        self._cmd_at_t0 = self._cmd_in.value
+        logger = self.get_logger()
+        for j, joint in enumerate(self.joints):
             cut_env = (joint.env_in.arrival + self.environment_timeout * 1e9
                        if joint.env_in.received else math.inf)
             lost = cut_env <= t0
             any_lost |= lost
             cut = min(cut_cmd, cut_env)
             n_on = 0 if cut <= t0 else min(n, math.ceil((cut - t0) / h_ns))
-            tau = joint.clamp(tau_cmd, self.get_logger()) if n_on else 0.0
+            impulse = 0.0  # sum of tau over the steps [N m x steps]
+            q0, _ = joint.partner(t0)
+            for i, (k, values) in enumerate(pieces):
+                end = min(pieces[i + 1][0] if i + 1 < len(pieces) else n, n_on)
+                tau = joint.clamp(values[j], logger) if end > k else 0.0
+                if i == 0:
+                    joint.publish_truth(self.publish_ground_truth, tau, q0, t0)
+                if end > k:
+                    q, q_dot = joint.partner(t0 + k * h_ns)
+                    joint.sim.advance(tau, q, q_dot, end - k)
+                    impulse += tau * (end - k)
             if not n_on:
                 joint.saturated = False
-            q, q_dot = joint.partner(t0)
-            joint.publish_truth(self.publish_ground_truth, tau if n_on else 0.0, q, t0)
-            if n_on:
-                joint.sim.advance(tau, q, q_dot, n_on)
             if n > n_on:
-                q_cut, _ = joint.partner(t0 + n_on * h_ns)
+                q_cut, q_dot = joint.partner(t0 + n_on * h_ns)
                 joint.sim.advance(0.0, q_cut, q_dot, n - n_on)
-            joint.applied = tau * n_on / n  # the mean torque over the interval
+            joint.applied = impulse / n  # the mean torque over the interval
             q_end, _ = joint.partner(t0 + n * h_ns)
             state = joint.state_msg(t0 + n * h_ns, q_end, (self._timed_out, lost),
                                     joint.state_out)

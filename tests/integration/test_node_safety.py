@@ -144,3 +144,37 @@ def test_ros2_run_refuses_a_non_passive_start_in_one_line(tmp_path):
     lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith('error: passivity: ')
     assert 'Lemma 1' in lines[0] and 'Traceback' not in result.stderr
+
+
+def test_actuator_applies_a_command_from_its_arrival_not_over_the_whole_interval(ros):
+    """A command that arrives halfway through a late tick's interval counts from its arrival.
+
+    The tick callbacks are driven by hand (the node is not spun): the interval runs from the
+    plant's time t0 to t_end, the command of 2 N m arrives at a (bracketed by the clock reads
+    around the call), 0 N m was in force before. The state's tau_m is the mean applied:
+    2 (t_end - a) / (t_end - t0) to one RK4 step; integrating the interval with the newest
+    command (the old behaviour) would report 2 N m.
+    """
+    node = ros.add(ActuatorNode(context=ros.context, parameter_overrides=[
+        Parameter('command_timeout', value=5.0)]))
+    assert node.interface == 'mrfob'
+    now = lambda: node.get_clock().now().nanoseconds  # noqa: E731
+    node._tick_realtime()  # starts the plant clock
+    t0 = node.plant_clock.t_ns
+    time.sleep(0.01)
+    msg = TorqueCommand()
+    msg.tau_m = 2.0
+    msg.header.stamp = node.get_clock().now().to_msg()
+    before = now()
+    node._on_command_realtime(msg)
+    after = now()
+    time.sleep(0.01)
+    node._tick_realtime()
+    t_end = node.plant_clock.t_ns
+    applied = node.joints[0].applied
+    h = node.plant_clock.h_ns
+    low = 2.0 * (t_end - after - h) / (t_end - t0)
+    high = 2.0 * (t_end - before + h) / (t_end - t0)
+    assert t_end - t0 > 0.015e9
+    assert low <= applied <= high
+    assert applied < 1.5  # not the whole interval at 2 N m
