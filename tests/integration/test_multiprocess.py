@@ -55,6 +55,12 @@ def test_lockstep_across_processes_matches_offline(ros):
     processes = []
     try:
         for pkg, exe, *args in commands:
+            if exe == 'actuator':
+                # The actuator starts the run: first the probe must have found the
+                # controller's publisher, or on a busy machine it sees only the last ticks
+                # (15 of 1001 once in the full suite).
+                assert ros.spin_until(lambda: probe.count_publishers('controller_state') >= 1,
+                                      timeout=60.0), 'the probe found no controller_state'
             processes.append(start_group(['ros2', 'run', pkg, exe, '--ros-args', *args],
                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
             time.sleep(0.2)
