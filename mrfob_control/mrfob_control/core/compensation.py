@@ -131,13 +131,16 @@ def controller_step(cp, cs, tau_ref, tau_e, theta, theta_dot, has_theta_dot, dt,
     at a fixed rate); tau_applied [N m] the torque the actuator applied since then, which
     replaces the last command in the observer when ``use_applied`` (see :mod:`observer`);
     dt_sample [s] the time between the measurements of this tick and of the previous one (the
-    period, or dt, where ticks and samples go together). The filters and the observer run on
-    dt_sample: they difference and integrate the measurements, and a tick that found no new
-    measurement (dt_sample ~ 0) then changes neither; the rate limit runs on dt.
+    period, or dt, where ticks and samples go together). The observer and the velocity
+    estimator run on dt_sample: they integrate and difference the measurements, and a tick
+    that found no new measurement (dt_sample ~ 0) changes neither. The PD's derivative filter
+    and the rate limit run on dt: the reference and the command live on wall time, and a
+    reference step's derivative kick must decay in time, not wait for the next sample (on
+    dt_sample it held 25 N m until the next state came, and saturated tau_m).
     """
     v_est = lowpass_difference_step(cs, S_VEL, theta, cp[C_OMEGA_V], dt_sample)
     v = theta_dot if (has_theta_dot and cp[C_VEL_EST] == 0.0) else v_est
-    u = pd_step(cs, S_PD, cp[C_P], cp[C_D], cp[C_OMEGA_D], tau_ref, tau_e, dt_sample)
+    u = pd_step(cs, S_PD, cp[C_P], cp[C_D], cp[C_OMEGA_D], tau_ref, tau_e, dt)
     comp = int(cp[C_COMP])
     if comp == COMP_MODEL:
         hat = static_friction_model(v, cp[C_M_F_M], cp[C_M_F_C], cp[C_M_F_S], cp[C_M_V_S],
