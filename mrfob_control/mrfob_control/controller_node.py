@@ -466,9 +466,10 @@ class ControllerNode(LifecycleNode):
         elapsed since that joint last ran (a missed timer period is not one period), and
         dt_sample the time between the stamps of the states used then and now
         (``sample_ns``; None: dt). The observer and the velocity estimator integrate and
-        difference the measurements over dt_sample (the PD on dt, see controller_step): a state that arrives late, or a tick that finds no new
-        state, is then not read as friction (with dt, a velocity change that reached the
-        controller one tick late entered tau_frc_hat as J_r omega_q delta(theta')).
+        difference the measurements over dt_sample (the PD on dt, see controller_step): a
+        state that arrives late, or a tick that finds no new state, is then not read as
+        friction (with dt, a velocity change that reached the controller one tick late
+        entered tau_frc_hat as J_r omega_q delta(theta')).
         A joint that did not run for longer than its input may be stale resumes as after a
         hold (I_RESUME): the controller was starved, and integrating the whole gap at once
         put 14 N m into tau_frc_hat after 33 ms without a tick (Dec 15).
