@@ -288,14 +288,14 @@ class ActuatorNode(Node):
             cut = min(cut_cmd, cut_env)
             n_on = 0 if cut <= t0 else min(n, math.ceil((cut - t0) / h_ns))
             impulse = 0.0  # sum of tau over the steps [N m x steps]
-            q0, _ = joint.partner(t0)
             for i, (k, values) in enumerate(pieces):
                 end = min(pieces[i + 1][0] if i + 1 < len(pieces) else n, n_on)
                 tau = joint.clamp(values[j], logger) if end > k else 0.0
-                if i == 0:
-                    joint.publish_truth(self.publish_ground_truth, tau, q0, t0)
-                if end > k:
+                if i == 0 or end > k:
                     q, q_dot = joint.partner(t0 + k * h_ns)
+                if i == 0:
+                    joint.publish_truth(self.publish_ground_truth, tau, q, t0)
+                if end > k:
                     joint.sim.advance(tau, q, q_dot, end - k)
                     impulse += tau * (end - k)
             if not n_on:
