@@ -29,6 +29,7 @@ from mrfob_control.core.compensation import (
 from mrfob_control.core.friction import friction_from_preset
 from mrfob_control.core.joints import JointControllers
 from mrfob_control.core.observer import (
+    _HELD,
     N_OBSERVER_STATE,
     observer_advance,
     observer_commit,
@@ -137,7 +138,7 @@ def _run_with_gaps(gap_ticks: int, every_ticks: int, seconds: float = 3.0,
         if k % every_ticks >= every_ticks - gap_ticks:
             ctl.hold()
             if not bumpless:
-                ctl._cs[S_OBS + N_OBSERVER_STATE - 1] = 0.0
+                ctl._cs[S_OBS + _HELD] = 0.0  # the resume flag
             tau_m = 0.0
         else:
             x = plant.x
