@@ -6,8 +6,8 @@ recording : this process publishes the six mrfob topics (actuator_state, sim_gro
     environment_state, tau_m_cmd, controller_state, tau_ref) at ``--rate`` Hz (best effort,
     like the nodes) for ``--seconds``; the recorder runs as ``ros2 run mrfob_tools record`` in
     its own process (once per executor) and is stopped with SIGINT. Printed: messages
-    published, received by the recorder, written, dropped (received, not written), lost
-    (middleware's message-lost event) and the messages in the bag.
+    published, received by the recorder, written, dropped (received, not written) and
+    the messages in the bag.
 decoding : a synthetic bag of ``--ticks`` controller ticks (ControllerState, SimGroundTruth,
     EnvironmentState) is written, its raw messages read once, then decoded (a) by
     :func:`mrfob_tools.bag.decode_messages` and (b) by rosbags' ``deserialize_cdr`` one
@@ -80,17 +80,17 @@ def bench_recording(seconds: float, rate: float, executor: str, workdir: Path) -
     out, err = proc.communicate(timeout=60)
     node.destroy_node()
     rclpy.try_shutdown(context=ctx)
-    m = re.search(r'received (\d+), written (\d+), dropped (\d+), lost (\d+)', out)
+    m = re.search(r'received (\d+), written (\d+), dropped (\d+)', out)
     if not m:
         print(f'recorder output not understood:\n{out}\n{err}')
         return
-    received, written, dropped, lost = (int(x) for x in m.groups())
+    received, written, dropped = (int(x) for x in m.groups())
     in_bag = open_bag(bag).message_count
     published = n * len(pubs)
     print(f'recording [{executor:6s}]: {seconds:.0f} s at {achieved:.0f} Hz x {len(pubs)} '
           f'topics: published {published}, received {received} '
           f'({100 * received / published:.2f} %), written {written}, dropped {dropped}, '
-          f'lost {lost}, in bag {in_bag}, not received {published - received}')
+          f'in bag {in_bag}, not received {published - received}')
 
 
 def bench_decoding(ticks: int, workdir: Path) -> None:

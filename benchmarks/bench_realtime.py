@@ -98,6 +98,7 @@ def run_once(seconds: float, workdir: Path, label: str, controller_params=()) ->
 
 
 def _figures(bag: Path, seconds: float, summary: str) -> dict:
+    from mrfob_tools.analyze.loading import missing_ticks
     from mrfob_tools.bag import decode_messages, open_bag, read_raw, stamp_ns
 
     b = open_bag(bag)
@@ -126,8 +127,6 @@ def _figures(bag: Path, seconds: float, summary: str) -> dict:
     err = cs['tau_err'][order]
     ok = np.isfinite(err) & ~cs['stale_input'][order]
     soft = ok & (t >= 1.0) & (t < min(15.0, seconds))
-    ticks = cs['tick'][order]
-    expected = int(ticks.max() - ticks.min() + 1) if ticks.size else 0
     return {
         'switch [s]': switch_at,
         'ticks/s': len(tc) / seconds,
@@ -138,7 +137,7 @@ def _figures(bag: Path, seconds: float, summary: str) -> dict:
         'saturated': int(np.count_nonzero(cs['saturated'])),
         'max |hat| [N m]': float(np.max(np.abs(cs['tau_frc_hat']))) if len(tc) else np.nan,
         'soft RMSE [N m]': float(np.sqrt(np.mean(err[soft] ** 2))) if soft.any() else np.nan,
-        'ticks lost': expected - len(tc),
+        'ticks missing from the bag': missing_ticks(cs['tick'][order]),
         'recorder': re.sub(r'^recorded \S+: ', '', summary),
     }
 

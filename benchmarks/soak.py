@@ -11,7 +11,7 @@ demo. A watch node counts what the nodes publish (O(1) memory). Reported at the 
   resident set size sampled every second (linear fit after the first minute, the warm-up);
 - loop-rate drift: actuator ticks per second in each minute of wall time, first against last
   minute [%], and the range over the minutes;
-- dropped messages: the recorder's own counters (received, written, dropped, lost) and the
+- dropped messages: the recorder's own counters (received, written, dropped) and the
   controller ticks against controller_state messages in the bag;
 - flags: command_timeout, environment_lost (actuator), stale_input (controller), saturated,
   max |tau_m| and NaN count, over the whole run.
@@ -169,8 +169,8 @@ def main(argv=None) -> int:
     stop_groups([recorder], grace=120.0)  # SIGINT: the recorder closes the bag
     rec_log.close()
     log = (out / 'recorder.log').read_text()
-    m = re.search(r'received (\d+), written (\d+), dropped (\d+), lost (\d+)', log)
-    rec = dict(zip(('received', 'written', 'dropped', 'lost'),
+    m = re.search(r'received (\d+), written (\d+), dropped (\d+)', log)
+    rec = dict(zip(('received', 'written', 'dropped'),
                    (int(x) for x in m.groups()), strict=True)) if m else {}
 
     from mrfob_tools.bag import open_bag
@@ -237,8 +237,8 @@ def main(argv=None) -> int:
     print(f'| memory, recorder process (after warm-up -> end) | {rec_mem[0]:.1f} -> '
           f'{rec_mem[1]:.1f} MB ({rec_mem[2]:+.3f} MB/min) |')
     if rec:
-        print(f'| recorder: received / written / dropped / lost | {rec["received"]} / '
-              f'{rec["written"]} / {rec["dropped"]} / {rec["lost"]} |')
+        print(f'| recorder: received / written / dropped | {rec["received"]} / '
+              f'{rec["written"]} / {rec["dropped"]} |')
     print(f'| controller ticks / controller_state in the bag | {ticks} / {cs_bag} '
           f'({100.0 * (ticks - cs_bag) / max(ticks, 1):.3f} % not recorded) |')
     print(f'| flags: command_timeout / environment_lost / stale_input | '

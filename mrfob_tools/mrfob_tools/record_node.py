@@ -20,8 +20,17 @@ QoS: best effort (keep last ``--depth``) for topics whose publishers are best ef
 otherwise (``/parameter_events``), volatile. SIGINT and SIGTERM close the bag cleanly (MCAP
 summary, ``metadata.yaml``); a SIGKILL loses the unfinished chunk only (see
 :mod:`mrfob_tools.bag.writer`). At exit the counters are printed: received (callbacks),
-written, dropped (received but not written), lost (reported by the middleware's message-lost
-event, where it supports it). Exit status: 0, 1 on a bag error, 2 on bad arguments.
+written, dropped (received but not written). Exit status: 0, 1 on a bag error, 2 on bad
+arguments.
+
+Messages lost in transport are not counted: rclpy's ``message_lost`` event deadlocks with
+rmw_fastrtps 8.4 (the Jazzy wheels), an AB-BA lock inversion between ``take_event`` and
+Fast DDS's ``on_sample_lost`` (fixed upstream in ros2/rmw_fastrtps#890). Armed, it froze the
+recorder in 5 of 8 runs of 20-40 s beside two CPU hogs (Dec 15; gdb showed the two threads
+waiting on each other's mutex): the bag stopped as early as 20 s into a 45 s run, silently,
+and never got its metadata.yaml.
+Compare ``received`` with what was published instead (``benchmarks/bench_bag.py``), or the
+controller's ``tick`` counter in the bag (``analyze`` reports the ticks missing from it).
 """
 
 from __future__ import annotations
@@ -64,7 +73,6 @@ class TopicCounters:
     received: int = 0
     written: int = 0
     dropped: int = 0
-    lost: int = 0
 
 
 def _message_class(type_name: str):
@@ -159,19 +167,9 @@ class RecordNode(Node):
             durability=DurabilityPolicy.VOLATILE)
         conn = self.writer.add_connection(topic, type_name)
         counters = self.counters[topic] = TopicCounters(type_name)
-        event_callbacks = None
-        try:
-            from rclpy.event_handler import SubscriptionEventCallbacks
-
-            def on_lost(info, c=counters):
-                c.lost += info.total_count_change
-
-            event_callbacks = SubscriptionEventCallbacks(message_lost=on_lost)
-        except ImportError:  # older rclpy: no loss counter
-            pass
         callback = functools.partial(self._on_message, conn, counters)
-        self._subs[topic] = self.create_subscription(
-            cls, topic, callback, qos, raw=True, event_callbacks=event_callbacks)
+        # No message_lost event callbacks: they deadlock this rmw (module docstring).
+        self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True)
         self.get_logger().info(
             f'recording {topic} [{type_name}] ({"reliable" if reliable else "best effort"})')
 
@@ -205,7 +203,6 @@ class RecordNode(Node):
             total.received += c.received
             total.written += c.written
             total.dropped += c.dropped
-            total.lost += c.lost
         return total
 
     def close(self) -> None:
@@ -218,10 +215,10 @@ class RecordNode(Node):
         """Return the counters as text: one line for the bag, one per topic."""
         t = self.totals()
         lines = [f'recorded {self.writer.path}: received {t.received}, written {t.written}, '
-                 f'dropped {t.dropped}, lost {t.lost} in {time.monotonic() - self.t_start:.1f} s']
+                 f'dropped {t.dropped} in {time.monotonic() - self.t_start:.1f} s']
         for topic, c in sorted(self.counters.items()):
             lines.append(f'  {topic} [{c.msgtype}]: received {c.received}, written {c.written},'
-                         f' dropped {c.dropped}, lost {c.lost}')
+                         f' dropped {c.dropped}')
         return '\n'.join(lines)
 
 

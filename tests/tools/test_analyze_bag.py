@@ -139,6 +139,23 @@ def test_ticks_without_tau_err_are_counted_not_averaged(tmp_path):
     assert any('200 of 8000 ticks have no tau_err' in n for n in rep.notes)
 
 
+def test_controller_ticks_missing_from_the_bag_are_noted(tmp_path):
+    """37 controller_state messages absent (tick counter gaps) and a restart: noted as 37."""
+    t, _ = _run()
+    tick = np.arange(t.size)
+    tick[5000:] -= 5000  # the controller restarted: its counter starts again, nothing lost
+    keep = np.ones(t.size, bool)
+    keep[[10, 11, 12, 700, 7999]] = False  # 7999 is the last: not a gap anyone can see
+    keep[3000:3033] = False
+    ctrl = {'tau_ref': np.zeros(keep.sum()), 'tau_err': np.zeros(keep.sum()),
+            'tau_e': np.zeros(keep.sum()), 'mode': 'none', 'tick': tick[keep]}
+    write_run_bag(tmp_path / 'gaps', t[keep], ctrl)
+    rep = analyze_bag(tmp_path / 'gaps', None, progress=False)
+    assert [n for n in rep.notes if 'ticks missing' in n] == [
+        f'37 controller ticks missing from /controller_state (tick counter gaps: lost in '
+        f'transport or by the recorder; {keep.sum()} present)']
+
+
 @pytest.mark.parametrize(('gaps', 'note'), [
     ((), None), ((100, 200, 300), 'ground truth missing at 3 of 8000 ticks')])
 def test_only_real_ground_truth_gaps_are_noted(tmp_path, gaps, note):

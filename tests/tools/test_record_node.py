@@ -62,6 +62,11 @@ def test_in_process_recorder_writes_every_message_with_its_values(ros, tmp_path)
     rec.close()
     assert rec.counters['/controller_state'].received == 300
     assert rec.totals().dropped == 0
+    # No message_lost handler: with rmw_fastrtps 8.4 it deadlocks the recorder under load
+    # (mrfob_tools.record_node's docstring).
+    from rclpy.event_handler import QoSSubscriptionEventType
+    lost = QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST
+    assert [h for s in rec._subs.values() for h in s.event_handlers if h.event_type == lost] == []
     bag = open_bag(tmp_path / 'bag')
     assert not bag.recovered and '/parameter_events' in bag.topics
     raw = read_raw(bag)
@@ -134,7 +139,7 @@ def test_ros2_run_record_closes_the_bag_on_sigint_and_prints_counters(ros, tmp_p
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
-    m = re.search(r'received (\d+), written (\d+), dropped (\d+), lost (\d+)', out)
+    m = re.search(r'received (\d+), written (\d+), dropped (\d+)', out)
     assert m, out
     received, written, dropped = (int(x) for x in m.groups()[:3])
     assert dropped == 0 and written == received

@@ -14,7 +14,7 @@ import numpy as np
 from mrfob_tools.bag import decode_messages, DecodeError, NoDataError, open_bag, read_raw, \
     stamp_ns
 
-__all__ = ['Run', 'load_run']
+__all__ = ['Run', 'load_run', 'missing_ticks']
 
 _CS = 'mrfob_interfaces/msg/ControllerState'
 _GT = 'mrfob_interfaces/msg/SimGroundTruth'
@@ -164,6 +164,18 @@ def _read_sorted(bag, raw: dict, path: Path, topic: str,
     return stamps, msgs
 
 
+def missing_ticks(tick: np.ndarray) -> int:
+    """Return how many controller ticks a stamp-sorted ``tick`` counter sequence lacks [1].
+
+    The controller numbers every tick it publishes, so a gap of the counter is a message that
+    did not reach the bag (the recorder cannot count transport losses itself:
+    :mod:`mrfob_tools.record_node`). A counter that steps back (a restarted controller)
+    starts a new count.
+    """
+    step = np.diff(np.asarray(tick, dtype=np.int64))
+    return int(np.sum(step[step > 1] - 1))
+
+
 def _at_ticks(ticks: np.ndarray, stamps: np.ndarray, msgs: dict[str, np.ndarray],
               names: tuple[str, ...], tol: float) -> dict[str, np.ndarray]:
     """Fields ``names`` at each tick: the last sample at or before it, within ``tol`` [ns]."""
@@ -212,6 +224,10 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
         cs = {k: v[keep] for k, v in cs.items()}
         ts = ts[keep]
     n = ts.size
+    missing = missing_ticks(cs['tick'])
+    if missing:
+        notes.append(f'{missing} controller ticks missing from {cs_topic} (tick counter gaps: '
+                     f'lost in transport or by the recorder; {n} present)')
     period_ns = float(np.median(np.diff(ts))) if n > 1 else 1.0
     tol = 0.5 * period_ns
     nan = np.full(n, np.nan)
