@@ -14,11 +14,18 @@ figures printed are the ones a run must meet:
 - stale_input, environment_lost, command_timeout and saturated ticks;
 - max |tau_frc_hat| (true friction stays below 0.7 N m), the soft-segment RMSE of
   tau_ref - tau_e after 1 s (lockstep: 0.0734 N m);
+- max |tau_e| and max |u| (a loop that went unstable: the reference stays below 1 N m);
 - recorder losses: controller_state ticks missing from the bag (the controller numbers its
   ticks), and the recorder's own summary.
 
+``--retune`` also runs the README's ``ros2 param set /controller`` of J_r 0.2, f_r 0.1 and
+omega_q 200 at 1/4, 2/4 and 3/4 of the run (as a user tunes it live; each call is a Python
+process competing for the CPU). ``--repeats N`` runs each set-up N times in turn, so that two
+invocations differing in one parameter can be compared over runs minutes apart.
+
 Prints a table; never asserts. ``python benchmarks/bench_realtime.py [--seconds 20]
-[--only idle|hogs] [--ceiling] [-p stale_periods:=4 ...]``.
+[--only idle|hogs] [--ceiling] [--retune] [--repeats N] [-p stale_periods:=4 ...]
+[--actuator-param command_timeout:=0.05 ...]``.
 """
 
 from __future__ import annotations
@@ -73,7 +80,11 @@ def _ceiling(seconds: float) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def run_once(seconds: float, workdir: Path, label: str, controller_params=()) -> dict:
+RETUNE = (('J_r', '0.2'), ('f_r', '0.1'), ('omega_q', '200.0'))
+
+
+def run_once(seconds: float, workdir: Path, label: str, controller_params=(),
+             actuator_params=(), retune: bool = False) -> dict:
     """Run the four nodes and the recorder for ``seconds``; return the figures of the bag."""
     from mrfob_tools.presets import installed_config
     sim, ctl = (str(installed_config(p) / 'validation.yaml')
@@ -86,10 +97,21 @@ def run_once(seconds: float, workdir: Path, label: str, controller_params=()) ->
                              ('mrfob_control', 'reference', ctl),
                              ('mrfob_sim', 'environment', sim),
                              ('mrfob_sim', 'actuator', sim)):
-        extra = [a for kv in controller_params for a in ('-p', kv)] if exe == 'controller' else []
+        given = {'controller': controller_params, 'actuator': actuator_params}.get(exe, ())
+        extra = [a for kv in given for a in ('-p', kv)]
         procs.append(_start(['ros2', 'run', pkg, exe, '--ros-args', '--params-file', preset,
                              *extra], workdir / f'{exe}_{label}.log'))
-    time.sleep(seconds)
+    if retune:
+        for name, value in RETUNE:
+            time.sleep(seconds / (len(RETUNE) + 1))
+            done = subprocess.run(['ros2', 'param', 'set', '/controller', name, value],
+                                  capture_output=True, text=True, timeout=60)
+            if done.returncode != 0:
+                print(f'{label}: ros2 param set {name} {value} failed: '
+                      f'{(done.stdout + done.stderr).strip()}', file=sys.stderr)
+        time.sleep(seconds / (len(RETUNE) + 1))
+    else:
+        time.sleep(seconds)
     _stop(procs[1:])
     _stop(procs[:1])
     summary = (workdir / f'record_{label}.log').read_text().strip().splitlines()
@@ -136,6 +158,8 @@ def _figures(bag: Path, seconds: float, summary: str) -> dict:
         'cmd_timeout': int(np.count_nonzero(act['command_timeout'])),
         'saturated': int(np.count_nonzero(cs['saturated'])),
         'max |hat| [N m]': float(np.max(np.abs(cs['tau_frc_hat']))) if len(tc) else np.nan,
+        'max |tau_e| [N m]': float(np.max(np.abs(act['tau_e']))) if len(act['tau_e']) else np.nan,
+        'max |u| [N m]': float(np.max(np.abs(cs['u']))) if len(tc) else np.nan,
         'soft RMSE [N m]': float(np.sqrt(np.mean(err[soft] ** 2))) if soft.any() else np.nan,
         'ticks missing from the bag': missing_ticks(cs['tick'][order]),
         'recorder': re.sub(r'^recorded \S+: ', '', summary),
@@ -151,6 +175,11 @@ def main() -> int:
                    help='also measure a bare rclpy 2 kHz timer beside the run')
     p.add_argument('-p', '--controller-param', action='append', default=[], metavar='NAME:=V',
                    help='an extra -p for the controller (repeatable), e.g. stale_periods:=4')
+    p.add_argument('--actuator-param', action='append', default=[], metavar='NAME:=V',
+                   help='an extra -p for the actuator (repeatable), e.g. command_timeout:=0.05')
+    p.add_argument('--retune', action='store_true',
+                   help='ros2 param set J_r, f_r and omega_q of the controller while it runs')
+    p.add_argument('--repeats', type=int, default=1, help='runs of each set-up (default: 1)')
     args = p.parse_args()
     # The default range, as a user runs it (under LOCALHOST rmw_fastrtps adds shared memory
     # whatever the nodes' transport default; mrfob_control.ros.transport); own domain.
@@ -158,18 +187,26 @@ def main() -> int:
     os.environ.setdefault('ROS_DOMAIN_ID', str(50 + os.getpid() % 40))
     rows = {}
     with tempfile.TemporaryDirectory(prefix='bench_realtime_') as d:
-        for label in ('idle', 'hogs'):
-            if args.only and args.only != label:
+        for load_kind in ('idle', 'hogs'):
+            if args.only and args.only != load_kind:
                 continue
-            with _hogs(2 if label == 'hogs' else 0):
-                load = os.getloadavg()[0]
-                rows[label] = run_once(args.seconds, Path(d), label, args.controller_param)
-                if args.ceiling:
-                    rows[label]['bare timer %'] = 100.0 * _ceiling(min(args.seconds, 5.0))
-                rows[label]['load avg'] = load
+            for i in range(args.repeats):
+                label = load_kind if args.repeats == 1 else f'{load_kind} {i + 1}'
+                with _hogs(2 if load_kind == 'hogs' else 0):
+                    load = os.getloadavg()[0]
+                    rows[label] = run_once(args.seconds, Path(d), label.replace(' ', '_'),
+                                           args.controller_param, args.actuator_param,
+                                           args.retune)
+                    if args.ceiling:
+                        rows[label]['bare timer %'] = 100.0 * _ceiling(min(args.seconds, 5.0))
+                    rows[label]['load avg'] = load
     keys = list(next(iter(rows.values())))
+    given = ', '.join([f'controller {kv}' for kv in args.controller_param]
+                     + [f'actuator {kv}' for kv in args.actuator_param]
+                     + (['ros2 param set while running'] if args.retune else []))
     print(f'\nreal time by hand, {args.seconds:g} s per run (four ros2 run processes + '
-          'recorder, validation presets, default scheduling)')
+          'recorder, validation presets, default scheduling' + (f'; {given}' if given else '')
+          + ')')
     print('| figure | ' + ' | '.join(rows) + ' |')
     print('|---|' + '---|' * len(rows))
     for k in keys:

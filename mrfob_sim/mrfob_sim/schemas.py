@@ -90,12 +90,14 @@ _ACTUATOR_NODE = (
     _h('RK4 integration step; the control period must be a multiple of it'),
     _coupling('how the spring torque is formed from the partner value (must match the '
               'environment node)'),
-    # Timeouts from the arrival gaps measured by benchmarks/bench_failsafe.py --timeouts
-    # (docs/reliability.md): above the longest gap of an idle 2-core machine, so that only a
-    # real loss cuts; a loaded machine needs more (or a real-time kernel), at the cost of a
-    # later cut.
-    spec('command_timeout', 'double', 0.05, 'realtime: zero torque when the newest command is '
-         'older than this', 's', ge=1e-4, le=10.0),
+    # How long a late controller's command stays applied. 50 ms (above the longest idle
+    # arrival gap, 34 ms, so that only a real loss would cut) let a starved force loop go
+    # unstable: up to 173 N m of tau_e beside two CPU hogs and 14 N m idle (no ros2 param
+    # set), where 20 ms gave 17 and 1.4 N m, run side by side (docs/reliability.md, "How
+    # long a command is held").
+    spec('command_timeout', 'double', 0.02, 'realtime: zero torque when the newest command is '
+         "older than this (it bounds how long a late controller's command stays applied)",
+         's', ge=1e-4, le=10.0),
     # A lost environment node must be flagged and fail safe (not stepped against a frozen q);
     # realtime only, lockstep waits for the environment state anyway.
     spec('environment_timeout', 'double', 0.075, 'realtime: once an environment state was '
