@@ -91,8 +91,11 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
     assert summary > lines.index('bringup: stopping the nodes, then the recorder')
     assert lines[-1] == 'bringup: all processes stopped'
     # A participant whose goodbye is lost leaves the graph at its DDS lease (20 s) only.
+    # On failure, say whether a node process survived or only its graph entry did (seen once:
+    # 'controller' still in the graph after 60 s, bringup had exited 0).
     assert ros.spin_until(lambda: not (NODES - earlier) & _graph_nodes(probe), 60), (
-        _graph_nodes(probe), earlier)
+        _graph_nodes(probe), earlier, subprocess.run(
+            ['pgrep', '-af', '/lib/mrfob_'], capture_output=True, text=True).stdout)
     b = open_bag(bag)
     assert not b.recovered  # closed cleanly: metadata.yaml and the MCAP summary are there
     counts = {t.name: t.count for t in b.topics.values()}
