@@ -18,10 +18,11 @@ figures printed are the ones a run must meet:
 - recorder losses: controller_state ticks missing from the bag (the controller numbers its
   ticks), and the recorder's own summary.
 
-``--retune`` also runs the README's ``ros2 param set /controller`` of J_r 0.2, f_r 0.1 and
-omega_q 200 at 1/4, 2/4 and 3/4 of the run (as a user tunes it live; each call is a Python
-process competing for the CPU). ``--repeats N`` runs each set-up N times in turn, so that two
-invocations differing in one parameter can be compared over runs minutes apart.
+``--retune`` also runs ``ros2 param set /controller`` of J_r 0.2, f_r 0.1 and omega_q 200 at
+1/4, 2/4 and 3/4 of the run (the runs by hand of docs/realtime.md: a user tuning it live;
+each call is a Python process competing for the CPU). ``--repeats N`` runs each set-up N
+times in turn, so that two invocations differing in one parameter can be compared over runs
+minutes apart.
 
 Prints a table; never asserts. ``python benchmarks/bench_realtime.py [--seconds 20]
 [--only idle|hogs] [--ceiling] [--retune] [--repeats N] [-p stale_periods:=4 ...]
@@ -101,22 +102,31 @@ def run_once(seconds: float, workdir: Path, label: str, controller_params=(),
         extra = [a for kv in given for a in ('-p', kv)]
         procs.append(_start(['ros2', 'run', pkg, exe, '--ros-args', '--params-file', preset,
                              *extra], workdir / f'{exe}_{label}.log'))
+    sets_failed = 0
     if retune:
         for name, value in RETUNE:
             time.sleep(seconds / (len(RETUNE) + 1))
-            done = subprocess.run(['ros2', 'param', 'set', '/controller', name, value],
-                                  capture_output=True, text=True, timeout=60)
-            if done.returncode != 0:
-                print(f'{label}: ros2 param set {name} {value} failed: '
-                      f'{(done.stdout + done.stderr).strip()}', file=sys.stderr)
+            try:
+                done = subprocess.run(['ros2', 'param', 'set', '/controller', name, value],
+                                      capture_output=True, text=True, timeout=60)
+                failed = (done.stdout + done.stderr).strip() if done.returncode else ''
+            except subprocess.TimeoutExpired:  # keep the run going: the nodes are stopped below
+                failed = 'no answer within 60 s'
+            if failed:
+                sets_failed += 1
+                print(f'{label}: ros2 param set {name} {value} failed: {failed}',
+                      file=sys.stderr)
         time.sleep(seconds / (len(RETUNE) + 1))
     else:
         time.sleep(seconds)
     _stop(procs[1:])
     _stop(procs[:1])
     summary = (workdir / f'record_{label}.log').read_text().strip().splitlines()
-    return _figures(bag, seconds, next((ln for ln in summary if ln.startswith('recorded')),
-                                       'no recorder summary'))
+    figures = _figures(bag, seconds, next((ln for ln in summary if ln.startswith('recorded')),
+                                          'no recorder summary'))
+    if retune:  # a run whose retuning failed is not the run it is labelled as
+        figures['ros2 param set failed'] = f'{sets_failed} of {len(RETUNE)}'
+    return figures
 
 
 def _figures(bag: Path, seconds: float, summary: str) -> dict:
@@ -201,12 +211,12 @@ def main() -> int:
                         rows[label]['bare timer %'] = 100.0 * _ceiling(min(args.seconds, 5.0))
                     rows[label]['load avg'] = load
     keys = list(next(iter(rows.values())))
-    given = ', '.join([f'controller {kv}' for kv in args.controller_param]
-                     + [f'actuator {kv}' for kv in args.actuator_param]
-                     + (['ros2 param set while running'] if args.retune else []))
+    settings = ', '.join([f'controller {kv}' for kv in args.controller_param]
+                        + [f'actuator {kv}' for kv in args.actuator_param]
+                        + (['ros2 param set while running'] if args.retune else []))
     print(f'\nreal time by hand, {args.seconds:g} s per run (four ros2 run processes + '
-          'recorder, validation presets, default scheduling' + (f'; {given}' if given else '')
-          + ')')
+          'recorder, validation presets, default scheduling'
+          + (f'; {settings}' if settings else '') + ')')
     print('| figure | ' + ' | '.join(rows) + ' |')
     print('|---|' + '---|' * len(rows))
     for k in keys:
