@@ -26,7 +26,7 @@ minutes apart.
 
 Prints a table; never asserts. ``python benchmarks/bench_realtime.py [--seconds 20]
 [--only idle|hogs] [--ceiling] [--retune] [--repeats N] [-p stale_periods:=4 ...]
-[--actuator-param command_timeout:=0.05 ...]``.
+[--actuator-param command_timeout:=0.05 ...] [--keep DIR]``.
 """
 
 from __future__ import annotations
@@ -190,13 +190,19 @@ def main() -> int:
     p.add_argument('--retune', action='store_true',
                    help='ros2 param set J_r, f_r and omega_q of the controller while it runs')
     p.add_argument('--repeats', type=int, default=1, help='runs of each set-up (default: 1)')
+    p.add_argument('--keep', type=Path, default=None, metavar='DIR',
+                   help="keep every run's bag and node logs in DIR (default: a temporary "
+                   'folder, removed)')
     args = p.parse_args()
     # The default range, as a user runs it (under LOCALHOST rmw_fastrtps adds shared memory
     # whatever the nodes' transport default; mrfob_control.ros.transport); own domain.
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
     os.environ.setdefault('ROS_DOMAIN_ID', str(50 + os.getpid() % 40))
     rows = {}
-    with tempfile.TemporaryDirectory(prefix='bench_realtime_') as d:
+    if args.keep is not None:
+        args.keep.mkdir(parents=True, exist_ok=True)
+    with (contextlib.nullcontext(str(args.keep)) if args.keep is not None
+          else tempfile.TemporaryDirectory(prefix='bench_realtime_')) as d:
         for load_kind in ('idle', 'hogs'):
             if args.only and args.only != load_kind:
                 continue

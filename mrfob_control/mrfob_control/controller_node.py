@@ -32,8 +32,11 @@ Timing (``timing``, :mod:`mrfob_control.ros.timing`):
   really elapsed since that joint's last update (a missed timer period is not one period); no
   state for ``stale_periods`` periods gives zero torque and ``stale_input``; a joint whose
   input is missing or broken gets 0 N m that tick (named in one throttled warning), the
-  others run on; an actuator state flagged ``environment_lost`` gives zero torque (observer
-  held); a state stamped earlier than the newest one received (delayed) is dropped.
+  others run on; when ticks come more than ``gain_scale_interval`` apart (a decaying peak
+  of the intervals), P, D and omega_q are scaled down as 1/interval (a starved loop degrades
+  instead of going unstable, :func:`~mrfob_control.core.compensation.gain_scale`); an
+  actuator state flagged ``environment_lost`` gives zero torque (observer held); a state
+  stamped earlier than the newest one received (delayed) is dropped.
 - ``lockstep``: ``use_sim_time`` on; the timer runs on simulation time (``/clock`` from the
   actuator node). The tick at t_k is computed once both the timer for t_k has fired and the
   state stamped t_k (and, with ``wait_for_reference``, the reference of step k) are in; a
@@ -50,10 +53,12 @@ from mrfob_control.core.compensation import (
     ControllerParams,
     I_DT,
     I_DT_SAMPLE,
+    I_GAIN_CUT,
     I_RESUME,
     I_TAU_REF,
     I_THETA_DOT,
     I_VALID,
+    gain_scale,
 )
 from mrfob_control.core.joints import JointControllers
 from mrfob_control.core.passivity import guard, GuardVerdict, PDClosed
@@ -84,6 +89,11 @@ _CORE = tuple(p.name for p in _JOINT.feeding())
 _GUARDED = ('mode', 'J_r', 'f_r', 'omega_q', 'allow_non_passive')
 _MIN_DT = 1e-6  # [s] two ticks closer than this (a burst of states) count as this far apart
 _WARN_EVERY = 1.0  # [s] per joint, at most one warning about its input
+# [s] how long a long tick interval keeps the gains scaled (a decaying peak, see _elapsed):
+# a starved loop ticks in bursts (a 15 ms gap, then ticks 0.3 ms apart whose commands are
+# held through the next gap), so the interval of one tick does not say how long its command
+# will be held; the recent longest one does.
+_GAP_MEMORY = 0.1
 
 
 class ControllerNode(LifecycleNode):
@@ -109,6 +119,7 @@ class ControllerNode(LifecycleNode):
         self.period = self.clock.period
         self.interface = p['interface']
         self.stale_periods = p['stale_periods']
+        self.gain_scale_interval = p['gain_scale_interval']
         self.trigger = p['trigger']
         self.wait_for_reference = p['wait_for_reference']
         self.core: JointControllers | None = None
@@ -118,7 +129,8 @@ class ControllerNode(LifecycleNode):
         self._verdicts: dict[str, tuple] = {}
         self._rate = RateMeter()
         self._warned = dict.fromkeys(self.joints, -math.inf)
-        self._counts = {'stale': 0, 'faults': 0, 'saturated': 0}
+        self._warned_scaled = -math.inf
+        self._counts = {'stale': 0, 'faults': 0, 'saturated': 0, 'scaled': 0}
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
         Diagnostics(self, self._diagnostics)
@@ -227,6 +239,8 @@ class ControllerNode(LifecycleNode):
         for p in parameters:
             if p.name == 'stale_periods':
                 self.stale_periods = p.value
+            elif p.name == 'gain_scale_interval':
+                self.gain_scale_interval = p.value
 
     # ---------------------------------------------------------------- lifecycle
     def on_configure(self, state) -> TransitionCallbackReturn:
@@ -278,6 +292,8 @@ class ControllerNode(LifecycleNode):
             self._state = NewestSample()  # newest state message
             self._last_update_ns = [None] * len(self.joints)  # per joint [ns, node clock]
             self._last_sample_ns = [None] * len(self.joints)  # per joint [ns, state stamps]
+            self._last_tick_ns = None  # [ns, node clock] the last tick, any joint valid
+            self._gap_peak = 0.0  # [s] recent longest interval between ticks (_elapsed)
             self._last_state_ns = -1  # stamp of the newest state used [ns]
 
     def on_activate(self, state) -> TransitionCallbackReturn:
@@ -466,19 +482,36 @@ class ControllerNode(LifecycleNode):
         elapsed since that joint last ran (a missed timer period is not one period), and
         dt_sample the time between the stamps of the states used then and now
         (``sample_ns``; None: dt). The observer and the velocity estimator integrate and
-        difference the measurements over dt_sample (the PD on dt, see controller_step): a
+        difference the measurements over dt_sample (the PD tau_e too, tau_ref on dt; see
+        controller_step): a
         state that arrives late, or a tick that finds no new state, is then not read as
         friction (with dt, a velocity change that reached the controller one tick late
         entered tau_frc_hat as J_r omega_q delta(theta')).
         A joint that did not run for longer than its input may be stale resumes as after a
         hold (I_RESUME): the controller was starved, and integrating the whole gap at once
         put 14 N m into tau_frc_hat after 33 ms without a tick (Dec 15).
+        The gains are scaled (I_GAIN_CUT, :func:`~mrfob_control.core.compensation.gain_scale`)
+        by the longest recent interval between this node's ticks, valid or not (a peak that
+        decays as exp(-t / _GAP_MEMORY)): how long the actuator held a command because the
+        controller did not run. With trigger = timer a pause of the states is not one: the
+        timer's stale ticks send 0 N m meanwhile (with trigger = state, states further apart
+        than gain_scale_interval are: the command is held that long).
         """
         if self.timing == 'lockstep':
             x[:, I_DT] = x[:, I_DT_SAMPLE] = self.period
-            x[:, I_RESUME] = 0.0
+            x[:, I_RESUME] = x[:, I_GAIN_CUT] = 0.0
             return
         gap = self.stale_periods * self.period
+        held = self.period if self._last_tick_ns is None else \
+            max((now_ns - self._last_tick_ns) * 1e-9, _MIN_DT)
+        self._last_tick_ns = now_ns
+        peak = self._gap_peak * math.exp(-held / _GAP_MEMORY)
+        self._gap_peak = peak = held if held > peak else peak
+        bound = self.gain_scale_interval
+        s = gain_scale(peak, max(bound, self.period) if bound > 0.0 else 0.0)
+        if s < 1.0 and x[:, I_VALID].any():
+            self._counts['scaled'] += 1
+            self._warn_scaled(peak, s)
         last, last_sample = self._last_update_ns, self._last_sample_ns
         for i in range(len(last)):
             if x[i, I_VALID]:
@@ -491,6 +524,17 @@ class ControllerNode(LifecycleNode):
                     x[i, I_DT_SAMPLE] = max((sample_ns - last_sample[i]) * 1e-9, _MIN_DT)
                 last_sample[i] = sample_ns
                 x[i, I_RESUME] = 1.0 if max(x[i, I_DT], x[i, I_DT_SAMPLE]) > gap else 0.0
+                x[i, I_GAIN_CUT] = 1.0 - s
+
+    def _warn_scaled(self, gap: float, s: float) -> None:
+        now = time.monotonic()
+        if now - self._warned_scaled >= _WARN_EVERY:
+            self._warned_scaled = now
+            self.get_logger().warn(
+                f'ticks up to {gap * 1e3:.1f} ms apart ({self.period * 1e3:g} ms '
+                f'nominal): P, D and omega_q scaled by {s:.2f} (gain_scale_interval '
+                f'{self.gain_scale_interval * 1e3:g} ms; a controller short of CPU, or '
+                'states slower than that with trigger = state)')
 
     def _warn_faults(self, faults) -> None:
         now = time.monotonic()
@@ -509,6 +553,7 @@ class ControllerNode(LifecycleNode):
                   ('inactive' if self.core is not None else 'unconfigured'),
                   'ticks per second': rate, 'nominal rate [Hz]': 1.0 / self.period,
                   'stale ticks': counts['stale'], 'joint input faults': counts['faults'],
+                  'gain-scaled ticks': counts['scaled'],
                   'saturated': self._outputs.take_saturated() if self.core is not None else 0}
         level, message = OK, 'running' if self._active else values['lifecycle']
         for joint in self.joints:

@@ -59,8 +59,11 @@ def test_actuator_clamps_and_times_out_to_zero_torque(ros):
 
 def test_controller_commands_zero_on_stale_input_and_recovers(ros):
     """No actuator state: tau_m = 0 flagged stale; with fresh states the PD acts again."""
+    # Full gains whatever the harness's jitter (at 500 Hz a tick 2 ms late scales them; that
+    # is test_a_starved_controller_scales_its_gains_and_recovers).
     ros.add(ControllerNode(context=ros.context, parameter_overrides=[
-        Parameter('rate_hz', value=500.0), Parameter('mode', value='none')]))
+        Parameter('rate_hz', value=500.0), Parameter('mode', value='none'),
+        Parameter('gain_scale_interval', value=0.0)]))
     out = ros.probe('controller_state', ControllerState, QOS)
     node = _driver(ros)
     state_pub = node.create_publisher(ActuatorState, 'actuator_state', QOS)
@@ -178,3 +181,45 @@ def test_actuator_applies_a_command_from_its_arrival_not_over_the_whole_interval
     assert t_end - t0 > 0.015e9
     assert low <= applied <= high
     assert applied < 1.5  # not the whole interval at 2 N m
+
+
+def test_a_starved_controller_scales_its_gains_and_recovers(ros):
+    """The executor stalls 40 ms every 0.5 s: the ticks after a stall run at s ~ 0.05.
+
+    500 Hz, gain_scale_interval 2 ms (one period): after a 40 ms stall tau_m = tau_ref +
+    s P (tau_ref - tau_e) is well below its full-gain 2.5 N m, and back at 2.5 before the next
+    stall (the peak decays to 2 ms in 0.1 s ln 20 = 0.3 s); with gain_scale_interval 0 every
+    fresh tick is at 2.5 N m.
+    """
+    controller = ros.add(ControllerNode(context=ros.context, parameter_overrides=[
+        Parameter('rate_hz', value=500.0), Parameter('mode', value='none')]))
+    out = ros.probe('controller_state', ControllerState, QOS)
+    node = _driver(ros)
+    state_pub = node.create_publisher(ActuatorState, 'actuator_state', QOS)
+    ref_pub = node.create_publisher(TorqueReference, 'tau_ref', QOS)
+
+    def feed():
+        ref = TorqueReference()
+        ref.tau_ref = 0.5
+        ref_pub.publish(ref)
+        state = ActuatorState()
+        state.tau_e = 0.1
+        state_pub.publish(state)
+
+    node.create_timer(0.002, feed)
+    node.create_timer(0.5, lambda: time.sleep(0.04))  # the whole executor stops: starved
+
+    def fresh_tau_m(seconds):
+        del out[:]
+        ros.spin_for(seconds)
+        return [m.tau_m for _, m in out if not m.stale_input]
+
+    full = 0.5 + 5.0 * 0.4
+    scaled = fresh_tau_m(2.0)
+    assert min(scaled) < 0.5 + 0.5 * 5.0 * 0.4  # s < 0.5 after a stall
+    assert max(scaled) == pytest.approx(full, abs=1e-6)  # and full gains in between
+    controller.set_parameters([Parameter('gain_scale_interval', value=0.0)])
+    ros.spin_for(0.3)
+    unscaled = fresh_tau_m(1.0)
+    assert len(unscaled) > 100
+    assert all(t == pytest.approx(full, abs=1e-6) for t in unscaled)

@@ -36,7 +36,7 @@ from mrfob_control.core.observer import (
     observer_reset_to,
     observer_retune,
 )
-from mrfob_control.core.pd import PDParams, pd_step
+from mrfob_control.core.pd import N_PD_STATE, PDParams, pd_step
 from mrfob_control.core.velocity import VelocityParams
 from mrfob_control.core.limits import saturate
 from mrfob_control.core.friction import StribeckFriction, static_friction_model
@@ -53,6 +53,7 @@ __all__ = [
     'controller_retune',
     'controller_step',
     'controller_step_joints',
+    'gain_scale',
 ]
 
 COMPENSATIONS = ('none', 'model', 'mrfob', 'dob')
@@ -66,12 +67,15 @@ C_TAU_RATE = 15
 N_CTRL_PARAMS = 16
 
 # Controller state vector layout.
-S_PD = 0  # PD derivative filter (N_FILTER_STATE)
-S_VEL = S_PD + N_FILTER_STATE  # velocity estimator filter (N_FILTER_STATE)
+S_PD = 0  # PD derivative filter (N_PD_STATE)
+S_VEL = S_PD + N_PD_STATE  # velocity estimator filter (N_FILTER_STATE)
 S_OBS = S_VEL + N_FILTER_STATE  # observer (N_OBSERVER_STATE)
 S_U = S_OBS + N_OBSERVER_STATE  # outputs of the last step: u, tau_frc_hat, tau_m, theta_dot
 S_HAT, S_TAU_M, S_THETA_DOT = S_U + 1, S_U + 2, S_U + 3
-N_CTRL_STATE = S_U + 4
+# 1 - s of the last tick's gain scale s (controller_step_joints; 0: full gains, so that a
+# zeroed state means an unscaled controller).
+S_GAIN_CUT = S_U + 4
+N_CTRL_STATE = S_U + 5
 
 
 @dataclass(frozen=True)
@@ -133,14 +137,15 @@ def controller_step(cp, cs, tau_ref, tau_e, theta, theta_dot, has_theta_dot, dt,
     dt_sample [s] the time between the measurements of this tick and of the previous one (the
     period, or dt, where ticks and samples go together). The observer and the velocity
     estimator run on dt_sample: they integrate and difference the measurements, and a tick
-    that found no new measurement (dt_sample ~ 0) changes neither. The PD's derivative filter
-    and the rate limit run on dt: the reference and the command live on wall time, and a
-    reference step's derivative kick must decay in time, not wait for the next sample (on
-    dt_sample it held 25 N m until the next state came, and saturated tau_m).
+    that found no new measurement (dt_sample ~ 0) changes neither. The PD differences tau_e
+    over dt_sample and tau_ref over dt (:mod:`pd`); its derivative filter and the rate limit
+    run on dt: the reference and the command live on wall time, and a reference step's
+    derivative kick must decay in time, not wait for the next sample (on dt_sample it held
+    25 N m until the next state came, and saturated tau_m).
     """
     v_est = lowpass_difference_step(cs, S_VEL, theta, cp[C_OMEGA_V], dt_sample)
     v = theta_dot if (has_theta_dot and cp[C_VEL_EST] == 0.0) else v_est
-    u = pd_step(cs, S_PD, cp[C_P], cp[C_D], cp[C_OMEGA_D], tau_ref, tau_e, dt)
+    u = pd_step(cs, S_PD, cp[C_P], cp[C_D], cp[C_OMEGA_D], tau_ref, tau_e, dt, dt_sample)
     comp = int(cp[C_COMP])
     if comp == COMP_MODEL:
         hat = static_friction_model(v, cp[C_M_F_M], cp[C_M_F_C], cp[C_M_F_S], cp[C_M_V_S],
@@ -178,12 +183,14 @@ def controller_retune(cs, cp_old, cp_new):
     """Carry the observer state over a parameter change without a jump of tau_m."""
     old_obs = cp_old[C_COMP] == COMP_MRFOB or cp_old[C_COMP] == COMP_DOB
     new_obs = cp_new[C_COMP] == COMP_MRFOB or cp_new[C_COMP] == COMP_DOB
+    # The last output used omega_q scaled by s (controller_step_joints); so does the next.
+    s = 1.0 - cs[S_GAIN_CUT]
     if old_obs and new_obs:
-        observer_retune(cs, S_OBS, cp_old[C_J_R], cp_old[C_OMEGA_Q], cp_new[C_J_R],
-                        cp_new[C_OMEGA_Q])
+        observer_retune(cs, S_OBS, cp_old[C_J_R], cp_old[C_OMEGA_Q] * s, cp_new[C_J_R],
+                        cp_new[C_OMEGA_Q] * s)
     elif new_obs:
         # Switching an observer in: start with tau_frc_hat = 0 at the last velocity seen.
-        observer_reset_to(cs, S_OBS, cp_new[C_J_R] * cp_new[C_OMEGA_Q] * cs[S_OBS + 1])
+        observer_reset_to(cs, S_OBS, cp_new[C_J_R] * cp_new[C_OMEGA_Q] * s * cs[S_OBS + 1])
 
 
 @njit(cache=True)
@@ -193,10 +200,43 @@ def controller_hold(cs):
     cs[S_TAU_M] = 0.0
 
 
+def gain_scale(dt, interval):
+    """Return the scale s of P, D and omega_q for ticks dt [s] apart.
+
+    s = min(1, interval / dt): full gains up to ``interval`` [s] between ticks, then gains
+    that fall as 1/dt (``interval`` <= 0: always 1). A loop that samples and holds every dt
+    with a transport delay has a sampled loop gain that grows with dt, and the bound is a
+    time, not a number of periods: with the Fig. 7 plant, a one-sample delay and the paper's
+    gains, PD is unstable at dt = 10 ms and PD + MR-FOB (J_r omega_q theta' is a velocity
+    feedback of 19 N m s/rad) at 6 ms; with s of ``interval`` = 2 ms every controller of the
+    scenario stays stable up to 40 ms, the loop tending to the stable feed-forward
+    u = tau_ref (``benchmarks/sampled_rate.py``; docs/realtime.md, "A starved controller").
+    """
+    if interval <= 0.0 or dt <= interval:
+        return 1.0
+    return interval / dt
+
+
+@njit(cache=True)
+def _scaled(cp, cs, s):
+    """Return a copy of ``cp`` with P, D and omega_q scaled by s; carry the observer over."""
+    s_last = 1.0 - cs[S_GAIN_CUT]
+    comp = cp[C_COMP]
+    if s != s_last and (comp == COMP_MRFOB or comp == COMP_DOB):
+        observer_retune(cs, S_OBS, cp[C_J_R], cp[C_OMEGA_Q] * s_last, cp[C_J_R],
+                        cp[C_OMEGA_Q] * s)
+    cs[S_GAIN_CUT] = 1.0 - s
+    out = cp.copy()
+    out[C_P] *= s
+    out[C_D] *= s
+    out[C_OMEGA_Q] *= s
+    return out
+
+
 # Input columns of controller_step_joints: one row per joint.
 I_TAU_REF, I_TAU_E, I_THETA, I_THETA_DOT, I_APPLIED, I_USE_APPLIED, I_VALID, I_DT = range(8)
-I_DT_SAMPLE, I_RESUME = 8, 9
-N_JOINT_INPUTS = 10
+I_DT_SAMPLE, I_RESUME, I_GAIN_CUT = 8, 9, 10
+N_JOINT_INPUTS = 11
 
 
 @njit(cache=True)
@@ -213,13 +253,19 @@ def controller_step_joints(cp, cs, inputs, has_theta_dot, out):
     0 N m and holds its observer; the others run as usual. ``resume``: the joint did not run
     for longer than its input may be stale (a controller starved of CPU), so its observer
     resumes as after a hold (bumplessly, see :mod:`observer`) instead of integrating the gap.
+    ``gain_cut`` = 1 - s: this tick runs with P, D and omega_q scaled by s (0 < s <= 1; 0:
+    full gains), see :func:`gain_scale`; a change of s from one tick to the next is bumpless
+    for the observer (as a retune of omega_q).
     """
     for i in range(cp.shape[0]):
         row = inputs[i]
         if row[I_VALID] != 0.0:
             if row[I_RESUME] != 0.0:
                 observer_hold(cs[i], S_OBS)
-            out[i] = controller_step(cp[i], cs[i], row[I_TAU_REF], row[I_TAU_E], row[I_THETA],
+            cpi = cp[i]
+            if row[I_GAIN_CUT] != 0.0 or cs[i, S_GAIN_CUT] != 0.0:
+                cpi = _scaled(cp[i], cs[i], 1.0 - row[I_GAIN_CUT])
+            out[i] = controller_step(cpi, cs[i], row[I_TAU_REF], row[I_TAU_E], row[I_THETA],
                                      row[I_THETA_DOT], has_theta_dot, row[I_DT],
                                      row[I_APPLIED], row[I_USE_APPLIED] != 0.0,
                                      row[I_DT_SAMPLE])

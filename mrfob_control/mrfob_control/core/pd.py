@@ -9,6 +9,15 @@ above the paper's ~15 Hz force bandwidth), discretised with the exact ZOH pole
 a = exp(-omega_d T) at the controller period T. The derivative's frequency-response gain is
 at most D omega_d (at the Nyquist frequency), so noise is not amplified without bound.
 The first sample gives d_f = 0 (no derivative kick at start-up).
+
+In real time the reference and the measurement have their own clocks: tau_ref is differenced
+over dt, the time since the last tick, and tau_e over dt_sample, the time between the
+measurements of this tick and of the last, d(tau_err)/dt ~ delta tau_ref / dt -
+delta tau_e / dt_sample. Differencing both over dt read the change of a state that arrived
+late (a starved loop: states 15 ms apart, ticks 0.3 ms apart) as a rate 50 times too high:
+D d_f reached -92 N m in a real-time run beside two CPU hogs (Dec 21) and drove the stiff
+segment unstable. With dt_sample = dt (a fixed period: lockstep, offline) the difference is
+the textbook one, to the bit.
 """
 
 from __future__ import annotations
@@ -19,11 +28,10 @@ import math
 from numba import njit
 import numpy as np
 
-from mrfob_control.core.filters import N_FILTER_STATE, lowpass_difference_step
 from mrfob_control.core.table_i import TABLE_I
 from mrfob_control.core.validation import quantity, validate_fields
 
-__all__ = ['DEFAULT_OMEGA_D', 'PDController', 'PDParams', 'pd_step']
+__all__ = ['DEFAULT_OMEGA_D', 'N_PD_STATE', 'PDController', 'PDParams', 'pd_step']
 
 DEFAULT_OMEGA_D = 2.0 * math.pi * 100.0  # derivative filter cut-off [rad/s] (100 Hz)
 
@@ -44,11 +52,32 @@ class PDParams:
         validate_fields(self)
 
 
+# PD filter state at offset i0: [tau_ref, tau_e of the last sample, d_f, initialised (0/1)].
+N_PD_STATE = 4
+
+
 @njit(cache=True)
-def pd_step(st, i0, P, D, omega_d, tau_ref, tau_e, dt):
-    """Return u = tau_ref + P e + D d_f(e) [N m], e = tau_ref - tau_e; updates st[i0:i0+3]."""
+def pd_step(st, i0, P, D, omega_d, tau_ref, tau_e, dt, dt_sample):
+    """Return u = tau_ref + P e + D d_f(e) [N m], e = tau_ref - tau_e; updates st[i0:i0+4].
+
+    d_f is the filtered difference of :mod:`filters` with tau_ref differenced over dt [s] and
+    tau_e over dt_sample [s] (module docstring).
+    """
     e = tau_ref - tau_e
-    d = lowpass_difference_step(st, i0, e, omega_d, dt)
+    if st[i0 + 3] == 0.0:
+        d = 0.0
+        st[i0 + 3] = 1.0
+    else:
+        a = math.exp(-omega_d * dt) if math.isfinite(omega_d) else 0.0
+        if dt_sample == dt:
+            # filters.lowpass_difference_step on e, in its order of operations: to the bit.
+            d = a * st[i0 + 2] + (1.0 - a) * (e - (st[i0] - st[i0 + 1])) / dt
+        else:
+            d = a * st[i0 + 2] + (1.0 - a) * ((tau_ref - st[i0]) / dt
+                                              - (tau_e - st[i0 + 1]) / dt_sample)
+    st[i0] = tau_ref
+    st[i0 + 1] = tau_e
+    st[i0 + 2] = d
     return tau_ref + P * e + D * d
 
 
@@ -58,7 +87,7 @@ class PDController:
     def __init__(self, params: PDParams | None = None) -> None:
         """Build the controller with ``params`` (defaults: Table I)."""
         self.params = PDParams() if params is None else params
-        self._st = np.zeros(N_FILTER_STATE)
+        self._st = np.zeros(N_PD_STATE)
 
     def reset(self) -> None:
         """Forget the derivative filter state."""
@@ -72,4 +101,4 @@ class PDController:
         """Return u [N m] for tau_ref, tau_e [N m] at period dt [s]."""
         p = self.params
         return pd_step(self._st, 0, p.P, p.D, p.omega_d, float(tau_ref), float(tau_e),
-                       float(dt))
+                       float(dt), float(dt))
