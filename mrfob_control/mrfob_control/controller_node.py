@@ -94,6 +94,7 @@ _WARN_EVERY = 1.0  # [s] per joint, at most one warning about its input
 # held through the next gap), so the interval of one tick does not say how long its command
 # will be held; the recent longest one does.
 _GAP_MEMORY = 0.1
+_WARN_SCALED_EVERY = 10.0  # [s] at most one line about scaled gains
 
 
 class ControllerNode(LifecycleNode):
@@ -130,6 +131,7 @@ class ControllerNode(LifecycleNode):
         self._rate = RateMeter()
         self._warned = dict.fromkeys(self.joints, -math.inf)
         self._warned_scaled = -math.inf
+        self._scaled_since = [0, 0.0, 1.0]  # scaled ticks, longest gap [s], lowest s
         self._counts = {'stale': 0, 'faults': 0, 'saturated': 0, 'scaled': 0}
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
@@ -527,14 +529,21 @@ class ControllerNode(LifecycleNode):
                 x[i, I_GAIN_CUT] = 1.0 - s
 
     def _warn_scaled(self, gap: float, s: float) -> None:
+        # One line per _WARN_SCALED_EVERY with what happened since the last: under load the
+        # scaling goes on for minutes, and a line a second buried the other messages.
+        w = self._scaled_since
+        w[0], w[1], w[2] = w[0] + 1, max(w[1], gap), min(w[2], s)
         now = time.monotonic()
-        if now - self._warned_scaled >= _WARN_EVERY:
+        if now - self._warned_scaled >= _WARN_SCALED_EVERY:
+            first = self._warned_scaled == -math.inf
             self._warned_scaled = now
             self.get_logger().warn(
-                f'ticks up to {gap * 1e3:.1f} ms apart ({self.period * 1e3:g} ms '
-                f'nominal): P, D and omega_q scaled by {s:.2f} (gain_scale_interval '
-                f'{self.gain_scale_interval * 1e3:g} ms; a controller short of CPU, or '
-                'states slower than that with trigger = state)')
+                f'{w[0]} tick(s) with P, D and omega_q scaled'
+                f'{"" if first else f" in the last {_WARN_SCALED_EVERY:g} s"}, down to '
+                f'{w[2]:.2f}: ticks up to {w[1] * 1e3:.1f} ms apart ({self.period * 1e3:g} ms '
+                f'nominal, gain_scale_interval {self.gain_scale_interval * 1e3:g} ms; a '
+                'controller short of CPU, or with trigger = state states that far apart)')
+            self._scaled_since = [0, 0.0, 1.0]
 
     def _warn_faults(self, faults) -> None:
         now = time.monotonic()

@@ -73,8 +73,10 @@ def test_commands_in_joint_order_from_names_in_any_order(ros):
     assert all(len(c) == 2 and all(math.isfinite(v) for v in c) for c in got)
     # b (PD only) at rest with tau_ref 0.3, tau_e 0.2: 0.3 + 5 * 0.1 once the D term decays.
     # It decays over elapsed time (trigger state: 40 ticks may take only ~20 ms), so wait.
+    # The pause is no starvation (the timer's stale ticks send zeros meanwhile), but one late
+    # tick of the harness scales the gains for a while (gain_scale_interval): feed 0.1 s or so.
     ros.spin_for(0.5)
-    got = _feed_until(ros, node, states, ref, cmds, 5)
+    got = _feed_until(ros, node, states, ref, cmds, 100)
     assert got[-1][1] == pytest.approx(0.8, abs=1e-6)
     assert abs(got[-1][0]) > 0.0
 

@@ -184,15 +184,16 @@ def test_actuator_applies_a_command_from_its_arrival_not_over_the_whole_interval
 
 
 def test_a_starved_controller_scales_its_gains_and_recovers(ros):
-    """The executor stalls 40 ms every 0.5 s: the ticks after a stall run at s ~ 0.05.
+    """The executor stalls 40 ms every 0.5 s: the ticks after a stall run at s ~ 0.2.
 
-    500 Hz, gain_scale_interval 2 ms (one period): after a 40 ms stall tau_m = tau_ref +
-    s P (tau_ref - tau_e) is well below its full-gain 2.5 N m, and back at 2.5 before the next
-    stall (the peak decays to 2 ms in 0.1 s ln 20 = 0.3 s); with gain_scale_interval 0 every
-    fresh tick is at 2.5 N m.
+    500 Hz, gain_scale_interval 8 ms (4 periods, above the harness's jitter): after a 40 ms
+    stall tau_m = tau_ref + s P (tau_ref - tau_e) is well below its full-gain 2.5 N m, and
+    back at 2.5 before the next stall (the peak decays to 8 ms in 0.1 s ln 5 = 0.16 s); with
+    gain_scale_interval 0 every fresh tick is at 2.5 N m.
     """
     controller = ros.add(ControllerNode(context=ros.context, parameter_overrides=[
-        Parameter('rate_hz', value=500.0), Parameter('mode', value='none')]))
+        Parameter('rate_hz', value=500.0), Parameter('mode', value='none'),
+        Parameter('gain_scale_interval', value=0.008)]))
     out = ros.probe('controller_state', ControllerState, QOS)
     node = _driver(ros)
     state_pub = node.create_publisher(ActuatorState, 'actuator_state', QOS)
