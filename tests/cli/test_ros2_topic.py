@@ -99,6 +99,36 @@ def test_echo_once_prints_one_message_with_the_offset(ros2_exe, cli_env, referen
     assert abs(message['header']['stamp']['sec'] - t0) < 60.0  # wall-clock stamp of now
 
 
+def test_echo_arms_no_message_lost_event(cli_env, reference, monkeypatch, capfd):
+    """In process: the echo's subscription has no message_lost handler (it deadlocks this rmw).
+
+    --no-lost-messages is still accepted (ros2cli's option).
+    """
+    from rclpy.event_handler import QoSSubscriptionEventType
+    from rclpy.node import Node
+    from ros2_pip.cli import main
+
+    lost = QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST
+    for key, value in cli_env.items():
+        monkeypatch.setenv(key, value)
+    subscriptions = []
+    create = Node.create_subscription
+
+    def spy(self, *args, **kwargs):
+        sub = create(self, *args, **kwargs)
+        subscriptions.append(sub)
+        return sub
+
+    monkeypatch.setattr(Node, 'create_subscription', spy)
+    for extra in ([], ['--no-lost-messages']):
+        del subscriptions[:]
+        assert main(['topic', 'echo', '--once', *extra, '/tau_ref']) in (None, 0)
+        assert f'tau_ref: {OFFSET}' in capfd.readouterr().out
+        assert subscriptions
+        assert [h for sub in subscriptions for h in sub.event_handlers
+                if h.event_type == lost] == []
+
+
 def test_echo_field_and_no_arr(ros2_exe, cli_env, reference):
     """--field tau_ref prints the bare value; --field header.stamp a sub-message."""
     result = _topic(ros2_exe, cli_env, 'echo', '--once', '/tau_ref', '--field', 'tau_ref')

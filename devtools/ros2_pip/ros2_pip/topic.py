@@ -15,7 +15,9 @@ on the command), ``ros2topic/api/__init__.py`` (hidden topics, ``get_msg_class``
 - ``echo TOPIC [TYPE]``: messages as YAML (``ros2_pip.message``) each followed by ``---``;
   ``--once``, ``--field a.b``, ``--timeout``, ``--filter EXPR``, ``--csv``, ``--no-arr``,
   ``--no-str``, ``--truncate-length`` / ``--full-length``, ``--flow-style``, ``--raw``,
-  ``--include-message-info``, ``--no-lost-messages``. QoS as ros2cli's ``choose_qos``: the
+  ``--include-message-info``, ``--no-lost-messages`` (accepted; lost messages are never
+  reported: the message_lost event deadlocks rmw_fastrtps 8.4, ros2/rmw_fastrtps#890).
+  QoS as ros2cli's ``choose_qos``: the
   ``sensor_data`` profile (best effort, keep last 5, volatile) made reliable only when every
   publisher is reliable and transient local only when every publisher is, so it matches the
   mrfob nodes' best-effort state topics in real time and their reliable ones in lockstep;
@@ -480,15 +482,6 @@ class _Echo:
                               no_str=args.no_str, flow_style=args.flow_style), end='---\n')
 
 
-def _message_lost_event_callback(message_lost_status) -> None:
-    print(
-        'A message was lost!!!\n\ttotal count change:'
-        f'{message_lost_status.total_count_change}'
-        f'\n\ttotal count: {message_lost_status.total_count}',
-        end='---\n'
-    )
-
-
 def _check_field(message_type, field: list[str], text: str) -> None:
     """Fail early when ``field`` is not a path of fields of ``message_type``."""
     cls = message_type
@@ -534,21 +527,12 @@ def _echo_main(args: argparse.Namespace):
         # rclpy passes the message info to a callback that requires two arguments
         callback = (lambda msg, info: echo(msg, info)) if args.include_message_info \
             else echo
-        event_callbacks = None
-        if not args.no_lost_messages:
-            from rclpy.event_handler import SubscriptionEventCallbacks
-
-            event_callbacks = SubscriptionEventCallbacks(
-                message_lost=_message_lost_event_callback)
-        try:
-            direct.node.create_subscription(
-                message_type, args.topic_name, callback, qos_profile,
-                event_callbacks=event_callbacks, raw=args.raw)
-        except Exception as e:  # noqa: BLE001 (rclpy's UnsupportedEventTypeError)
-            if type(e).__name__ != 'UnsupportedEventTypeError':
-                raise
-            direct.node.create_subscription(
-                message_type, args.topic_name, callback, qos_profile, raw=args.raw)
+        # No message_lost event (ros2cli arms one unless --no-lost-messages): taking it
+        # deadlocks against a Fast DDS receive thread in the rmw_fastrtps 8.4 of these wheels
+        # (ros2/rmw_fastrtps#890), which froze the recorder under load (docs/realtime.md);
+        # an echo would hang the same way, past Ctrl-C.
+        direct.node.create_subscription(
+            message_type, args.topic_name, callback, qos_profile, raw=args.raw)
         deadline = None if args.timeout is None else time.monotonic() + args.timeout
         while direct.context.ok() and not echo.done:
             if deadline is not None and time.monotonic() >= deadline:
@@ -844,7 +828,8 @@ def _add_echo_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--flow-style', action='store_true',
                    help='Print collections in the block style (not available with csv format)')
     p.add_argument('--no-lost-messages', action='store_true',
-                   help="Don't report when a message is lost")
+                   help='accepted for ros2cli compatibility: lost messages are never reported '
+                   '(the event deadlocks rmw_fastrtps 8.4)')
     p.add_argument('--raw', action='store_true', help='Echo the raw binary representation')
     p.add_argument('--filter', dest='filter_expr',
                    help='Python expression to filter messages that are printed. Expression '
