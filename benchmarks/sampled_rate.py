@@ -27,12 +27,6 @@ from mrfob_tools.offline.scenario import load_scenario
 DTS = (5e-4, 2e-3, 4e-3, 6e-3, 8e-3, 1e-2, 2e-2, 4e-2)  # controller periods [s]
 
 
-def _scaled(params, s: float):
-    return dataclasses.replace(params, omega_q=params.omega_q * s,
-                               pd=dataclasses.replace(params.pd, P=params.pd.P * s,
-                                                      D=params.pd.D * s))
-
-
 def _cell(result, t) -> str:
     stiff = t >= 15.0
     peak = float(np.max(np.abs(result.tau_e[stiff])))
@@ -60,7 +54,7 @@ def main() -> int:
                                             coupling='split_extrapolate')
                 s = gain_scale(dt, args.interval)
                 full = simulate(plant, spec.params, scenario.reference)
-                scaled = simulate(plant, _scaled(spec.params, s), scenario.reference)
+                scaled = simulate(plant, spec.params.with_gains_scaled(s), scenario.reference)
                 print(f'| {spec.label} | {dt * 1e3:g} | {1 / dt:g} | {_cell(full, plant.t)} | '
                       f'{_cell(scaled, plant.t)} ({s:.3g}) |')
     return 0

@@ -64,12 +64,6 @@ def test_the_pd_on_one_clock_is_the_textbook_filter_to_the_bit():
         assert u == tau_ref + P * e + D * lowpass_difference_step(ref, 0, e, omega_d, dt)
 
 
-def _scaled(params: ControllerParams, s: float) -> ControllerParams:
-    return dataclasses.replace(params, omega_q=params.omega_q * s,
-                               pd=dataclasses.replace(params.pd, P=params.pd.P * s,
-                                                      D=params.pd.D * s))
-
-
 def _fill(c: JointControllers, k: int, dt: float, cut: float) -> None:
     x = c.inputs[0]
     x[I_TAU_REF] = 0.6 + 0.3 * math.sin(0.01 * k)
@@ -89,7 +83,7 @@ def test_a_scaled_tick_equals_a_bumpless_retune_to_the_scaled_gains():
     for k, s in enumerate(scales):
         dt = T if s == 1.0 else 0.002 / s
         _fill(a, k, dt, 1.0 - s)
-        b.set_params(0, _scaled(PARAMS, s))
+        b.set_params(0, PARAMS.with_gains_scaled(s))
         _fill(b, k, dt, 0.0)
         ta, tb = float(a.step()[0]), float(b.step()[0])
         assert ta == pytest.approx(tb, abs=1e-12), k

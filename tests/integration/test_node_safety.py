@@ -57,19 +57,10 @@ def test_actuator_clamps_and_times_out_to_zero_torque(ros):
     assert late and all(m.tau_m == 0.0 and m.command_timeout for m in late)
 
 
-def test_controller_commands_zero_on_stale_input_and_recovers(ros):
-    """No actuator state: tau_m = 0 flagged stale; with fresh states the PD acts again."""
-    # Full gains whatever the harness's jitter (at 500 Hz a tick 2 ms late scales them; that
-    # is test_a_starved_controller_scales_its_gains_and_recovers).
-    ros.add(ControllerNode(context=ros.context, parameter_overrides=[
-        Parameter('rate_hz', value=500.0), Parameter('mode', value='none'),
-        Parameter('gain_scale_interval', value=0.0)]))
-    out = ros.probe('controller_state', ControllerState, QOS)
-    node = _driver(ros)
+def _feed_at_rest(node) -> None:
+    """Publish tau_ref 0.5 N m and an actuator state at rest with tau_e 0.1 N m every 2 ms."""
     state_pub = node.create_publisher(ActuatorState, 'actuator_state', QOS)
     ref_pub = node.create_publisher(TorqueReference, 'tau_ref', QOS)
-    assert ros.spin_until(lambda: len(out) >= 10)
-    assert all(m.stale_input and m.tau_m == 0.0 for _, m in out)
 
     def feed():
         ref = TorqueReference()
@@ -80,6 +71,20 @@ def test_controller_commands_zero_on_stale_input_and_recovers(ros):
         state_pub.publish(state)
 
     node.create_timer(0.002, feed)
+
+
+def test_controller_commands_zero_on_stale_input_and_recovers(ros):
+    """No actuator state: tau_m = 0 flagged stale; with fresh states the PD acts again."""
+    # Full gains whatever the harness's jitter (at 500 Hz a tick 2 ms late scales them; that
+    # is test_a_starved_controller_scales_its_gains_and_recovers).
+    ros.add(ControllerNode(context=ros.context, parameter_overrides=[
+        Parameter('rate_hz', value=500.0), Parameter('mode', value='none'),
+        Parameter('gain_scale_interval', value=0.0)]))
+    out = ros.probe('controller_state', ControllerState, QOS)
+    node = _driver(ros)
+    assert ros.spin_until(lambda: len(out) >= 10)
+    assert all(m.stale_input and m.tau_m == 0.0 for _, m in out)
+    _feed_at_rest(node)
     assert ros.spin_until(lambda: any(not m.stale_input for _, m in out))
     fresh = [m for _, m in out if not m.stale_input][-1]
     # PD with feed-forward: u = tau_ref + P (tau_ref - tau_e) = 0.5 + 5 * 0.4 (+ D term)
@@ -196,18 +201,7 @@ def test_a_starved_controller_scales_its_gains_and_recovers(ros):
         Parameter('gain_scale_interval', value=0.008)]))
     out = ros.probe('controller_state', ControllerState, QOS)
     node = _driver(ros)
-    state_pub = node.create_publisher(ActuatorState, 'actuator_state', QOS)
-    ref_pub = node.create_publisher(TorqueReference, 'tau_ref', QOS)
-
-    def feed():
-        ref = TorqueReference()
-        ref.tau_ref = 0.5
-        ref_pub.publish(ref)
-        state = ActuatorState()
-        state.tau_e = 0.1
-        state_pub.publish(state)
-
-    node.create_timer(0.002, feed)
+    _feed_at_rest(node)
     node.create_timer(0.5, lambda: time.sleep(0.04))  # the whole executor stops: starved
 
     def fresh_tau_m(seconds):

@@ -108,6 +108,11 @@ class ControllerParams:
                 msg = f'{name} must be a {cls.__name__}, got {getattr(self, name)!r}'
                 raise ValueError(msg)
 
+    def with_gains_scaled(self, s: float) -> ControllerParams:
+        """Return these parameters with P, D and omega_q times s (see :func:`gain_scale`)."""
+        return replace(self, omega_q=self.omega_q * s,
+                       pd=replace(self.pd, P=self.pd.P * s, D=self.pd.D * s))
+
     def as_array(self) -> np.ndarray:
         """Return the parameter vector of :func:`controller_step`."""
         p = np.zeros(N_CTRL_PARAMS)
@@ -219,7 +224,7 @@ def gain_scale(dt, interval):
 
 @njit(cache=True)
 def _scaled(cp, cs, s):
-    """Return a copy of ``cp`` with P, D and omega_q scaled by s; carry the observer over."""
+    """Return ``cp`` scaled as ControllerParams.with_gains_scaled(s); carry the observer over."""
     s_last = 1.0 - cs[S_GAIN_CUT]
     comp = cp[C_COMP]
     if s != s_last and (comp == COMP_MRFOB or comp == COMP_DOB):
