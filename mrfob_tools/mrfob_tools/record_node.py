@@ -109,6 +109,9 @@ class RecordNode(Node):
         self._skipped: set[str] = set()
         self._store = writer.typestore or mrfob_typestore()
         self._sim_time = self.get_parameter('use_sim_time').value
+        # The clock's own handle: Clock.now() builds an rclpy Time per call, 4 % of a
+        # lockstep run's time (py-spy of `make experiment`); the nanoseconds are the same.
+        self._clock_handle = self.get_clock().handle
         self.t_start = time.monotonic()
         self._closed = False
         self.discover()
@@ -178,7 +181,11 @@ class RecordNode(Node):
         if self._closed:
             counters.dropped += 1
             return
-        stamp = self.get_clock().now().nanoseconds if self._sim_time else time.time_ns()
+        if self._sim_time:
+            with self._clock_handle:
+                stamp = self._clock_handle.get_now().nanoseconds
+        else:
+            stamp = time.time_ns()
         try:
             self.writer.write(conn, stamp, data)
         except (BagError, OSError, ValueError) as exc:
