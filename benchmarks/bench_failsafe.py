@@ -2,6 +2,7 @@
 
     scripts/in_env python benchmarks/bench_failsafe.py [--kills 30] [--only idle|hogs]
         [--node controller|environment] [--transport nodes|DEFAULT|UDPv4|SHM] [--timeouts]
+        [--actuator-param NAME:=VALUE ...]
 
 The four nodes run as `ros2 run` processes in real time with the validation presets (Fig. 7
 set-up, 2 kHz), the actuator with its preset's ``command_timeout`` and
@@ -12,12 +13,13 @@ at a random phase, and times, in wall time from the kill:
 - controller kill: the first state received with ``command_timeout`` (and tau_m = 0);
 - environment kill: the first state received with ``environment_lost`` (and tau_m = 0);
 
-then restarts the node and waits for the loop to recover. The delay is what a monitor on
-the bus sees: the actuator's decision plus one send, so a send that blocks behind a dead
-peer shows in it. The same run prints the loop's health before the kills (actuator states
-per second, median and 99th percentile ``loop_latency``), so that a transport is judged on
-both. ``--transport`` sets ``FASTDDS_BUILTIN_TRANSPORTS`` for every process; ``nodes`` (the
-default) leaves it to the nodes (what a user gets).
+then restarts the node and waits for the loop to recover. ``--actuator-param`` sets actuator
+parameters over its preset (``liveliness_lease:=0``: the timeouts alone, as before Dec 21).
+The delay is what a monitor on the bus sees: the actuator's decision plus one send, so a
+send that blocks behind a dead peer shows in it. The same run prints the loop's health
+before the kills (actuator states per second, median and 99th percentile ``loop_latency``),
+so that a transport is judged on both. ``--transport`` sets ``FASTDDS_BUILTIN_TRANSPORTS``
+for every process; ``nodes`` (the default) leaves it to the nodes (what a user gets).
 
 ``--timeouts`` instead records ``--seconds`` (60) of undisturbed loop and prints the
 distribution of the longest gap between command arrivals and between environment states in
@@ -65,6 +67,8 @@ def main() -> int:
                    help='print the gap distributions of an undisturbed 60 s run instead')
     p.add_argument('--seconds', type=float, default=60.0, help='--timeouts: run length [s]')
     p.add_argument('--seed', type=int, default=1)
+    p.add_argument('--actuator-param', action='append', default=[], metavar='NAME:=VALUE',
+                   help='an actuator parameter over its preset (repeatable)')
     p.add_argument('--fifo', action='store_true',
                    help='every node at sched_priority 50 (SCHED_FIFO), on any CPU')
     args = p.parse_args()
@@ -89,23 +93,24 @@ def main() -> int:
                     over = ' | '.join(str(n) for n in g['over'].values())
                     rows.append(f'| {load} | {g["topic"]} | {g["windows"]} | '
                                 f'{g["p50"]:.2f} | {g["p90"]:.2f} | {g["max"]:.1f} | '
-                                f'{over} |')
+                                f'{over} | {g["liveliness losses"]} |')
                 continue
             for node in nodes:
                 print(f'{load}: {args.kills} kills of the {node} (transport '
                       f'{args.transport})', file=sys.stderr, flush=True)
                 r = run_kills(node, args.kills, Path(tmp), env, args.seed, args.fifo,
-                          log=lambda line: print(line, file=sys.stderr, flush=True))
+                              log=lambda line: print(line, file=sys.stderr, flush=True),
+                              params={'actuator': args.actuator_param})
                 rows.append(_summary(load, node, r))
     if args.timeouts:
         print(f'longest arrival gap at the actuator per 1 s window, over {args.seconds:g} s '
               f'(transport {args.transport}); the last columns count windows whose gap exceeds')
         print('| load | input | windows | p50 [ms] | p90 [ms] | max [ms] | > 10 ms | > 25 ms | '
-              '> 50 ms | > 75 ms | > 100 ms | > 150 ms |')
-        print('|---|---|---|---|---|---|---|---|---|---|---|---|')
+              '> 50 ms | > 75 ms | > 100 ms | > 150 ms | liveliness losses (node) |')
+        print('|---|---|---|---|---|---|---|---|---|---|---|---|---|')
     else:
-        print(f'transport: {args.transport}; kill -> first actuator_state received with the '
-              'flag and tau_m = 0 [ms, wall time]')
+        print(f'transport: {args.transport}; actuator {args.actuator_param or "preset"}; kill '
+              '-> first actuator_state received with the flag and tau_m = 0 [ms, wall time]')
         print('| load | killed | flagged | not flagged | min | median | p90 | worst | '
               'states/s | latency p50 [ms] | p99 [ms] |')
         print('|---|---|---|---|---|---|---|---|---|---|---|')

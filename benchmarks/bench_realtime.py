@@ -85,7 +85,7 @@ RETUNE = (('J_r', '0.2'), ('f_r', '0.1'), ('omega_q', '200.0'))
 
 
 def run_once(seconds: float, workdir: Path, label: str, controller_params=(),
-             actuator_params=(), retune: bool = False) -> dict:
+             actuator_params=(), retune: bool = False, environment_params=()) -> dict:
     """Run the four nodes and the recorder for ``seconds``; return the figures of the bag."""
     from mrfob_tools.presets import installed_config
     sim, ctl = (str(installed_config(p) / 'validation.yaml')
@@ -98,7 +98,8 @@ def run_once(seconds: float, workdir: Path, label: str, controller_params=(),
                              ('mrfob_control', 'reference', ctl),
                              ('mrfob_sim', 'environment', sim),
                              ('mrfob_sim', 'actuator', sim)):
-        given = {'controller': controller_params, 'actuator': actuator_params}.get(exe, ())
+        given = {'controller': controller_params, 'actuator': actuator_params,
+                 'environment': environment_params}.get(exe, ())
         extra = [a for kv in given for a in ('-p', kv)]
         procs.append(_start(['ros2', 'run', pkg, exe, '--ros-args', '--params-file', preset,
                              *extra], workdir / f'{exe}_{label}.log'))
@@ -187,6 +188,8 @@ def main() -> int:
                    help='an extra -p for the controller (repeatable), e.g. stale_periods:=4')
     p.add_argument('--actuator-param', action='append', default=[], metavar='NAME:=V',
                    help='an extra -p for the actuator (repeatable), e.g. command_timeout:=0.05')
+    p.add_argument('--environment-param', action='append', default=[], metavar='NAME:=V',
+                   help='an extra -p for the environment (repeatable)')
     p.add_argument('--retune', action='store_true',
                    help='ros2 param set J_r, f_r and omega_q of the controller while it runs')
     p.add_argument('--repeats', type=int, default=1, help='runs of each set-up (default: 1)')
@@ -212,13 +215,14 @@ def main() -> int:
                     load = os.getloadavg()[0]
                     rows[label] = run_once(args.seconds, Path(d), label.replace(' ', '_'),
                                            args.controller_param, args.actuator_param,
-                                           args.retune)
+                                           args.retune, args.environment_param)
                     if args.ceiling:
                         rows[label]['bare timer %'] = 100.0 * _ceiling(min(args.seconds, 5.0))
                     rows[label]['load avg'] = load
     keys = list(next(iter(rows.values())))
     settings = ', '.join([f'controller {kv}' for kv in args.controller_param]
                         + [f'actuator {kv}' for kv in args.actuator_param]
+                        + [f'environment {kv}' for kv in args.environment_param]
                         + (['ros2 param set while running'] if args.retune else []))
     print(f'\nreal time by hand, {args.seconds:g} s per run (four ros2 run processes + '
           'recorder, validation presets, default scheduling'

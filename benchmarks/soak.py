@@ -1,6 +1,6 @@
 """Soak run (not CI): the four nodes in realtime with the recorder, for --minutes; print figures.
 
-    scripts/in_env python benchmarks/soak.py --minutes 10
+    scripts/in_env python benchmarks/soak.py --minutes 10 [--hogs 2]
 
 The actuator, environment, reference and controller run in this process (realtime, Fig. 7
 scenario, PD + MR-FOB f_r = f_m, 2 kHz) as `ros2 run mrfob_tools stack --timing realtime`
@@ -16,12 +16,15 @@ demo. A watch node counts what the nodes publish (O(1) memory). Reported at the 
 - flags: command_timeout, environment_lost (actuator), stale_input (controller), saturated,
   max |tau_m| and NaN count, over the whole run.
 
+``--hogs N`` runs N busy-loop processes beside it for the whole soak (the issue-13 load).
+
 A ROS domain of its own: ROS_DOMAIN_ID (default 86 if unset), localhost discovery only.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -34,7 +37,7 @@ import time
 
 import numpy as np
 
-from mrfob_tools.processes import start_group, stop_groups
+from mrfob_tools.processes import CpuHogs, start_group, stop_groups
 
 
 def _rss_mb(pid: int) -> float:
@@ -115,6 +118,7 @@ def main(argv=None) -> int:
     p.add_argument('--out', type=Path, default=None,
                    help='folder for the bag and soak.json (default: a temporary folder)')
     p.add_argument('--keep-bag', action='store_true', help='keep the bag (~1.5 GB per 10 min)')
+    p.add_argument('--hogs', type=int, default=0, help='CPU hog processes beside the soak')
     args = p.parse_args(argv)
     if not (math.isfinite(args.minutes) and args.minutes > 0):
         p.error(f'--minutes {args.minutes} must be > 0')
@@ -162,8 +166,10 @@ def main(argv=None) -> int:
         watches.append(_watch_node(context))
         return watches
 
-    run_stack(scenario, spec, timing='realtime', duration=seconds, collect=False,
-              extra_nodes=extra, progress=progress, drain=0.5)
+    hogs = CpuHogs(args.hogs, seconds=seconds + 120.0) if args.hogs else contextlib.nullcontext()
+    with hogs:
+        run_stack(scenario, spec, timing='realtime', duration=seconds, collect=False,
+                  extra_nodes=extra, progress=progress, drain=0.5)
     wall = time.monotonic() - t0
     rec_rss_end = _tree_rss(recorder.pid)
     stop_groups([recorder], grace=120.0)  # SIGINT: the recorder closes the bag
@@ -219,7 +225,8 @@ def main(argv=None) -> int:
         'watch': w.c, 'max_abs_tau_m': w.max_tau,
     }
     (out / 'soak.json').write_text(json.dumps(result, indent=2) + '\n')
-    print(f'\n## Soak: {wall / 60:.1f} min realtime at {1 / period:g} Hz, recorded\n')
+    print(f'\n## Soak: {wall / 60:.1f} min realtime at {1 / period:g} Hz, recorded'
+          + (f', beside {args.hogs} CPU hogs' if args.hogs else '') + '\n')
     print('| figure | value |\n|---|---|')
     print(f'| loop rate, actuator ticks/s (first / last minute) | {minute[0]:.0f} / '
           f'{minute[-1]:.0f} (of {1 / period:g}) |')

@@ -259,6 +259,8 @@ class ControllerNode(LifecycleNode):
                             for n in ('theta_source', 'tau_e_source')} for j in self.joints}
             settings['commands_topic'] = self.get_parameter('commands_topic').value
             settings['clock'] = self.clock
+            settings['liveliness_lease'] = (self.get_parameter('liveliness_lease').value
+                                            if self.timing == 'realtime' else 0.0)
             out_qos = publisher_qos(self.timing)
             self._io = make_io(self.interface, self, self.joints, out_qos, settings)
         except ValueError as exc:

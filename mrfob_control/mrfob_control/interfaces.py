@@ -31,7 +31,7 @@ from mrfob_control.core.compensation import (
     I_USE_APPLIED,
     I_VALID,
 )
-from mrfob_control.ros.timing import ns_from_stamp, set_stamp
+from mrfob_control.ros.timing import ns_from_stamp, set_stamp, with_liveliness
 from mrfob_interfaces.msg import ActuatorState, TorqueCommand, TorqueReference
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -77,7 +77,8 @@ class MrfobIO:
         self.n = 1
         self.faults = ['']
         self._clock = settings['clock']
-        self._pub = node.create_publisher(TorqueCommand, 'tau_m_cmd', out_qos)
+        self._pub = node.create_publisher(
+            TorqueCommand, 'tau_m_cmd', with_liveliness(out_qos, settings['liveliness_lease']))
         self._cmd = TorqueCommand()
 
     @staticmethod
@@ -149,8 +150,9 @@ class JointStateIO:
         self._names: tuple[str, ...] | None = None
         self._pos: list[int | None] = []
         self._eff: list[int | None] = []
-        self._pub = node.create_publisher(Float64MultiArray, settings['commands_topic'],
-                                          COMMAND_QOS)
+        self._pub = node.create_publisher(
+            Float64MultiArray, settings['commands_topic'],
+            with_liveliness(COMMAND_QOS, settings['liveliness_lease']))
         self._cmd = Float64MultiArray()
         self._newest_ns = -1
 

@@ -28,7 +28,10 @@ Timing (parameter ``timing``):
   ``environment_timeout`` after its newest state), then 0 N m, flagged ``command_timeout`` /
   ``environment_lost``: the cut falls where a watchdog would cut, on arrival time, whenever
   the callback runs. Commands and environment states stamped earlier than the newest one
-  received (delayed) are dropped.
+  received (delayed) are dropped. Both inputs request a DDS liveliness lease
+  (``liveliness_lease``, 15 ms): when a writer's process dies the cut falls as soon as the
+  lease lapses (flagged the same, warned once), without waiting for the timeout; a late but
+  live writer is left to the timeouts.
 - ``lockstep``: the node owns ``/clock``. It publishes the state at t_k and ``/clock`` = t_k,
   then advances to t_(k+1) only once the controller's command for step k and every joint's
   environment state stamped t_(k+1) have arrived. Waiting longer than ``lockstep_resend``
@@ -62,6 +65,7 @@ from mrfob_control.ros.timing import (
     state_qos,
     StepClock,
     StepMailbox,
+    with_liveliness,
 )
 from mrfob_control.schema import check_joint_names, joint_parameter
 from mrfob_interfaces.msg import TorqueCommand
@@ -69,6 +73,7 @@ from mrfob_sim.plant_clock import PlantClock
 from mrfob_sim.schemas import ACTUATOR_JOINT, actuator_schema
 from mrfob_sim.sim_joint import SimJoint
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -108,22 +113,31 @@ class ActuatorNode(Node):
         qos = state_qos(self.timing)
         out_qos = publisher_qos(self.timing)
         lockstep = self.timing == 'lockstep'
+        # Realtime: the inputs request a liveliness lease, so that a writer's dead process is
+        # known within it (docs/reliability.md, "Liveliness"); lockstep waits for every input.
+        self.liveliness_lease = 0.0 if lockstep else p['liveliness_lease']
+        self.liveliness_losses = 0
+        self._cmd_dead_ns = None  # wall time the command writer was known dead [ns]
         on_env = self._on_environment_lockstep if lockstep else self._on_environment_realtime
+        env_qos = with_liveliness(qos, self.liveliness_lease)
         self.joints = [SimJoint(self, self.joint_names, j, self._joint_values(j),
-                               p['coupling'], p['h'], qos, out_qos, on_env,
-                               seed=p['noise.seed'] + i)
+                               p['coupling'], p['h'], env_qos, out_qos, on_env,
+                               seed=p['noise.seed'] + i, events=self._liveliness_events(
+                                   lambda info, j=j: self._on_environment_liveliness(j, info)))
                        for i, j in enumerate(self.joint_names)]
+        on_cmd = self._on_command_lockstep if lockstep else self._on_command_realtime
+        cmd_events = self._liveliness_events(self._on_command_liveliness)
         if self.interface == 'joint_state':
             self._joint_state_pub = self.create_publisher(JointState, 'joint_states', out_qos)
             self._joint_state = JointState(name=list(self.joint_names))
-            self.create_subscription(Float64MultiArray, p['commands_topic'],
-                                     self._on_command_lockstep if lockstep
-                                     else self._on_command_realtime,
-                                     qos if lockstep else COMMAND_QOS)
+            self.create_subscription(
+                Float64MultiArray, p['commands_topic'], on_cmd, qos if lockstep else
+                with_liveliness(COMMAND_QOS, self.liveliness_lease), event_callbacks=cmd_events)
         else:
             self._joint_state_pub = None
-            self.create_subscription(TorqueCommand, 'tau_m_cmd', self._on_command_lockstep
-                                     if lockstep else self._on_command_realtime, qos)
+            self.create_subscription(TorqueCommand, 'tau_m_cmd', on_cmd,
+                                     with_liveliness(qos, self.liveliness_lease),
+                                     event_callbacks=cmd_events)
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
@@ -166,7 +180,8 @@ class ActuatorNode(Node):
             f'ready: {self.timing} at {p["rate_hz"]:g} Hz, interface {self.interface}, '
             f'{joints_text}, '
             + (f'command_timeout {self.command_timeout:g} s, environment_timeout '
-               f'{self.environment_timeout:g} s' if not lockstep else
+               f'{self.environment_timeout:g} s, liveliness_lease '
+               f'{self.liveliness_lease:g} s' if not lockstep else
                f'lockstep_timeout {self.lockstep_timeout:g} s'
                + (f', duration {self.duration:g} s' if self.duration else '')))
 
@@ -192,6 +207,41 @@ class ActuatorNode(Node):
             for j in self.joints:
                 if p.name == joint_parameter(self.joint_names, j.name, 'tau_max'):
                     j.tau_max = p.value
+
+    # ---------------------------------------------------------------- liveliness
+    def _liveliness_events(self, callback) -> SubscriptionEventCallbacks | None:
+        return SubscriptionEventCallbacks(liveliness=callback) if self.liveliness_lease else None
+
+    def _liveliness(self, info, dead_ns: int | None, what: str) -> int | None:
+        """Return when the input's writers were known dead [ns], None while one is alive."""
+        if info.alive_count > 0:
+            return self._revived(dead_ns, what)
+        if dead_ns is None:
+            dead_ns = self.get_clock().now().nanoseconds
+            self.liveliness_losses += 1
+            self.get_logger().warn(
+                f'{what}: no live writer (liveliness lease {self.liveliness_lease * 1e3:g} ms '
+                'lapsed: its process died or stopped); applying 0 N m')
+        return dead_ns
+
+    def _revived(self, dead_ns: int | None, what: str) -> None:
+        """Clear a dead mark: a writer is alive, or a new sample came after it was set.
+
+        Also on data: under two CPU hogs one restart of the environment was never followed
+        by its "alive" event (the loop stayed cut for 60 s with states coming); a dead
+        process sends nothing, so a newer sample means a live writer. At worst the cut then
+        falls back to the timeout, as without liveliness.
+        """
+        if dead_ns is not None:
+            self.get_logger().info(f'{what}: a live writer again')
+        return None
+
+    def _on_command_liveliness(self, info) -> None:
+        self._cmd_dead_ns = self._liveliness(info, self._cmd_dead_ns, 'command')
+
+    def _on_environment_liveliness(self, name: str, info) -> None:
+        joint = next(j for j in self.joints if j.name == name)
+        joint.env_dead_ns = self._liveliness(info, joint.env_dead_ns, f'{name} environment')
 
     # ---------------------------------------------------------------- commands
     def _command_values(self, msg) -> tuple[float, ...] | None:
@@ -238,11 +288,14 @@ class ActuatorNode(Node):
         else:  # no stamp: reliable and in order, the newest received is the newest sent
             self._cmd_in.value, self._cmd_in.arrival = values, now_ns
         self._cmd_arrivals.append((now_ns, self._cmd_in.value))
+        if self._cmd_dead_ns is not None:
+            self._cmd_dead_ns = self._revived(self._cmd_dead_ns, 'command')
 
     def _on_environment_realtime(self, joint: SimJoint, msg) -> None:
         now_ns = self.get_clock().now().nanoseconds
         self._environment_gaps.arrive(now_ns)  # of any joint: the node's watchdog view
-        joint.offer_environment(msg, now_ns)
+        if joint.offer_environment(msg, now_ns) and joint.env_dead_ns is not None:
+            joint.env_dead_ns = self._revived(joint.env_dead_ns, f'{joint.name} environment')
 
     def _tick_realtime(self) -> None:
         """Integrate the wall time elapsed since the plant's time; publish the states.
@@ -264,10 +317,12 @@ class ActuatorNode(Node):
             return
         t0, h_ns = clock.t_ns, clock.h_ns
         cut_cmd = self._cmd_in.arrival + self.command_timeout * 1e9
+        if self._cmd_dead_ns is not None:  # its writer died: cut from when that was known
+            cut_cmd = min(cut_cmd, self._cmd_dead_ns)
         # The flags say the whole interval ran at 0 N m (ActuatorState): the first interval
         # after a cut still applied the command up to the cut (its mean is tau_m).
         self._timed_out = cut_cmd <= t0
-        any_lost = False
+        any_lost = timed_out_env = False
         latency, self._loop_latency = self._loop_latency, math.nan
         # Step boundaries of the commands over [t0, t0 + n h]: (first step, values).
         pieces = [(0, self._cmd_at_t0)]
@@ -283,6 +338,9 @@ class ActuatorNode(Node):
         for j, joint in enumerate(self.joints):
             cut_env = (joint.env_in.arrival + self.environment_timeout * 1e9
                        if joint.env_in.received else math.inf)
+            if joint.env_dead_ns is not None:
+                cut_env = min(cut_env, joint.env_dead_ns)
+            timed_out_env |= cut_env <= t0 and joint.env_dead_ns is None
             lost = cut_env <= t0
             any_lost |= lost
             cut = min(cut_cmd, cut_env)
@@ -312,7 +370,7 @@ class ActuatorNode(Node):
             joint.last_state = state
         clock.advance(n)
         self._env_lost = any_lost
-        if any_lost:
+        if timed_out_env:  # (a dead writer was warned about when it was known)
             self.get_logger().warn('no environment state for more than '
                                    f'{self.environment_timeout} s; applying 0 N m',
                                    throttle_duration_sec=1.0)
@@ -337,7 +395,8 @@ class ActuatorNode(Node):
                   'overruns total': self.plant_clock.overruns,
                   'time lost [s]': self.plant_clock.lost_ns * 1e-9,
                   'most RK4 steps in one tick': self.plant_clock.max_steps,
-                  'command timeout': self._timed_out, 'environment lost': self._env_lost}
+                  'command timeout': self._timed_out, 'environment lost': self._env_lost,
+                  'liveliness losses': self.liveliness_losses}
         if overruns:
             if not self._behind_warned:
                 self.get_logger().warn(

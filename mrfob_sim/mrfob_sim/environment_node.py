@@ -37,6 +37,7 @@ from mrfob_control.ros.timing import (
     set_stamp,
     state_qos,
     StepClock,
+    with_liveliness,
 )
 from mrfob_control.schema import check_joint_names, joint_parameter
 from mrfob_interfaces.msg import ActuatorState, EnvironmentState
@@ -93,7 +94,7 @@ class EnvironmentNode(Node):
             joint.initial = self._state_msg(joint, 0)
             joint.pub = self.create_publisher(
                 EnvironmentState, topic(self.joint_names, joint.name, 'environment_state'),
-                out_qos)
+                out_qos if lockstep else with_liveliness(out_qos, p['liveliness_lease']))
             self.create_subscription(
                 ActuatorState, topic(self.joint_names, joint.name, 'actuator_state'),
                 (lambda msg, j=joint: self._on_actuator_lockstep(j, msg)) if lockstep else

@@ -16,6 +16,7 @@ from mrfob_control.schema import (
     for_joints,
     from_field,
     joints_spec,
+    liveliness_spec,
     rate_spec,
     SCHEDULING,
     Schema,
@@ -103,6 +104,13 @@ _ACTUATOR_NODE = (
     spec('environment_timeout', 'double', 0.075, 'realtime: once an environment state was '
          'received, zero torque and environment_lost when the newest one is older than this',
          's', ge=1e-4, le=10.0),
+    liveliness_spec('realtime: the command and environment_state subscriptions request this '
+                    "DDS liveliness lease: when a writer's process dies, 0 N m "
+                    '(command_timeout / environment_lost) within it, not only after '
+                    'command_timeout / environment_timeout (a late writer stays alive: its '
+                    'middleware asserts it); a writer must offer a lease no longer than this '
+                    "(the controller's and environment's liveliness_lease), others do not "
+                    'match; 0 = off (any writer matches)'),
     spec('catch_up_limit', 'double', 0.1, 'realtime: the plant integrates the wall time that '
          'elapsed since its last step, but at most this much per tick; a longer stall of the '
          'node loses the rest (an overrun: counted on /diagnostics, warned)', 's', ge=1e-3,
@@ -166,6 +174,9 @@ _ENVIRONMENT_NODE = (
     spec('catch_up_limit', 'double', 0.1, 'realtime: the environment integrates the wall time '
          'elapsed since its last step, but at most this much per tick (overruns counted on '
          '/diagnostics, warned)', 's', ge=1e-3, le=10.0),
+    liveliness_spec('realtime: environment_state offers this DDS liveliness lease, so that '
+                    'the actuator learns within it that this process died; 0 = the default '
+                    '(no lease: an actuator requesting one does not match)'),
     *SCHEDULING,
 )
 

@@ -34,7 +34,7 @@ class SimJoint:
     """One SEA: ActuatorSim, friction, torque limit, its state/truth publishers."""
 
     def __init__(self, node, joints, name: str, values: dict, coupling: str, h: float,
-                 qos, out_qos, env_callback, seed: int = 0) -> None:
+                 qos, out_qos, env_callback, seed: int = 0, events=None) -> None:
         self.name = name
         overrides = {n: values['friction.' + n] for n in FRICTION_OVERRIDES
                      if not math.isnan(values['friction.' + n])}
@@ -53,7 +53,8 @@ class SimJoint:
                                                                     'sim_ground_truth'),
                                                out_qos)
         node.create_subscription(EnvironmentState, topic(joints, name, 'environment_state'),
-                                 lambda msg, j=self: env_callback(j, msg), qos)
+                                 lambda msg, j=self: env_callback(j, msg), qos,
+                                 event_callbacks=events)
         self.noise = SensorNoise(SensorNoiseParams(**{n: values['noise.' + n] for n in NOISE},
                                                    seed=seed))
         # The exact state for the simulated environment when actuator_state is noisy: the
@@ -68,6 +69,7 @@ class SimJoint:
         self.last_state = self.state_out  # the state published last (for JointState)
         self.env_in = NewestSample()  # realtime: (q, q_dot, stamp [ns])
         self.env_in.value = (0.0, 0.0, None)
+        self.env_dead_ns = None  # realtime: when its environment's writer was known dead [ns]
         self.applied = 0.0  # torque applied over the last period [N m]
         self.saturated = False
 
@@ -93,10 +95,10 @@ class SimJoint:
         age = min(max(t_ns - stamp_ns, 0) * 1e-9, MAX_EXTRAPOLATION)
         return q + q_dot * age, q_dot
 
-    def offer_environment(self, msg: EnvironmentState, now_ns: int) -> None:
-        """Realtime: keep the newest environment state (a delayed one is dropped)."""
-        self.env_in.offer(msg.header.stamp, (msg.q, msg.q_dot, ns_from_stamp(msg.header.stamp)),
-                          now_ns)
+    def offer_environment(self, msg: EnvironmentState, now_ns: int) -> bool:
+        """Realtime: keep the newest environment state; False for a delayed one (dropped)."""
+        stamp = msg.header.stamp
+        return self.env_in.offer(stamp, (msg.q, msg.q_dot, ns_from_stamp(stamp)), now_ns)
 
     def publish_truth(self, enabled: bool, tau: float, q: float, stamp_ns: int) -> None:
         """Publish the friction torque and energy at t_k for the torque applied from t_k."""

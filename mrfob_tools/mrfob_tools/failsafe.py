@@ -45,9 +45,11 @@ FLAG = {'controller': 'command_timeout', 'environment': 'environment_lost'}
 class LoopProcesses:
     """The four nodes as `ros2 run` process groups, restartable one by one."""
 
-    def __init__(self, workdir: Path, env: dict[str, str], fifo: bool = False) -> None:
+    def __init__(self, workdir: Path, env: dict[str, str], fifo: bool = False,
+                 params: dict[str, list[str]] | None = None) -> None:
         self.workdir, self.env, self.procs, self.starts = workdir, env, {}, {}
         self.fifo = fifo
+        self.params = params or {}  # node -> ['name:=value', ...] over its preset
 
     def start(self, name: str) -> None:
         """Start (or restart) ``name``; its log goes to ``<name>_<n>.log``."""
@@ -57,6 +59,8 @@ class LoopProcesses:
         extra = []
         if self.fifo:  # SCHED_FIFO, no CPU pinning (three 2 kHz nodes overload one core)
             extra = ['-p', 'sched_priority:=50']
+        for assignment in self.params.get(name, []):
+            extra += ['-p', assignment]
         preset = installed_config(share) / 'validation.yaml'
         self.procs[name] = start_group(['ros2', 'run', pkg, exe, '--ros-args', '--params-file',
                                         str(preset), *extra], log=log, env=self.env)
@@ -162,8 +166,11 @@ def loop_health(rows: list[tuple]) -> dict:
 
 
 def run_kills(node: str, kills: int, workdir: Path, env: dict, seed: int = 1,
-              fifo: bool = False, log: Callable[[str], None] | None = None) -> dict:
+              fifo: bool = False, log: Callable[[str], None] | None = None,
+              params: dict[str, list[str]] | None = None) -> dict:
     """Start the stack, kill ``node`` ``kills`` times; return the delays [ms] and loop health.
+
+    ``params`` ({node: ['name:=value', ...]}) sets parameters over the nodes' preset.
 
     Returns ``delays`` (kill -> flagged state received) and ``stamps`` (kill -> its source
     time), both [ms], ``misses`` (kills not flagged within 10 s) and :func:`loop_health`.
@@ -171,7 +178,7 @@ def run_kills(node: str, kills: int, workdir: Path, env: dict, seed: int = 1,
     recover (the nodes' logs are in ``workdir``).
     """
     rng = random.Random(seed)
-    stack, probe = LoopProcesses(workdir, env, fifo), Probe()
+    stack, probe = LoopProcesses(workdir, env, fifo, params), Probe()
     delays, stamps, misses = [], [], 0  # [ms] kill -> received, kill -> published
     try:
         for name in ('environment', 'reference', 'controller', 'actuator'):
@@ -217,7 +224,9 @@ def arrival_gaps(seconds: float, workdir: Path, env: dict, fifo: bool = False) -
 
     From the actuator's own /diagnostics ('longest command gap [s]', 'longest environment
     gap [s]': callback arrival times, what its command_timeout and environment_timeout
-    watch), so the figures do not depend on this probe keeping up with 2 kHz.
+    watch), so the figures do not depend on this probe keeping up with 2 kHz. Each row also
+    carries ``liveliness losses``: how often an input's writer was taken for dead over the
+    run (nothing is killed: every one is a false cut).
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -261,10 +270,13 @@ def arrival_gaps(seconds: float, workdir: Path, env: dict, fifo: bool = False) -
         node.destroy_node()
         context.try_shutdown()
     out = []
+    losses = (int(windows[-1].get('liveliness losses', 0))
+              - int(windows[n0 - 1].get('liveliness losses', 0)))
     for label, key in (('command (tau_m_cmd)', 'longest command gap [s]'),
                        ('environment_state', 'longest environment gap [s]')):
         g = np.array([float(w[key]) for w in windows[n0:]]) * 1e3
         out.append({'topic': label, 'windows': g.size, 'p50': float(np.median(g)),
                     'p90': float(np.percentile(g, 90)), 'max': float(g.max()),
-                    'over': {ms: int(np.count_nonzero(g > ms)) for ms in OVER_MS}})
+                    'over': {ms: int(np.count_nonzero(g > ms)) for ms in OVER_MS},
+                    'liveliness losses': losses})
     return out

@@ -188,9 +188,11 @@ def test_echo_adapts_to_a_reliable_transient_local_publisher(ros, ros2_exe, cli_
     rc, out, err = run_beside(ros, ros2_exe, cli_env, 'topic', 'echo', '--once',
                               '/latched_tau_ref', '--field', 'tau_ref', '--timeout', '20')
     assert (rc, out, err) == (0, '-1.25\n---\n', '')
+    # --spin-time 10: found within the default 3.5 s in isolation, once not during make test
+    # (then 'does not appear to be published yet', exit 1); the wait ends on discovery.
     rc, out, err = run_beside(ros, ros2_exe, cli_env, 'topic', 'echo', '--once',
                               '/latched_tau_ref', '--timeout', '3', '--qos-durability',
-                              'volatile')
+                              'volatile', '--spin-time', '10')
     assert (rc, out) == (0, '')  # volatile: the latched sample is not handed over
 
 

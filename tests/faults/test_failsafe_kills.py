@@ -6,6 +6,11 @@ The kill-to-zero-torque path of benchmarks/bench_failsafe.py on a small count: t
 itself, which can block a send to a dead peer for ~1 s: tests/faults/test_killed_nodes.py
 allows for that). The delay is kill -> the first actuator_state *received* with the flag and
 tau_m = 0, so a send blocked behind the dead peer would show.
+
+Two paths cut the torque: the actuator's inputs request a DDS liveliness lease (a dead
+writer's process is known within ``liveliness_lease``), and its timeouts (``command_timeout``,
+``environment_timeout``) catch whatever the lease does not. Each is tested alone: the lease
+with both timeouts raised to 1 s, the timeouts with the lease off.
 """
 
 from __future__ import annotations
@@ -18,9 +23,10 @@ from mrfob_tools.failsafe import run_kills
 import pytest
 
 KILLS = 3
-# Measured idle (docs/reliability.md): timeout + 0.7-16 ms. The margin covers a loaded CI
-# machine; a shared-memory stall (~1000 ms) stays far outside it.
+# Measured idle (docs/reliability.md): the bound + 0.7-16 ms. The margin covers a loaded CI
+# machine; a shared-memory stall (~1000 ms) and a raised 1 s timeout stay far outside it.
 MARGIN = 0.1  # s
+TIMEOUTS = {'controller': 'command_timeout', 'environment': 'environment_timeout'}
 
 
 def _default(name: str) -> float:
@@ -35,16 +41,21 @@ def subnet_env(monkeypatch):
     return {**os.environ, 'PYTHONUNBUFFERED': '1'}
 
 
-@pytest.mark.parametrize(('node', 'timeout_name'), [('controller', 'command_timeout'),
-                                                    ('environment', 'environment_timeout')])
-def test_a_killed_node_means_zero_torque_within_its_timeout_plus_margin(
-        tmp_path, subnet_env, node, timeout_name):
-    """Every kill is flagged at 0 N m, each within the timeout + 100 ms, none blocked ~1 s."""
-    timeout = _default(timeout_name)
-    r = run_kills(node, KILLS, tmp_path, subnet_env, seed=3,
+@pytest.mark.parametrize('path', ['liveliness', 'timeout'])
+@pytest.mark.parametrize('node', ['controller', 'environment'])
+def test_a_killed_node_means_zero_torque_within_its_bound_plus_margin(
+        tmp_path, subnet_env, node, path):
+    """Every kill is flagged at 0 N m, each within the lease (or timeout) + 100 ms."""
+    if path == 'liveliness':
+        params = ['command_timeout:=1.0', 'environment_timeout:=1.0']
+        name, bound = 'liveliness_lease', _default('liveliness_lease')
+    else:
+        params = ['liveliness_lease:=0.0']
+        name, bound = TIMEOUTS[node], _default(TIMEOUTS[node])
+    r = run_kills(node, KILLS, tmp_path, subnet_env, seed=3, params={'actuator': params},
                   log=lambda line: print(line, file=sys.stderr))
     print(f'\n{node} SIGKILL x{KILLS}: flagged after {[round(d, 1) for d in r["delays"]]} ms '
-          f'({timeout_name} {timeout * 1e3:g} ms)')
+          f'({name} {bound * 1e3:g} ms)')
     assert r['misses'] == 0
     assert len(r['delays']) == KILLS
-    assert max(r['delays']) <= (timeout + MARGIN) * 1e3, r['delays']
+    assert max(r['delays']) <= (bound + MARGIN) * 1e3, r['delays']

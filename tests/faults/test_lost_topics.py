@@ -22,7 +22,8 @@ from mrfob_interfaces.msg import ActuatorState, ControllerState, EnvironmentStat
     TorqueCommand, TorqueReference
 from mrfob_sim.actuator_node import ActuatorNode
 from mrfob_sim.environment_node import EnvironmentNode
-from mrfob_control.ros.timing import ns_from_stamp, stamp_from_ns, state_qos
+from mrfob_control.ros.timing import ns_from_stamp, stamp_from_ns, state_qos, with_liveliness
+from mrfob_control.schema import LIVELINESS_LEASE
 from mrfob_tools.stack import node_parameters, run_stack
 import numpy as np
 import pytest
@@ -342,7 +343,9 @@ def test_realtime_burst_of_delayed_commands_is_not_applied(ros):
     act = _make(ros, ActuatorNode, {'rate_hz': RT_RATE, 'command_timeout': 0.2})
     states = ros.probe('actuator_state', ActuatorState, REALTIME)
     fake = ros.add(Node('fake_controller', context=ros.context))
-    pub = fake.create_publisher(TorqueCommand, 'tau_m_cmd', REALTIME)
+    # A controller's lease: the actuator requests one (a writer without does not match).
+    pub = fake.create_publisher(TorqueCommand, 'tau_m_cmd',
+                                with_liveliness(REALTIME, LIVELINESS_LEASE))
 
     def command(tau, age=0.0):
         m = TorqueCommand()

@@ -16,7 +16,8 @@ from mrfob_interfaces.msg import (
 )
 from mrfob_sim.actuator_node import ActuatorNode
 from mrfob_sim.environment_node import EnvironmentNode
-from mrfob_control.ros.timing import state_qos
+from mrfob_control.ros.timing import state_qos, with_liveliness
+from mrfob_control.schema import LIVELINESS_LEASE
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -36,7 +37,8 @@ def test_actuator_clamps_and_times_out_to_zero_torque(ros):
         Parameter('command_timeout', value=0.03)]))
     states = ros.probe('actuator_state', ActuatorState, QOS)
     node = _driver(ros)
-    pub = node.create_publisher(TorqueCommand, 'tau_m_cmd', QOS)
+    # A controller's lease: the actuator requests one (a writer without does not match).
+    pub = node.create_publisher(TorqueCommand, 'tau_m_cmd', with_liveliness(QOS, LIVELINESS_LEASE))
 
     def send():
         msg = TorqueCommand()

@@ -21,7 +21,9 @@ import math
 from typing import Any
 
 from builtin_interfaces.msg import Time
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, \
+    ReliabilityPolicy
 
 __all__ = [
     'TIMINGS',
@@ -34,6 +36,7 @@ __all__ = [
     'set_stamp',
     'stamp_from_ns',
     'state_qos',
+    'with_liveliness',
 ]
 
 TIMINGS = ('realtime', 'lockstep')
@@ -68,6 +71,23 @@ def publisher_qos(timing: str) -> QoSProfile:
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
+
+
+def with_liveliness(qos: QoSProfile, lease: float) -> QoSProfile:
+    """Return ``qos`` with AUTOMATIC liveliness and a lease of ``lease`` [s] (0: ``qos``).
+
+    A writer offering a lease L is alive while its process's middleware asserts it at least
+    every L; a reader requesting L learns within L that a writer's process died (its
+    liveliness_changed event) where a timeout on the data would also fire on a merely late
+    writer. DDS matches a writer to a reader only if the offered lease is no longer than the
+    requested one (a default writer's is infinite): so the realtime links' writers offer it
+    (always compatible), and a reader that requests it (the simulated actuator) says so.
+    """
+    if lease <= 0.0:
+        return qos
+    return QoSProfile(history=qos.history, depth=qos.depth, reliability=qos.reliability,
+                      durability=qos.durability, liveliness=LivelinessPolicy.AUTOMATIC,
+                      liveliness_lease_duration=Duration(seconds=lease))
 
 
 def stamp_from_ns(ns: int) -> Time:
