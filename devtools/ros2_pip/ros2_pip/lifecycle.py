@@ -25,7 +25,7 @@ Copied from ros2cli 0.32 (Jazzy), ``ros2lifecycle``:
 Deviations from ros2cli:
 
 - No daemon (``ros2_pip.node``): ``nodes`` and ``get`` without a node spin the whole
-  ``--spin-time`` (3.5 s by default); ``get``, ``list`` and ``set`` of one node stop waiting as
+  ``--spin-time`` (5 s at most by default); ``get``, ``list`` and ``set`` of one node stop waiting as
   soon as its ``get_state`` service (of type GetState) is visible, with the node replacements
   of ``ros2_pip.node.DirectNode``, and otherwise say ``Node not found`` after ``--spin-time``
   (at once for a hidden name without ``--include-hidden-nodes``). Visible means that this
@@ -233,7 +233,7 @@ def _find_node(args: argparse.Namespace, services: tuple[str, ...]) -> tuple:
             _client(direct, node_name, service)
         return _client(direct, node_name, 'get_state').service_is_ready()
 
-    if not direct.spin_until(found, direct.spin_time, restart=True):
+    if not direct.spin_until(found, direct.wait_time, restart=True):
         return direct, None
     return direct, node_name
 

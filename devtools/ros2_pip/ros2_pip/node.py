@@ -10,9 +10,10 @@ Deviations from ros2cli:
 - There is no ROS 2 daemon, so every command discovers the graph itself through one direct
   node. ``--no-daemon`` is accepted and ignored. ros2cli's ``DirectNode`` always spins for the
   whole ``--spin-time`` (default 0.5 s); here a command that is about one thing (a node, a
-  topic with a publisher) spins only until that thing is visible, and a command that lists the
-  graph spins the whole ``--spin-time``. Its default, :data:`DEFAULT_SPIN_TIME` = 3.5 s, is the
-  discovery bound measured here (``benchmarks/bench_cli.py``, README): a running node answers
+  topic with a publisher) spins only until that thing is visible (for at most
+  :data:`TARGET_SPIN_TIME` = 5 s unless ``--spin-time`` is given), and a command that lists
+  the graph spins the whole ``--spin-time``. Its default, :data:`DEFAULT_SPIN_TIME` = 3.5 s, is
+  the discovery bound measured here (``benchmarks/bench_cli.py``, README): a running node answers
   a new participant's first announcement at once, but Fast DDS 2.14 starts receiving only
   after sending that announcement (``RTPSParticipantImpl::enable``), so the answer is lost in
   a quarter to half of the runs and the node is seen only at its next periodic announcement
@@ -37,6 +38,7 @@ from collections.abc import Callable
 
 __all__ = [
     'DEFAULT_SPIN_TIME',
+    'TARGET_SPIN_TIME',
     'DirectNode',
     'NodeName',
     'add_arguments',
@@ -50,6 +52,11 @@ __all__ = [
 ]
 
 DEFAULT_SPIN_TIME = 3.5  # [s] ros2cli: 0.5 (DEFAULT_TIMEOUT); the discovery bound, see above
+# [s] the bound of a wait for one node or topic (it ends when that is seen): the node
+# replacements (~0.75 s) plus the 3 s announcement period plus margin. At 3.5 s, 1 of 24
+# `ros2 param get` of a running node said `Node not found` after 3.8 s (Dec 21; 4.6 s was
+# seen once before); lists keep DEFAULT_SPIN_TIME (they always spin it whole).
+TARGET_SPIN_TIME = 5.0
 POLL_PERIOD = 0.01  # [s] graph polling period while waiting for something to appear
 # [s] a targeted wait replaces its node (a new participant) when it has seen nothing this long
 # after the node was made: 1st, 2nd, ... replacement; afterwards it keeps the last one
@@ -70,10 +77,11 @@ def _positive_float(value: str) -> float:
 def add_arguments(parser: argparse.ArgumentParser, *, strategy: bool = True) -> None:
     """Add the options of ros2cli's direct node (and, with ``strategy``, ``--no-daemon``)."""
     parser.add_argument(
-        '--spin-time', type=_positive_float, default=DEFAULT_SPIN_TIME,
+        '--spin-time', type=_positive_float, default=None,
         help='Spin time in seconds to wait for discovery (there is no daemon here, so this '
              'always applies; a command about one node or topic stops as soon as it is seen) '
-             '(default %(default)s s)')
+             f'(default {DEFAULT_SPIN_TIME:g} s for lists, {TARGET_SPIN_TIME:g} s at most for '
+             'one node or topic)')
     parser.add_argument(
         '-s', '--use-sim-time', action='store_true',
         help='Enable ROS simulation time')
@@ -191,7 +199,9 @@ class DirectNode:
         self._events = events
         self.restarts = 0
         self._open()
-        self.spin_time = float(getattr(args, 'spin_time', DEFAULT_SPIN_TIME))
+        given = getattr(args, 'spin_time', None)
+        self.spin_time = DEFAULT_SPIN_TIME if given is None else float(given)  # lists
+        self.wait_time = TARGET_SPIN_TIME if given is None else float(given)  # one thing
         if until is None and target_node is not None:
             if include_hidden is None:
                 include_hidden = bool(getattr(args, 'include_hidden_nodes', False))
@@ -200,7 +210,8 @@ class DirectNode:
                 return node_is_visible(self.node, target_node, include_hidden)
         self.node_seen = False
         if spin:
-            self.node_seen = self.spin_until(until, self.spin_time, restart=until is not None)
+            self.node_seen = self.spin_until(until, self.wait_time if until is not None
+                                             else self.spin_time, restart=until is not None)
 
     def _open(self) -> None:
         from rclpy.parameter import Parameter

@@ -13,10 +13,11 @@ with ``/**`` wildcard keys used unless ``--no-use-wildcard``. The services are r
 ``rclpy.parameter_client.AsyncParameterClient``.
 
 Deviations from ros2cli: no daemon (see ``ros2_pip.node``); a command about one node waits
-for it once, for ``max(--spin-time, --timeout)`` seconds, and goes on as soon as the node or its
+for it once, for ``max(--spin-time, --timeout)`` seconds (``--spin-time`` of a targeted wait:
+5 s by default), and goes on as soon as the node or its
 parameter services are visible (ros2cli spins the whole ``--spin-time`` and then waits up to
 ``--timeout`` more for the node name), so ``Node not found`` comes after the discovery bound of
-``ros2_pip.node`` (3.5 s by default) and an existing node answers without a fixed wait; the
+``ros2_pip.node`` (5 s by default) and an existing node answers without a fixed wait; the
 parameter client is created before that wait and reused by every call of the command, so the
 server has matched it by the time the first request goes out; the 5 s wait for the parameter
 services really is 5 s (ros2cli's ``busy_wait_client`` subtracts the elapsed time with the
@@ -225,7 +226,7 @@ def _find_node(args: argparse.Namespace) -> tuple[DirectNode, str | None]:
         return (node_is_visible(direct.node, node_name, args.include_hidden_nodes)
                 or (not hidden and _client(direct, node_name).services_are_ready()))
 
-    if not direct.spin_until(found, max(direct.spin_time, float(args.timeout)), restart=True):
+    if not direct.spin_until(found, max(direct.wait_time, float(args.timeout)), restart=True):
         return direct, None
     return direct, node_name
 

@@ -508,7 +508,7 @@ def _echo_main(args: argparse.Namespace):
     # The EventsExecutor cannot hand a message info to a callback (SystemError in these
     # wheels), so -i spins the SingleThreadedExecutor.
     with DirectNode(args, events=not args.include_message_info, spin=False) as direct:
-        direct.spin_until(lambda: _has_publisher(direct, args.topic_name), direct.spin_time,
+        direct.spin_until(lambda: _has_publisher(direct, args.topic_name), direct.wait_time,
                           restart=True)
         qos_profile = _choose_qos(direct.node, args)
         if args.message_type is None:
@@ -627,7 +627,7 @@ def _hz_main(args: argparse.Namespace):
 
     filter_expr = _expr_eval(args.filter_expr) if args.filter_expr else None
     with DirectNode(args, events=True, spin=False) as direct:
-        direct.spin_until(lambda: _has_publisher(direct, args.topic_name), direct.spin_time,
+        direct.spin_until(lambda: _has_publisher(direct, args.topic_name), direct.wait_time,
                           restart=True)
         # pause hz until topic is published
         msg_class = get_msg_class(direct, args.topic_name, blocking=True,
