@@ -25,12 +25,13 @@ Copied from ros2cli 0.32 (Jazzy), ``ros2lifecycle``:
 Deviations from ros2cli:
 
 - No daemon (``ros2_pip.node``): ``nodes`` and ``get`` without a node spin the whole
-  ``--spin-time`` (5 s at most by default); ``get``, ``list`` and ``set`` of one node stop waiting as
-  soon as its ``get_state`` service (of type GetState) is visible, with the node replacements
-  of ``ros2_pip.node.DirectNode``, and otherwise say ``Node not found`` after ``--spin-time``
-  (at once for a hidden name without ``--include-hidden-nodes``). Visible means that this
-  command's GetState client has matched the node's server (ros2cli looks for the service in
-  the graph and also needs the node's name, which often appears after the services).
+  ``--spin-time`` (3.5 s by default); ``get``, ``list`` and ``set`` of one node stop waiting
+  as soon as its ``get_state`` service (of type GetState) is visible, with the node
+  replacements of ``ros2_pip.node.DirectNode``, and otherwise say ``Node not found`` after
+  ``--spin-time`` (5 s by default for this wait: ``ros2_pip.node.TARGET_SPIN_TIME``; at once
+  for a hidden name without ``--include-hidden-nodes``). Visible means that this command's
+  GetState client has matched the node's server (ros2cli looks for the service in the graph
+  and also needs the node's name, which often appears after the services).
   The service clients are made before that wait and reused, so that the node has matched
   them when the first request goes out (ros2cli makes them after its discovery).
 - ``set``: ``Transitioning failed`` (stderr) and an exception of the call exit with status 1
