@@ -16,7 +16,9 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy', reason='bringup tests need rclpy (run: make test)')
 from mrfob_tools.bringup import Bringup, BringupError  # noqa: E402
+from mrfob_interfaces.msg import ActuatorState, ControllerState  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 
 pytestmark = pytest.mark.ros
 NODES = {'actuator', 'environment', 'controller', 'reference'}
@@ -70,8 +72,15 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
     try:
         assert out.wait_for(r'^bringup: 4 nodes up', timeout=120), '\n'.join(out.lines)
         assert ros.spin_until(lambda: NODES | {'mrfob_recorder'} <= _graph_nodes(probe), 30)
-        # Let it run: the recorder writes every topic at 2 kHz meanwhile.
-        ros.spin_for(2.0)
+        # Let it run until this probe has seen 1500 of each 2 kHz state (a fixed 2 s gave 954
+        # controller states on a slow CI run): the recorder writes them meanwhile.
+        seen = {'controller_state': 0, 'actuator_state': 0}
+        for topic, cls in (('controller_state', ControllerState),
+                           ('actuator_state', ActuatorState)):
+            probe.create_subscription(
+                cls, topic, lambda _m, t=topic: seen.__setitem__(t, seen[t] + 1),
+                QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
+        assert ros.spin_until(lambda: min(seen.values()) >= 1500, 60), seen
         signal_group(proc, signal.SIGINT)
         assert proc.wait(timeout=90) == 0
     finally:
