@@ -258,6 +258,10 @@ def test_realtime_environment_lost_is_flagged_zero_torque_and_bounded(ros, scena
     ctl_states = ros.probe('controller_state', ControllerState, REALTIME)
     assert ros.spin_until(lambda: sum(not m.stale_input for _, m in ctl_states) > 100,
                           timeout=30.0)
+    # 1 s more, so that 'before' holds the step response's peak: right after the first 100
+    # ticks it was 1.0-2.4 N m from run to run, and the environment's loss, flagged within
+    # its 15 ms liveliness lease since Dec 21, could land on the low side (2.4 > 2 x 1.0 + 0.1).
+    ros.spin_for(1.0)
     before = max(abs(m.tau_e) for _, m in states)
     ros.remove(nodes['environment'])
     t_stop = time.monotonic()
@@ -268,7 +272,9 @@ def test_realtime_environment_lost_is_flagged_zero_torque_and_bounded(ros, scena
     ros.spin_for(0.5)
     lost = [m for t, m in states if t > t_flag]
     assert lost and all(m.environment_lost and m.tau_m == 0.0 for m in lost)
-    assert all(math.isfinite(m.theta) and abs(m.tau_e) <= 2.0 * before + 0.1 for m in lost)
+    assert all(math.isfinite(m.theta) and abs(m.tau_e) <= 2.0 * before + 0.1 for m in lost), (
+        f'|tau_e| up to {max(abs(m.tau_e) for m in lost):.3f} N m while lost, {before:.3f} '
+        f'before; flagged after {(t_flag - t_stop) * 1e3:.1f} ms')
     ctl_lost = [m for t, m in ctl_states if t > t_flag + 0.05]
     assert ctl_lost and all(m.environment_lost and m.tau_m == 0.0 for m in ctl_lost)
     print(f'\nrealtime, environment lost: flagged after {(t_flag - t_stop) * 1e3:.1f} ms '
