@@ -10,6 +10,7 @@ run in this profile equals the two single-joint runs bit for bit.
 from __future__ import annotations
 
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from mrfob_control.controller_node import ControllerNode
@@ -65,6 +66,16 @@ def _feed_until(ros, node, states, ref, cmds, n, **efforts):
     return cmds[start:]
 
 
+def _settled(ros, node, states, ref, cmds, tol: float, timeout: float = 20.0):
+    """Feed 40 states at a time until b's command is within ``tol`` of 0.8 N m (or timeout)."""
+    deadline = time.monotonic() + timeout
+    got = _feed_until(ros, node, states, ref, cmds, 40)
+    while abs(got[-1][1] - 0.8) >= tol and time.monotonic() < deadline:
+        ros.spin_for(0.05)
+        got = _feed_until(ros, node, states, ref, cmds, 40)
+    return got
+
+
 def test_commands_in_joint_order_from_names_in_any_order(ros):
     """Two finite commands per state, a's first: u = tau_ref + P (tau_ref - tau_e) at rest."""
     _controller(ros)
@@ -72,11 +83,10 @@ def test_commands_in_joint_order_from_names_in_any_order(ros):
     got = _feed_until(ros, node, states, ref, cmds, 40)
     assert all(len(c) == 2 and all(math.isfinite(v) for v in c) for c in got)
     # b (PD only) at rest with tau_ref 0.3, tau_e 0.2: 0.3 + 5 * 0.1 once the D term decays.
-    # It decays over elapsed time (trigger state: 40 ticks may take only ~20 ms), so wait.
-    # The pause is no starvation (the timer's stale ticks send zeros meanwhile), but one late
-    # tick of the harness scales the gains for a while (gain_scale_interval): feed 0.1 s or so.
-    ros.spin_for(0.5)
-    got = _feed_until(ros, node, states, ref, cmds, 100)
+    # It decays over elapsed time (trigger state: 40 ticks may take only ~20 ms), and a late
+    # tick of the harness scales the gains for a while (gain_scale_interval; 1 of 4 runs
+    # beside other tests, Dec 21): feed until it has settled.
+    got = _settled(ros, node, states, ref, cmds, 1e-6)
     assert got[-1][1] == pytest.approx(0.8, abs=1e-6)
     assert abs(got[-1][0]) > 0.0
 
@@ -85,7 +95,9 @@ def test_nan_on_one_joint_stops_that_joint_only(ros):
     """NaN effort on a: a's command is 0 N m with a fault; b's stays what it was."""
     ctl = _controller(ros)
     node, states, ref, cmds = _robot(ros)
-    before = _feed_until(ros, node, states, ref, cmds, 40)[-1]
+    # Until b's D term has decayed (elapsed time, not a count of commands: 40 came within
+    # 20 ms once, b then 0.083 N m off).
+    before = _settled(ros, node, states, ref, cmds, 1e-3)[-1]
     outs = []
     node.create_subscription(type(ctl._outputs._msgs[0]), 'a/controller_state',
                              lambda m: outs.append(m), QOS)
