@@ -10,6 +10,7 @@ import math
 
 from mrfob_control.core.compensation import I_TAU_E, I_VALID
 from mrfob_control.ros.timing import set_stamp
+from mrfob_control.ros.wire import create_fast_publisher, destroy_publisher
 from mrfob_interfaces.msg import ControllerState
 
 __all__ = ['ControllerOutputs']
@@ -21,7 +22,7 @@ class ControllerOutputs:
     def __init__(self, node, joints, qos) -> None:
         topics = (['controller_state'] if len(joints) == 1 else
                   [f'{j}/controller_state' for j in joints])
-        self._pubs = [node.create_publisher(ControllerState, t, qos) for t in topics]
+        self._pubs = [create_fast_publisher(node, ControllerState, t, qos) for t in topics]
         self._msgs = [ControllerState() for _ in joints]
         self._saturated = 0
 
@@ -70,5 +71,5 @@ class ControllerOutputs:
     def destroy(self, node) -> None:
         """Destroy the publishers."""
         for pub in self._pubs:
-            node.destroy_publisher(pub)
+            destroy_publisher(node, pub)
         self._pubs = []

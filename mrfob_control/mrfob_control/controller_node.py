@@ -77,6 +77,7 @@ from mrfob_control.ros.timing import (
     StepClock,
     StepMailbox,
 )
+from mrfob_control.ros.wire import create_fast_subscription
 from mrfob_control.schema import build, check_joint_names, joint_parameter, Schema
 from mrfob_control.schemas import CONTROLLER_JOINT, controller_schema
 from rcl_interfaces.msg import SetParametersResult
@@ -273,10 +274,10 @@ class ControllerNode(LifecycleNode):
         qos = state_qos(self.timing)
         lockstep = self.timing == 'lockstep'
         self._entities = [
-            self.create_subscription(self._io.state_type, self._io.state_topic,
+            create_fast_subscription(self, self._io.state_type, self._io.state_topic,
                                      self._on_state_lockstep if lockstep
                                      else self._on_state_realtime, qos),
-            self.create_subscription(self._io.reference_type, self._io.reference_topic,
+            create_fast_subscription(self, self._io.reference_type, self._io.reference_topic,
                                      self._on_reference_lockstep if lockstep
                                      else self._on_reference_realtime, qos),
             self.create_timer(self.period, self._on_timer_lockstep if lockstep
@@ -434,8 +435,9 @@ class ControllerNode(LifecycleNode):
     def _compute(self, tau_ref, state, stamp_ns: int, stale: bool, step: int | None = None):
         """One tick for every joint: fill the core's inputs, run it, publish; return the output.
 
-        Realtime fills reused messages (publish() serializes at once; building one costs more
-        than filling it); lockstep keeps each tick's messages to answer a re-sent state.
+        The messages are reused (publish() serializes at once; building one costs more than
+        filling it): lockstep answers a re-sent state with the last tick's, which stay as they
+        were until the next tick.
         """
         realtime = self.timing == 'realtime'
         core, io = self.core, self._io
@@ -471,9 +473,9 @@ class ControllerNode(LifecycleNode):
         if any(faults) and not (stale or state is None or lost):
             self._warn_faults(faults)
         outs = self._outputs.fill(self, tau_ref, x, faults, stamp_ns, state is None, lost,
-                                  reuse=realtime)
+                                  reuse=True)
         cmd = io.publish(taus, stamp_ns, None if (stale or state is None) else state, step,
-                         reuse=realtime)
+                         reuse=True)
         self._outputs.publish(outs)
         self.tick += 1
         self._rate.tick()

@@ -32,6 +32,7 @@ from mrfob_control.core.compensation import (
     I_VALID,
 )
 from mrfob_control.ros.timing import ns_from_stamp, set_stamp, with_liveliness
+from mrfob_control.ros.wire import create_fast_publisher, destroy_publisher
 from mrfob_interfaces.msg import ActuatorState, TorqueCommand, TorqueReference
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -77,8 +78,9 @@ class MrfobIO:
         self.n = 1
         self.faults = ['']
         self._clock = settings['clock']
-        self._pub = node.create_publisher(
-            TorqueCommand, 'tau_m_cmd', with_liveliness(out_qos, settings['liveliness_lease']))
+        self._pub = create_fast_publisher(
+            node, TorqueCommand, 'tau_m_cmd',
+            with_liveliness(out_qos, settings['liveliness_lease']))
         self._cmd = TorqueCommand()
 
     @staticmethod
@@ -130,7 +132,7 @@ class MrfobIO:
 
     def destroy(self, node) -> None:
         """Destroy the command publisher."""
-        node.destroy_publisher(self._pub)
+        destroy_publisher(node, self._pub)
 
 
 class JointStateIO:

@@ -35,11 +35,13 @@ from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
 from mrfob_control.ros.timing import (
     LastReply,
+    ns_from_stamp,
     publisher_qos,
     set_stamp,
     state_qos,
     StepClock,
 )
+from mrfob_control.ros.wire import create_fast_publisher, create_fast_subscription
 from mrfob_control.schema import build, check_joint_names, joint_parameter, Schema
 from mrfob_control.schemas import REFERENCE_JOINT, reference_schema
 from mrfob_interfaces.msg import TorqueReference
@@ -78,16 +80,16 @@ class ReferenceNode(Node):
         qos = state_qos(self.timing)
         out_qos = publisher_qos(self.timing)
         if self.interface == 'mrfob':
-            self._publisher = self.create_publisher(TorqueReference, 'tau_ref', out_qos)
+            self._publisher = create_fast_publisher(self, TorqueReference, 'tau_ref', out_qos)
         else:
             self._publisher = self.create_publisher(Float64MultiArray, 'controller/reference',
                                                     out_qos)
         self._t0 = None
         self._timer = None
-        self._msg = self._new_msg()  # reused in real time: one message object, not per tick
+        self._msg = self._new_msg()  # reused: one message object, not one per tick
         if self.timing == 'lockstep':
             self._last = LastReply()
-            self.create_subscription(Clock, '/clock', self._on_clock, qos)
+            create_fast_subscription(self, Clock, '/clock', self._on_clock, qos)
         else:
             self._start_timer()
         apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
@@ -146,11 +148,10 @@ class ReferenceNode(Node):
     def _new_msg(self):
         return TorqueReference() if self.interface == 'mrfob' else Float64MultiArray()
 
-    def _fill(self, msg, stamp, t: float, step: int | None):
+    def _fill(self, msg, stamp_ns: int, t: float, step: int | None):
         values = [evaluate(pr, t) for pr in self._profiles]
         if self.interface == 'mrfob':
-            if stamp is not None:
-                msg.header.stamp = stamp
+            set_stamp(msg.header.stamp, stamp_ns)
             msg.tau_ref = values[0]
         else:
             set_array(msg, values, step)
@@ -169,9 +170,7 @@ class ReferenceNode(Node):
         if self._t0 is None:
             self._t0 = now
         t = (now - self._t0).nanoseconds * 1e-9
-        msg = self._fill(self._msg, None, t, None)
-        if self.interface == 'mrfob':
-            set_stamp(msg.header.stamp, now.nanoseconds)
+        msg = self._fill(self._msg, now.nanoseconds, t, None)
         self._publisher.publish(msg)
         changes = [next_change(pr, t) for pr in self._profiles]
         if any(c is None for c in changes):
@@ -189,8 +188,9 @@ class ReferenceNode(Node):
             return
         if k < self._last.step:
             return
-        # As the offline runner: tau_ref(k T).
-        msg = self._fill(self._new_msg(), clock.clock, k * step_clock.period, k)
+        # As the offline runner: tau_ref(k T). The message is reused: only the last step's
+        # reply is ever re-sent, and publish() serializes at once.
+        msg = self._fill(self._msg, ns_from_stamp(clock.clock), k * step_clock.period, k)
         self._last.set(k, msg)
         self._publisher.publish(msg)
 

@@ -61,12 +61,12 @@ from mrfob_control.ros.timing import (
     NewestSample,
     publisher_qos,
     set_stamp,
-    stamp_from_ns,
     state_qos,
     StepClock,
     StepMailbox,
     with_liveliness,
 )
+from mrfob_control.ros.wire import create_fast_publisher, create_fast_subscription
 from mrfob_control.schema import check_joint_names, joint_parameter
 from mrfob_interfaces.msg import TorqueCommand
 from mrfob_sim.plant_clock import PlantClock
@@ -135,7 +135,7 @@ class ActuatorNode(Node):
                 with_liveliness(COMMAND_QOS, self.liveliness_lease), event_callbacks=cmd_events)
         else:
             self._joint_state_pub = None
-            self.create_subscription(TorqueCommand, 'tau_m_cmd', on_cmd,
+            create_fast_subscription(self, TorqueCommand, 'tau_m_cmd', on_cmd,
                                      with_liveliness(qos, self.liveliness_lease),
                                      event_callbacks=cmd_events)
         add_named_validator(self, self._validate)
@@ -147,7 +147,8 @@ class ActuatorNode(Node):
         self._timed_out = False
         self._env_lost = False
         if lockstep:
-            self._clock_pub = self.create_publisher(Clock, '/clock', qos)
+            self._clock_pub = create_fast_publisher(self, Clock, '/clock', qos)
+            self._clock_msg = Clock()
             self._env = StepMailbox()  # step index -> {joint: (q, q_dot)}
             self._cmd = StepMailbox()  # step index -> commanded tau_m per joint
             self._started = False
@@ -446,9 +447,8 @@ class ActuatorNode(Node):
             joint.state_pub.publish(state)
             joint.last_state = state
         self._publish_joint_state(stamp_ns)
-        clock = Clock()
-        clock.clock = stamp_from_ns(stamp_ns)
-        self._clock_pub.publish(clock)
+        set_stamp(self._clock_msg.clock, stamp_ns)
+        self._clock_pub.publish(self._clock_msg)
         self._last_sent = time.monotonic()
 
     def _maybe_start(self) -> None:

@@ -39,6 +39,7 @@ from mrfob_control.ros.timing import (
     StepClock,
     with_liveliness,
 )
+from mrfob_control.ros.wire import create_fast_publisher, create_fast_subscription
 from mrfob_control.schema import check_joint_names, joint_parameter
 from mrfob_interfaces.msg import ActuatorState, EnvironmentState
 from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
@@ -65,7 +66,7 @@ class _EnvJoint:
         self.theta.value = (0.0, 0.0, None)
         self.next = 0  # lockstep: index of the next actuator state expected
         self.last = LastReply()  # lockstep: the state answering actuator state next - 1
-        self.out = EnvironmentState()  # realtime: reused (publish() serializes at once)
+        self.out = EnvironmentState()  # reused (publish() serializes at once)
         self.initial = None
 
 
@@ -92,11 +93,11 @@ class EnvironmentNode(Node):
         lockstep = self.timing == 'lockstep'
         for joint in self.joints:
             joint.initial = self._state_msg(joint, 0)
-            joint.pub = self.create_publisher(
-                EnvironmentState, topic(self.joint_names, joint.name, 'environment_state'),
+            joint.pub = create_fast_publisher(
+                self, EnvironmentState, topic(self.joint_names, joint.name, 'environment_state'),
                 out_qos if lockstep else with_liveliness(out_qos, p['liveliness_lease']))
-            self.create_subscription(
-                ActuatorState, topic(self.joint_names, joint.name, 'actuator_state'),
+            create_fast_subscription(
+                self, ActuatorState, topic(self.joint_names, joint.name, 'actuator_state'),
                 (lambda msg, j=joint: self._on_actuator_lockstep(j, msg)) if lockstep else
                 (lambda msg, j=joint: self._on_actuator_realtime(j, msg)), qos)
         self._announce = None
@@ -199,7 +200,7 @@ class EnvironmentNode(Node):
     # ---------------------------------------------------------------- stepping
     def _state_msg(self, joint: _EnvJoint, stamp_ns: int, msg: EnvironmentState | None = None
                    ) -> EnvironmentState:
-        """Fill ``msg`` (a new one if None: lockstep keeps its replies) at ``stamp_ns``."""
+        """Fill ``msg`` (a new one if None) at ``stamp_ns``."""
         x = joint.sim.x
         active = joint.sim.active(self.period)
         msg = EnvironmentState() if msg is None else msg
@@ -232,7 +233,8 @@ class EnvironmentNode(Node):
             self._announce = None
         joint.sim.step(msg.theta, msg.theta_dot, self.period)
         joint.next += 1
-        joint.last.set(k, self._state_msg(joint, self.clock.ns(joint.next)))
+        # joint.out is reused: only the last step's reply is ever re-sent
+        joint.last.set(k, self._state_msg(joint, self.clock.ns(joint.next), joint.out))
         joint.pub.publish(joint.last.reply)
 
     def _tick_realtime(self) -> None:

@@ -13,6 +13,7 @@ import math
 from mrfob_control.core.friction import friction_from_preset
 from mrfob_control.core.limits import saturate
 from mrfob_control.ros.timing import NewestSample, ns_from_stamp, set_stamp
+from mrfob_control.ros.wire import create_fast_publisher, create_fast_subscription
 from mrfob_interfaces.msg import ActuatorState, EnvironmentState, SimGroundTruth
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.integrator import COUPLING_SPLIT_EXTRAPOLATE, X_E_FRC, X_THETA, \
@@ -47,20 +48,19 @@ class SimJoint:
         self.params = ActuatorParams(J_m=values['J_m'], k=values['k'])
         self.tau_max = values['tau_max']
         self.sim = ActuatorSim(self.params, self.friction, coupling=coupling, h=h)
-        self.state_pub = node.create_publisher(ActuatorState, topic(joints, name,
-                                                                   'actuator_state'), out_qos)
-        self.truth_pub = node.create_publisher(SimGroundTruth, topic(joints, name,
-                                                                    'sim_ground_truth'),
-                                               out_qos)
-        node.create_subscription(EnvironmentState, topic(joints, name, 'environment_state'),
+        self.state_pub = create_fast_publisher(
+            node, ActuatorState, topic(joints, name, 'actuator_state'), out_qos)
+        self.truth_pub = create_fast_publisher(
+            node, SimGroundTruth, topic(joints, name, 'sim_ground_truth'), out_qos)
+        create_fast_subscription(node, EnvironmentState, topic(joints, name, 'environment_state'),
                                  lambda msg, j=self: env_callback(j, msg), qos,
                                  event_callbacks=events)
         self.noise = SensorNoise(SensorNoiseParams(**{n: values['noise.' + n] for n in NOISE},
                                                    seed=seed))
         # The exact state for the simulated environment when actuator_state is noisy: the
         # environment node then listens to sim_coupling (-r actuator_state:=sim_coupling).
-        self.coupling_pub = node.create_publisher(
-            ActuatorState, topic(joints, name, 'sim_coupling'), out_qos) \
+        self.coupling_pub = create_fast_publisher(
+            node, ActuatorState, topic(joints, name, 'sim_coupling'), out_qos) \
             if self.noise.params.enabled else None
         # Published message objects are reused where nothing keeps them (building one costs
         # more than filling it); publish() serializes at once.

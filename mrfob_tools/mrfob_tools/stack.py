@@ -167,6 +167,7 @@ def _make_probe(node_cls, context, timing: str):
     """Build a node that collects controller_state and sim_ground_truth into lists."""
     from mrfob_interfaces.msg import ControllerState, SimGroundTruth
     from mrfob_control.ros.timing import ns_from_stamp, state_qos
+    from mrfob_control.ros.wire import create_fast_subscription
     from rclpy.qos import ReliabilityPolicy
 
     class Probe(node_cls):
@@ -179,8 +180,10 @@ def _make_probe(node_cls, context, timing: str):
             qos = state_qos('lockstep')
             if timing != 'lockstep':
                 qos.reliability = ReliabilityPolicy.BEST_EFFORT
-            self.create_subscription(ControllerState, 'controller_state', self._on_state, qos)
-            self.create_subscription(SimGroundTruth, 'sim_ground_truth', self._on_truth, qos)
+            create_fast_subscription(self, ControllerState, 'controller_state', self._on_state,
+                                     qos)
+            create_fast_subscription(self, SimGroundTruth, 'sim_ground_truth', self._on_truth,
+                                     qos)
 
         def _on_state(self, m):
             stamp = ns_from_stamp(m.header.stamp)

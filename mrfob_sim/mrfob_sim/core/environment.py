@@ -8,6 +8,7 @@ change at 15 s); the state (q, q_dot) is continuous across a switch.
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, MISSING
 import math
@@ -102,7 +103,7 @@ class EnvironmentSchedule:
 
     def index_at(self, t: float) -> int:
         """Return the index of the environment in effect at time ``t`` [s]."""
-        return int(np.searchsorted(np.asarray(self.times), t, side='right') - 1)
+        return bisect.bisect_right(self.times, t) - 1  # as searchsorted(side='right')
 
     def at(self, t: float) -> EnvironmentParams:
         """Return the environment in effect at time ``t`` [s]."""
