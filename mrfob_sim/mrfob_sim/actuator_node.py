@@ -273,6 +273,12 @@ class ActuatorNode(Node):
 
     # ---------------------------------------------------------------- realtime
     def _on_command_realtime(self, msg) -> None:
+        if self._cmd_dead_ns is not None and self.interface == 'mrfob' and \
+                ns_from_stamp(msg.header.stamp) <= self._cmd_dead_ns:
+            # Sent before its writer was known dead, taken after (it was queued): applying it
+            # would undo the cut, and it says nothing of a live writer (Dec 21: a removed
+            # controller's last nonzero command revived the mark, 10 ms of torque after it).
+            return
         values = self._command_values(msg)
         if values is None:
             return

@@ -54,3 +54,26 @@ def test_a_zero_lease_leaves_the_default_liveliness(ros):
         assert len(offered) == 1 and len(requested) == 1, topic
         for _kind, lease in offered + requested:
             assert lease > 1e6, topic  # infinite, as DDS reports it
+
+
+def test_a_command_queued_before_the_loss_neither_applies_nor_revives(ros):
+    """A command stamped before the writer was known dead is dropped; a later one revives.
+
+    Realtime: the queued one (taken after the loss) would undo the cut.
+    """
+    from mrfob_control.ros.timing import set_stamp
+    from mrfob_interfaces.msg import TorqueCommand
+
+    actuator = ros.add(ActuatorNode(context=ros.context,
+                                    parameter_overrides=[Parameter('rate_hz', value=100.0)]))
+    dead_ns = actuator.get_clock().now().nanoseconds
+    actuator._cmd_dead_ns = dead_ns
+    held = actuator._cmd_in.value
+    queued = TorqueCommand(tau_m=3.0)
+    set_stamp(queued.header.stamp, dead_ns - 5_000_000)
+    actuator._on_command_realtime(queued)
+    assert actuator._cmd_dead_ns == dead_ns and actuator._cmd_in.value == held
+    fresh = TorqueCommand(tau_m=2.0)
+    set_stamp(fresh.header.stamp, dead_ns + 1)
+    actuator._on_command_realtime(fresh)
+    assert actuator._cmd_dead_ns is None and actuator._cmd_in.value == (2.0,)
