@@ -225,3 +225,24 @@ def test_report_table_lists_every_case():
     assert len(lines) == 2 + len(rep.verdicts)
     for v, line in zip(rep.verdicts, lines[2:], strict=True):
         assert line.startswith(v.port) and v.terminations in line
+
+
+def test_ss2tf_equals_scipys_for_every_standard_port():
+    """port.ss2tf (scipy.signal's algorithm, written out) == scipy.signal.ss2tf, bit for bit."""
+    import scipy.signal
+
+    from mrfob_control.core.passivity.port import ss2tf
+    from mrfob_control.core.passivity.terminations import Sampling
+
+    params = SystemParams(J_M, K, 0.154, 0.26, 125.66)
+    models = [port_model(params, c, s) for c in standard_cases(f_m=0.1)
+              for s in (None, Sampling(5e-4), Sampling(5e-4, delay=True))]
+    rng = np.random.default_rng(4)
+    systems = [(m.A, m.B, m.C, m.D) for m in models] + \
+        [(m.Phi, m.Bd, m.Cd, m.Dd) for m in models if m.Phi is not None] + \
+        [tuple(rng.normal(size=s) for s in ((n, n), (n, 1), (1, n), (1, 1))) for n in (1, 3, 6)]
+    for A, B, C, D in systems:
+        num, den = ss2tf(A, B, C, D)
+        ref_num, ref_den = scipy.signal.ss2tf(A, B, C, D)
+        assert np.array_equal(num, ref_num[0]) and np.array_equal(den, ref_den)
+    assert len(systems) > 20

@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 from numpy.polynomial import polynomial as npoly
-import scipy.signal
 
 from .statespace import (
     _bilinear_to_continuous,
@@ -38,16 +37,33 @@ def _modes(A, B, C):
     return lam, res, ok
 
 
+def ss2tf(A, B, C, D) -> tuple[np.ndarray, np.ndarray]:
+    """Return (num, den) of a SISO state-space model: scipy.signal.ss2tf's algorithm.
+
+    den = poly(A), num = poly(A - B C) + (D - 1) den, the same numpy operations as scipy's
+    (tests/control/test_passivity.py checks equality). Written out because importing
+    scipy.signal for this one function cost every controller process 0.9-1.3 s of its start
+    (``python -X importtime``: 1.3 of the 2.0 s of importing the controller node, Dec 21), and
+    the passivity guard needs it at start-up.
+    """
+    A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, B, C, D))
+    d = float(D[0, 0])
+    if A.size == 0:
+        return np.array([d]), np.ones(1)
+    den = np.poly(A)
+    return np.poly(A - np.dot(B[:, :1], C[:1, :])) + (d - 1) * den, den
+
+
 def _clean_tf(A, B, C, D, lam):
-    """Transfer function by scipy.signal.ss2tf with its rounding residue set to zero.
+    """Transfer function by :func:`ss2tf` with its rounding residue set to zero.
 
     ss2tf forms num = poly(A - B C) + (D - 1) poly(A) from eigenvalues, so a coefficient that is
     zero in exact arithmetic (e.g. Z(0) = 0 for the control port) comes out as roughly eps
     times the elementary symmetric function of the eigenvalue moduli. Coefficients below
     1e-9 of that size are zeroed; otherwise the sign test would read noise at w = 0.
     """
-    num, den = scipy.signal.ss2tf(A, B, C, D)
-    num = np.array(np.atleast_1d(num[0]), dtype=float)
+    num, den = ss2tf(A, B, C, D)
+    num = np.array(num, dtype=float)
     den = np.array(den, dtype=float)
     d = float(D[0, 0])
     lam_n = np.linalg.eigvals(A - B @ C) if A.size else np.array([])
@@ -96,8 +112,7 @@ class PortModel:
     def _tf(self) -> tuple[np.ndarray, np.ndarray]:
         if self.sampling is None:
             return self.exact_tf
-        num, den = scipy.signal.ss2tf(self.Phi, self.Bd, self.Cd, self.Dd)
-        return np.atleast_1d(num[0]), den
+        return ss2tf(self.Phi, self.Bd, self.Cd, self.Dd)
 
     @property
     def num(self) -> np.ndarray:
