@@ -278,6 +278,8 @@ class ActuatorNode(Node):
             # Sent before its writer was known dead, taken after (it was queued): applying it
             # would undo the cut, and it says nothing of a live writer (Dec 21: a removed
             # controller's last nonzero command revived the mark, 10 ms of torque after it).
+            # Stamps and the mark are wall time: one host, or clocks synchronised to within
+            # a restart (a restarted writer's are later; its alive event revives it anyway).
             return
         values = self._command_values(msg)
         if values is None:

@@ -106,7 +106,25 @@ def test_samples_off_the_fast_path_are_read_by_rclpy():
 
 
 def test_types_with_arrays_keep_rclpys_path():
-    assert codec_for(JointState) is None
+    """Arrays (JointState) and octets (bytes in rclpy) are not packed here."""
+    from std_msgs.msg import Byte
+
+    assert codec_for(JointState) is None and codec_for(Byte) is None
+
+
+def test_strings_read_as_rclpy_reads_them():
+    """Invalid UTF-8 replaced, a string cut at its first NUL: what deserialize_message gives."""
+    codec = codec_for(ControllerState)
+    data = bytearray(serialize_message(ControllerState(mode='ab', fault='xyz')))
+    i = bytes(data).index(b'ab\x00')
+    data[i:i + 2] = b'\xff\xfe'
+    j = bytes(data).index(b'xyz\x00')
+    data[j + 1] = 0  # 'x', NUL, 'z'
+    ours, theirs = codec.decode(bytes(data)), deserialize_message(bytes(data), ControllerState)
+    assert (ours.mode, ours.fault) == (theirs.mode, theirs.fault) == ('\ufffd\ufffd', 'x')
+    sent = ControllerState(mode='a\x00b')
+    assert deserialize_message(codec.encode(sent), ControllerState).mode == \
+        deserialize_message(serialize_message(sent), ControllerState).mode == 'a'
 
 
 @pytest.mark.ros
@@ -125,6 +143,8 @@ def test_a_node_survives_a_malformed_sample_and_takes_the_next(ros):
     sent = TorqueCommand(tau_m=0.25)
     sent.header.stamp.sec, sent.state_stamp.nanosec = 12, 34
     fast.publish(sent)
+    with pytest.raises(TypeError, match='Expected'):  # as rclpy's publish of a wrong type
+        fast.publish(TorqueReference())
     assert ros.spin_until(lambda: got, 5.0)
     ros.spin_for(0.1)
     assert len(got) == 1

@@ -17,7 +17,7 @@ Strings (``frame_id``, ``ControllerState.mode``) are packed with their lengths (
 per set of lengths, cached). A sample that is not plain little-endian CDR of the type (a
 big-endian peer, trailing padding) goes through rclpy's own conversion, so every valid message
 is read exactly; one that is not valid at all is dropped with a one-line error (the node keeps
-running). tests/unit/test_wire.py checks both directions against rclpy's
+running). tests/control/test_wire.py checks both directions against rclpy's
 ``serialize_message`` / ``deserialize_message``. Types with arrays or nested types other than
 Header and Time (JointState, Float64MultiArray) keep rclpy's ordinary publisher and
 subscription.
@@ -43,13 +43,14 @@ __all__ = ['Codec', 'Header', 'Stamp', 'codec_for', 'create_fast_publisher',
 
 # rosidl primitive type -> (struct code, size = CDR alignment [bytes])
 _PRIMITIVES = {
-    'double': ('d', 8), 'float': ('f', 4), 'boolean': ('?', 1), 'octet': ('B', 1),
+    'double': ('d', 8), 'float': ('f', 4), 'boolean': ('?', 1),  # octet: bytes in rclpy
     'int8': ('b', 1), 'uint8': ('B', 1), 'int16': ('h', 2), 'uint16': ('H', 2),
     'int32': ('i', 4), 'uint32': ('I', 4), 'int64': ('q', 8), 'uint64': ('Q', 8),
 }
 _TIME = 'builtin_interfaces/Time'
 _HEADER = 'std_msgs/Header'
 _NESTED = {_TIME: Time, _HEADER: std_msgs.msg.Header}
+_MAX_LAYOUTS = 64  # string-length combinations kept per type
 _CDR_LE = b'\x00\x01\x00\x00'  # encapsulation: plain CDR, little endian (what Fast DDS writes)
 
 
@@ -63,7 +64,7 @@ class Stamp:
 
 
 class Header:
-    """A std_msgs/Header as read off the wire (fast path: empty frame_id)."""
+    """A std_msgs/Header as read off the wire."""
 
     __slots__ = ('stamp', 'frame_id')
 
@@ -140,6 +141,8 @@ class Codec:
     def _layout(self, lengths: tuple[int, ...]) -> _Layout:
         layout = self._layouts.get(lengths)
         if layout is None:  # a handful per type: strings rarely change length
+            if len(self._layouts) > _MAX_LAYOUTS:  # junk lengths must not grow memory
+                self._layouts.clear()
             layout = self._layouts[lengths] = _Layout(self._leaves, lengths)
         return layout
 
@@ -151,7 +154,7 @@ class Codec:
         values = list(values)
         lengths = []
         for i in reversed(self._strings):
-            raw = values[i].encode()
+            raw = values[i].encode().split(b'\0', 1)[0]  # rclpy: up to the first NUL
             values[i:i + 1] = (len(raw) + 1, raw)
             lengths.append(len(raw))
         return _CDR_LE + self._layout(tuple(reversed(lengths))).struct.pack(*values)
@@ -192,19 +195,24 @@ class Codec:
             if kind == _HEADER:  # stamp, frame_id length, frame_id
                 header = Header(Stamp(values[i], values[i + 1]))
                 if values[i + 2] != 1:
-                    header.frame_id = values[i + 3][:-1].decode()
+                    header.frame_id = _text(values[i + 3])
                 setattr(out, name, header)
                 i += 4
             elif kind == _TIME:
                 setattr(out, name, Stamp(values[i], values[i + 1]))
                 i += 2
             elif kind == 'string':
-                setattr(out, name, values[i + 1][:-1].decode())
+                setattr(out, name, _text(values[i + 1]))
                 i += 2
             else:
                 setattr(out, name, values[i])
                 i += 1
         return out
+
+
+def _text(raw: bytes) -> str:
+    """Return a CDR string's bytes as rclpy reads them (to the first NUL, bad UTF-8 replaced)."""
+    return raw.split(b'\0', 1)[0].decode('utf-8', 'replace')
 
 
 _CODECS: dict[type, Codec | None] = {}
@@ -219,17 +227,20 @@ def codec_for(msg_type) -> Codec | None:
 
 
 class _FastPublisher:
-    """A publisher whose ``publish(msg)`` sends raw CDR when the message is on the fast path."""
+    """A publisher whose ``publish(msg)`` sends the message as raw CDR bytes."""
 
     def __init__(self, publisher, codec: Codec) -> None:
         self.publisher = publisher
         self._codec = codec
 
     def publish(self, msg) -> None:
-        data = self._codec.encode(msg)
-        self.publisher.publish(msg if data is None else data)
+        if not isinstance(msg, self._codec.msg_type):  # as rclpy's publish
+            raise TypeError(f'Expected {self._codec.msg_type}, got {type(msg)}')
+        self.publisher.publish(self._codec.encode(msg))
 
     def __getattr__(self, name: str):  # topic_name, handle, get_subscription_count, ...
+        if name == 'publisher':  # not set yet (copy, pickle): no recursion
+            raise AttributeError(name)
         return getattr(self.publisher, name)
 
 
