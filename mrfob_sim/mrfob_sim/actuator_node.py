@@ -276,8 +276,9 @@ class ActuatorNode(Node):
         if self._cmd_dead_ns is not None and self.interface == 'mrfob' and \
                 ns_from_stamp(msg.header.stamp) <= self._cmd_dead_ns:
             # Sent before its writer was known dead, taken after (it was queued): applying it
-            # would undo the cut, and it says nothing of a live writer (Dec 21: a removed
-            # controller's last nonzero command revived the mark, 10 ms of torque after it).
+            # would undo the cut, and it says nothing of a live writer (Dec 21: likely how a
+            # removed controller's queued command brought torque back for up to
+            # command_timeout after the cut, once in a full test run).
             # Stamps and the mark are wall time: one host, or clocks synchronised to within
             # a restart (a restarted writer's are later; its alive event revives it anyway).
             return
