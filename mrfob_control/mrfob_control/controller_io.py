@@ -26,14 +26,15 @@ class ControllerOutputs:
         self._msgs = [ControllerState() for _ in joints]
         self._saturated = 0
 
-    def fill(self, node, tau_ref, x, faults, stamp_ns: int, no_state: bool, lost: bool,
-             reuse: bool) -> list[ControllerState]:
+    def fill(self, node, tau_ref, x, faults, stamp_ns: int, no_state: bool,
+             lost: bool) -> list[ControllerState]:
         """Describe the tick just computed (``x``: the core's inputs, ``faults`` per joint).
 
-        ``no_state``: no state ever arrived (tau_e unknown: NaN).
+        ``no_state``: no state ever arrived (tau_e unknown: NaN). The messages are this
+        object's own, refilled every tick (publish() serializes at once).
         """
         core = node.core
-        outs = self._msgs if reuse else [ControllerState() for _ in self._msgs]
+        outs = self._msgs
         u, hat, tau_m, v = core.u, core.tau_frc_hat, core.tau_m, core.theta_dot
         for i, out in enumerate(outs):
             params = core.params[i]

@@ -472,8 +472,7 @@ class ControllerNode(LifecycleNode):
         taus = core.step(None, True)
         if any(faults) and not (stale or state is None or lost):
             self._warn_faults(faults)
-        outs = self._outputs.fill(self, tau_ref, x, faults, stamp_ns, state is None, lost,
-                                  reuse=True)
+        outs = self._outputs.fill(self, tau_ref, x, faults, stamp_ns, state is None, lost)
         cmd = io.publish(taus, stamp_ns, None if (stale or state is None) else state, step,
                          reuse=True)
         self._outputs.publish(outs)

@@ -150,7 +150,7 @@ class Codec:
         """Return the CDR bytes of ``msg``."""
         values = self._get(msg)
         if not self._strings:
-            return _CDR_LE + self._layout(()).struct.pack(*values)
+            return _CDR_LE + self._empty.pack(*values)
         values = list(values)
         lengths = []
         for i in reversed(self._strings):
