@@ -22,8 +22,7 @@ from mrfob_interfaces.msg import ActuatorState, ControllerState, EnvironmentStat
     TorqueCommand, TorqueReference
 from mrfob_sim.actuator_node import ActuatorNode
 from mrfob_sim.environment_node import EnvironmentNode
-from mrfob_control.ros.timing import ns_from_stamp, stamp_from_ns, state_qos, with_liveliness
-from mrfob_control.schema import LIVELINESS_LEASE
+from mrfob_control.ros.timing import ns_from_stamp, stamp_from_ns, state_qos
 from mrfob_tools.stack import node_parameters, run_stack
 import numpy as np
 import pytest
@@ -346,12 +345,14 @@ def test_realtime_burst_of_delayed_and_duplicated_states_makes_no_torque_spike(r
 
 def test_realtime_burst_of_delayed_commands_is_not_applied(ros):
     """Delayed commands of 5 N m (stamped 100 ms ago) in a burst never reach the motor."""
-    act = _make(ros, ActuatorNode, {'rate_hz': RT_RATE, 'command_timeout': 0.2})
+    # No liveliness lease on this link: the test is about delayed samples, and the 15 ms
+    # lease of this in-process writer lapsed twice in a slow CI hour (Dec 21: 0 N m for
+    # 50-70 ms each, flagged as a lost writer; tests/faults/test_failsafe_kills.py tests it).
+    act = _make(ros, ActuatorNode, {'rate_hz': RT_RATE, 'command_timeout': 0.2,
+                                    'liveliness_lease': 0.0})
     states = ros.probe('actuator_state', ActuatorState, REALTIME)
     fake = ros.add(Node('fake_controller', context=ros.context))
-    # A controller's lease: the actuator requests one (a writer without does not match).
-    pub = fake.create_publisher(TorqueCommand, 'tau_m_cmd',
-                                with_liveliness(REALTIME, LIVELINESS_LEASE))
+    pub = fake.create_publisher(TorqueCommand, 'tau_m_cmd', REALTIME)
 
     def command(tau, age=0.0):
         m = TorqueCommand()
