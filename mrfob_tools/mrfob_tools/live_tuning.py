@@ -10,7 +10,8 @@ then, while they run, calls the ``ros2`` command exactly as a user would:
     ros2 param set /controller omega_q 251.33 # accepted
     ros2 param set /controller J_r 0.1        # refused: J_r < J_m breaks passivity
 
-It waits for every node's ``ready:`` line, and before each ``ros2 param set`` for
+It waits for every node's ``ready:`` line and for the recorder to record all their topics,
+and before each ``ros2 param set`` for
 ``ros2 param get`` to answer (the node is discovered). It stops everything (SIGINT: the bag is
 closed cleanly), analyses the bag and writes ``DIR/report.md``: the commands with their
 output, and the metrics per segment between the change points the analysis found in
@@ -35,6 +36,7 @@ import time
 from mrfob_tools.cli import CommandParser, report_error
 from mrfob_tools.presets import installed_config
 from mrfob_tools.processes import start_group, stop_groups
+from mrfob_tools.record_node import MRFOB_TOPICS
 
 __all__ = ['CHANGES', 'main', 'run_demo']
 
@@ -75,6 +77,27 @@ def _wait_ready(logs: dict[str, Path], processes: dict[str, subprocess.Popen],
             return f'no ready line from {", ".join(sorted(waiting))} within {READY_TIMEOUT:g} s'
         time.sleep(0.2)
     return None
+
+
+def _wait_recording(log: Path, process: subprocess.Popen, deadline: float) -> str | None:
+    """Wait until the recorder subscribes to every topic the demo needs; return what is wrong.
+
+    The recorder subscribes to a topic once its graph shows the topic's publisher: a node's
+    ready line does not mean the recorder has seen it yet (in one CI run the bag of a 4 s demo
+    lacked the controller's topics), and a change made before would be missing from the bag.
+    """
+    waiting = {f'/{t}' for t in MRFOB_TOPICS} | {'/parameter_events'}
+    while True:
+        if process.poll() is not None:
+            return f'the recorder exited with status {process.returncode} (see {log})'
+        said = log.read_text(encoding='utf-8', errors='replace')
+        waiting = {t for t in waiting if f'recording {t} [' not in said}
+        if not waiting:
+            return None
+        if time.monotonic() > deadline:
+            return (f'the recorder did not subscribe to {", ".join(sorted(waiting))} within '
+                    f'{READY_TIMEOUT:g} s (see {log})')
+        time.sleep(0.2)
 
 
 def _wait_discovered(name: str) -> tuple[bool, str]:
@@ -144,7 +167,9 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> tuple[Path, lis
             processes[name] = start_group(['ros2', 'run', pkg, exe, '--ros-args', *args],
                                           log=logs[name])
         log(f'starting {len(NODES)} nodes and the recorder (real time), waiting for them')
-        problem = _wait_ready(logs, processes, time.monotonic() + READY_TIMEOUT)
+        deadline = time.monotonic() + READY_TIMEOUT
+        problem = (_wait_ready(logs, processes, deadline)
+                   or _wait_recording(out / 'record.log', processes['record'], deadline))
         if problem:
             failures.append(problem)
         start = time.monotonic()
