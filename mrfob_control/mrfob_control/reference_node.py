@@ -26,6 +26,7 @@ Timing (``timing``):
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from mrfob_control.core.reference import evaluate, next_change, ReferenceProfile
 from mrfob_control.interfaces import set_array
@@ -86,6 +87,7 @@ class ReferenceNode(Node):
                                                     out_qos)
         self._t0 = None
         self._timer = None
+        self._due_ns = None  # [ns] when the realtime timer's next tick is due
         self._msg = self._new_msg()  # reused: one message object, not one per tick
         if self.timing == 'lockstep':
             self._last = LastReply()
@@ -142,8 +144,9 @@ class ReferenceNode(Node):
 
     def _apply(self, parameters) -> None:
         self._profiles = [self._candidate(j, {}) for j in self.joints]
-        if self.timing == 'realtime':
-            self._reschedule(_SOON)  # publish the changed profile now
+        if self.timing == 'realtime':  # publish the changed profile now
+            now_ns = self.get_clock().now().nanoseconds
+            self._reschedule(now_ns + int(_SOON * 1e9), now_ns)
 
     def _new_msg(self):
         return TorqueReference() if self.interface == 'mrfob' else Float64MultiArray()
@@ -161,23 +164,34 @@ class ReferenceNode(Node):
     def _start_timer(self) -> None:
         self._timer = self.create_timer(1.0 / self.get_parameter('rate_hz').value, self._tick)
 
-    def _reschedule(self, delay: float) -> None:
-        self._timer.timer_period_ns = max(int(delay * 1e9), 1000)
+    def _reschedule(self, due_ns: int, now_ns: int) -> None:
+        self._due_ns = due_ns
+        self._timer.timer_period_ns = max(due_ns - now_ns, 1000)
         self._timer.reset()
 
     def _tick(self) -> None:
         now = self.get_clock().now()
+        now_ns = now.nanoseconds
         if self._t0 is None:
             self._t0 = now
         t = (now - self._t0).nanoseconds * 1e-9
-        msg = self._fill(self._msg, now.nanoseconds, t, None)
+        msg = self._fill(self._msg, now_ns, t, None)
         self._publisher.publish(msg)
         changes = [next_change(pr, t) for pr in self._profiles]
-        if any(c is None for c in changes):
-            delay = 1.0 / self.get_parameter('rate_hz').value
-        else:  # just after the next change, or the heartbeat
-            delay = min(HEARTBEAT, min(changes) - t + _AFTER_CHANGE)
-        self._reschedule(delay)
+        # The fixed rate and the heartbeat count from when this tick was due, not from when
+        # it ran: a timer reset from each callback adds every callback's lateness to the
+        # period (a 20 Hz heartbeat came out at 18.75 Hz on a loaded machine). More than a
+        # period late, the next one counts from now (no burst of catch-up messages).
+        period = (1.0 / self.get_parameter('rate_hz').value if any(c is None for c in changes)
+                  else HEARTBEAT)
+        due_ns = (self._due_ns if self._due_ns is not None else now_ns) + int(period * 1e9)
+        if due_ns <= now_ns:
+            due_ns = now_ns + int(period * 1e9)
+        if not any(c is None for c in changes) and math.isfinite(min(changes)):
+            # just after the next change, if sooner (a constant profile has none: inf)
+            change_ns = self._t0.nanoseconds + int((min(changes) + _AFTER_CHANGE) * 1e9)
+            due_ns = min(due_ns, max(change_ns, now_ns))
+        self._reschedule(due_ns, now_ns)
 
     # ---------------------------------------------------------------- lockstep
     def _on_clock(self, clock: Clock) -> None:

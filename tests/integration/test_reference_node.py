@@ -55,3 +55,25 @@ def test_parameter_service_rejects_invalid_values_and_keeps_previous(ros):
     received.clear()
     assert ros.spin_until(lambda: len(received) >= 3)
     assert all(m.tau_ref == pytest.approx(1.25) for m in received)
+
+
+def test_heartbeat_keeps_its_rate_when_every_callback_runs_late(ros):
+    """Callbacks 0-15 ms late (a busy executor) still give 1 / HEARTBEAT on average.
+
+    The timer counts from when each tick was due: reset from the callback instead, the
+    lateness added to every period (15.5 Hz here for the 20 Hz heartbeat, Dec 21).
+    """
+    import time
+
+    from mrfob_control.reference_node import HEARTBEAT
+
+    _, _, received = _start(ros, profile='constant', offset=0.3)
+    assert ros.spin_until(lambda: len(received) >= 1)
+    received.clear()
+    end = time.monotonic() + 3.0
+    while time.monotonic() < end:
+        ros.executor.spin_once(timeout_sec=0.001)
+        time.sleep(0.015)  # the executor is busy elsewhere: the next tick is taken late
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in received]
+    rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+    assert rate == pytest.approx(1.0 / HEARTBEAT, rel=0.02), (rate, len(stamps))
