@@ -274,3 +274,39 @@ def test_pub_errors(ros2_exe, cli_env):
     result = _topic(ros2_exe, cli_env, 'pub', '/x', REF_TYPE, '{}', '--once', '-t', '2')
     assert result.returncode == 2
     assert 'argument -t/--times: not allowed with argument -1/--once' in result.stderr
+
+
+# --------------------------------------------------------------------------- Ctrl-C
+
+
+def _lines_within(process, n: int, timeout: float) -> int:
+    """Read stdout lines of ``process`` until ``n`` came or ``timeout`` [s]; return how many."""
+    import select
+
+    count, deadline = 0, time.monotonic() + timeout
+    while count < n and time.monotonic() < deadline:
+        ready, _, _ = select.select([process.stdout], [], [], 0.2)
+        if ready and process.stdout.readline():
+            count += 1
+    return count
+
+
+def test_ctrl_c_of_echo_and_hz_on_a_2khz_topic_says_nothing(ros2_exe, cli_env):
+    """SIGINT lands inside a callback at 2 kHz: status 2 (ros2cli's), nothing on stderr.
+
+    Before the spin loops deferred SIGINT, the EventsExecutor caught the KeyboardInterrupt in
+    the callback and logged "[FATAL] Exception in 'subscriptions' callback" with a trace
+    (echo 3 of 4 tries, hz 1 of 8).
+    """
+    actuator = start_ros2(ros2_exe, cli_env, 'run', 'mrfob_sim', 'actuator', '--ros-args',
+                          '-r', '__node:=ctrl_c_actuator', '-r', 'actuator_state:=ctrl_c_state',
+                          '-p', 'rate_hz:=2000.0')
+    try:
+        for verb, lines in (('echo', 200), ('echo', 200), ('echo', 200), ('hz', 2), ('hz', 2)):
+            process = start_ros2(ros2_exe, cli_env, 'topic', verb, '/ctrl_c_state')
+            got = _lines_within(process, lines, timeout=30.0)
+            rc, out, err = stop(process, signal.SIGINT)
+            assert got == lines, (verb, got, out, err)
+            assert (rc, err) == (2, ''), (verb, rc, err)
+    finally:
+        stop(actuator, signal.SIGINT)

@@ -31,10 +31,12 @@ Deviations from ros2cli:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import signal
 import time
 from collections import namedtuple
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 __all__ = [
     'DEFAULT_SPIN_TIME',
@@ -42,6 +44,7 @@ __all__ = [
     'DirectNode',
     'NodeName',
     'add_arguments',
+    'deferred_interrupt',
     'get_absolute_node_name',
     'get_node_names',
     'has_duplicates',
@@ -150,6 +153,26 @@ def wait_for_node(node, node_name: str, include_hidden_nodes: bool = False,
                   timeout: float = 1.0) -> bool:
     """Wait up to ``timeout`` seconds until ``node_name`` (absolute) is in the graph."""
     return wait_for(lambda: node_is_visible(node, node_name, include_hidden_nodes), timeout)
+
+
+@contextlib.contextmanager
+def deferred_interrupt() -> Iterator[list[int]]:
+    """Turn SIGINT into a flag while a command spins; raise KeyboardInterrupt after the block.
+
+    Yields a list that is non-empty once SIGINT came: the spin loop ends on it. A
+    KeyboardInterrupt raised inside a callback is caught by the EventsExecutor, which logs
+    "[FATAL] Exception in 'subscriptions' callback" with a trace: Ctrl-C of ``topic echo`` on
+    a 2 kHz topic did in 3 of 4 tries, ``topic hz`` in 1 of 8 (Dec 21). ros2cli exits on
+    Ctrl-C without a word (status 2: ``signal.SIGINT``, from ``ros2_pip.cli.main``).
+    """
+    stop: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, _frame: stop.append(signum))
+    try:
+        yield stop
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if stop:
+        raise KeyboardInterrupt
 
 
 class DirectNode:

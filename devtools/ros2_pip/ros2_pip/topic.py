@@ -57,7 +57,8 @@ import time
 import yaml
 
 from ros2_pip.message import get_message, message_to_yaml, set_message_fields
-from ros2_pip.node import DirectNode, add_arguments as add_node_arguments
+from ros2_pip.node import DirectNode, add_arguments as add_node_arguments, \
+    deferred_interrupt
 
 __all__ = ['DESCRIPTION', 'add_arguments']
 
@@ -534,10 +535,11 @@ def _echo_main(args: argparse.Namespace):
         direct.node.create_subscription(
             message_type, args.topic_name, callback, qos_profile, raw=args.raw)
         deadline = None if args.timeout is None else time.monotonic() + args.timeout
-        while direct.context.ok() and not echo.done:
-            if deadline is not None and time.monotonic() >= deadline:
-                break
-            direct.spin_once(timeout_sec=0.1)
+        with deferred_interrupt() as interrupted:
+            while direct.context.ok() and not echo.done and not interrupted:
+                if deadline is not None and time.monotonic() >= deadline:
+                    break
+                direct.spin_once(timeout_sec=0.1)
         if echo.error:
             raise RuntimeError(echo.error)
     return None
@@ -638,9 +640,10 @@ def _hz_main(args: argparse.Namespace):
                         use_wtime=args.use_wtime)
         direct.node.create_subscription(msg_class, args.topic_name, rt.callback_hz,
                                         qos_profile_sensor_data)
-        while direct.context.ok():
-            direct.spin_once(timeout_sec=0.1)
-            rt.print_hz()
+        with deferred_interrupt() as interrupted:
+            while direct.context.ok() and not interrupted:
+                direct.spin_once(timeout_sec=0.1)
+                rt.print_hz()
     return None
 
 
@@ -724,8 +727,9 @@ def _publisher(direct: DirectNode, message_type: str, topic_name: str, values: s
     timer_callback()
     if times != 1:
         timer = node.create_timer(period, timer_callback)
-        while (times == 0 or count < times) and direct.context.ok():
-            direct.spin_once(timeout_sec=0.1)
+        with deferred_interrupt() as interrupted:
+            while (times == 0 or count < times) and direct.context.ok() and not interrupted:
+                direct.spin_once(timeout_sec=0.1)
         # give some time for the messages to reach the wire before exiting
         time.sleep(keep_alive)
         node.destroy_timer(timer)
