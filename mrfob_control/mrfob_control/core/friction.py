@@ -47,6 +47,7 @@ Presets
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import math
 from typing import ClassVar
 
@@ -240,16 +241,26 @@ class _FrictionBase:
         """Return the parameter vector the jitted kernels take (layout ``P_*``)."""
         return np.zeros(N_PARAMS)
 
+    @functools.cached_property
+    def _kernel_params(self) -> np.ndarray:
+        # Built once: the models are frozen (a new one for every change).
+        return self.as_array()
+
     def torque(self, theta_dot, z=0.0, tau_app=0.0):
         """Return tau_frc [N m] for theta_dot [rad/s] (scalar or array).
 
         ``z`` [rad] is the LuGre bristle deflection, ``tau_app`` [N m] the applied torque
         tau_m - tau_e used by the stick term of the static models (0: free motor).
         """
+        if isinstance(theta_dot, float) and isinstance(z, float) and isinstance(tau_app, float):
+            # Scalars (the simulated actuator's ground truth, every period): the same kernel
+            # without the broadcasting, 5 % of a lockstep run's time through the array path.
+            return friction_torque(self.code, self._kernel_params, theta_dot, z, tau_app)
         v, zz, ta = np.broadcast_arrays(np.asarray(theta_dot, dtype=float),
                                         np.asarray(z, dtype=float),
                                         np.asarray(tau_app, dtype=float))
-        out = _friction_torque_array(self.code, self.as_array(), np.ascontiguousarray(v.ravel()),
+        out = _friction_torque_array(self.code, self._kernel_params,
+                                     np.ascontiguousarray(v.ravel()),
                                      np.ascontiguousarray(zz.ravel()),
                                      np.ascontiguousarray(ta.ravel())).reshape(v.shape)
         return float(out) if out.ndim == 0 else out
@@ -259,7 +270,7 @@ class _FrictionBase:
         v, zz = np.broadcast_arrays(np.asarray(theta_dot, dtype=float),
                                     np.asarray(z, dtype=float))
         out = _friction_state_derivative_array(
-            self.code, self.as_array(), np.ascontiguousarray(v.ravel()),
+            self.code, self._kernel_params, np.ascontiguousarray(v.ravel()),
             np.ascontiguousarray(zz.ravel())).reshape(v.shape)
         return float(out) if out.ndim == 0 else out
 
