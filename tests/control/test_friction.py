@@ -13,6 +13,7 @@ from mrfob_control.core.friction import (
     TABLE_I,
     CoulombFriction,
     LuGreFriction,
+    NoFriction,
     StribeckFriction,
     ViscousFriction,
     friction_from_preset,
@@ -138,3 +139,20 @@ def test_invalid_friction_parameters_are_rejected(factory, name):
     """Passes if each invalid parameter raises ValueError naming it."""
     with pytest.raises(ValueError, match=name):
         factory()
+
+
+@pytest.mark.parametrize('model', [NoFriction(), ViscousFriction(), CoulombFriction(),
+                                   StribeckFriction(), LuGreFriction()],
+                         ids=lambda m: type(m).__name__)
+def test_scalar_torque_equals_the_array_path_bit_for_bit(model):
+    """The scalar fast path (ground truth every period) is the array path's kernel: same bits."""
+    rng = np.random.default_rng(7)
+    v = np.concatenate([rng.normal(0.0, 0.05, 500), [0.0, -0.0, 1e-12, -1e-12]])
+    z = np.concatenate([rng.normal(0.0, 1e-3, 500), np.zeros(4)])
+    tau_app = np.concatenate([rng.normal(0.0, 1.0, 500), [0.3, -0.3, 0.0, 2.0]])
+    array = model.torque(v, z, tau_app)
+    scalar = [model.torque(float(a), float(b), float(c))
+              for a, b, c in zip(v, z, tau_app, strict=True)]
+    assert all(isinstance(s, float) for s in scalar)
+    np.testing.assert_array_equal(np.array(scalar), array)
+    assert model.torque(np.float64(v[0]), 0.0, 0.0) == model.torque(v[:1])[0]  # numpy scalar
