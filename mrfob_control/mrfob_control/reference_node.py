@@ -91,6 +91,7 @@ class ReferenceNode(Node):
         self._msg = self._new_msg()  # reused: one message object, not one per tick
         if self.timing == 'lockstep':
             self._last = LastReply()
+            self._step_clock = StepClock.from_rate(p['rate_hz'])  # renewed when it is set
             create_fast_subscription(self, Clock, '/clock', self._on_clock, qos)
         else:
             self._start_timer()
@@ -144,6 +145,8 @@ class ReferenceNode(Node):
 
     def _apply(self, parameters) -> None:
         self._profiles = [self._candidate(j, {}) for j in self.joints]
+        if self.timing == 'lockstep':
+            self._step_clock = StepClock.from_rate(self.get_parameter('rate_hz').value)
         if self.timing == 'realtime':  # publish the changed profile now
             now_ns = self.get_clock().now().nanoseconds
             self._reschedule(now_ns + int(_SOON * 1e9), now_ns)
@@ -195,7 +198,7 @@ class ReferenceNode(Node):
 
     # ---------------------------------------------------------------- lockstep
     def _on_clock(self, clock: Clock) -> None:
-        step_clock = StepClock.from_rate(self.get_parameter('rate_hz').value)
+        step_clock = self._step_clock
         k = step_clock.step(clock.clock)
         if self._last.is_repeat(k):
             self._publisher.publish(self._last.reply)  # a re-sent step: the same sample

@@ -451,8 +451,9 @@ class ActuatorNode(Node):
         stamp_ns = self.clock.ns(self.step)
         env = self._env.get(self.step)
         for joint in self.joints:
+            # Its own reused message: a re-send refills it from the same step.
             state = joint.state_msg(stamp_ns, env[joint.name][0],
-                                    (self._timed_out, self._env_lost))
+                                    (self._timed_out, self._env_lost), joint.state_out)
             joint.state_pub.publish(state)
             joint.last_state = state
         self._publish_joint_state(stamp_ns)

@@ -114,13 +114,12 @@ class SimJoint:
         self.truth_pub.publish(truth)
 
     def state_msg(self, stamp_ns: int, q: float, flags: tuple[bool, bool],
-                  msg: ActuatorState | None = None) -> ActuatorState:
-        """Fill ``msg`` (a new one if None) with the state at ``stamp_ns``.
+                  msg: ActuatorState) -> ActuatorState:
+        """Fill ``msg`` (every field) with the state at ``stamp_ns``; return it.
 
         ``flags`` = (command_timeout, environment_lost) of the period that ended there.
         """
         x = self.sim.x
-        msg = ActuatorState() if msg is None else msg
         set_stamp(msg.header.stamp, stamp_ns)
         theta, theta_dot = float(x[X_THETA]), float(x[X_THETA_DOT])
         tau_e = float(self.params.k * (x[X_THETA] - q))
