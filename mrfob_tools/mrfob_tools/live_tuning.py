@@ -10,9 +10,9 @@ then, while they run, calls the ``ros2`` command exactly as a user would:
     ros2 param set /controller omega_q 251.33 # accepted
     ros2 param set /controller J_r 0.1        # refused: J_r < J_m breaks passivity
 
-It waits for every node's ``ready:`` line and for the recorder to record all their topics,
-and before each ``ros2 param set`` for
-``ros2 param get`` to answer (the node is discovered). It stops everything (SIGINT: the bag is
+It waits for every node's ``ready:`` line, for the recorder to record all their topics and,
+before the first ``ros2 param set``, for ``ros2 param get`` to answer (the node is
+discovered). It stops everything (SIGINT: the bag is
 closed cleanly), analyses the bag and writes ``DIR/report.md``: the commands with their
 output, and the metrics per segment between the change points the analysis found in
 ``/parameter_events``. It exits 1 when any step does not do what it shows: a node not ready or
@@ -50,7 +50,7 @@ CHANGES = (
 )
 NODES = ('controller', 'reference', 'environment', 'actuator')
 READY_TIMEOUT = 60.0  # [s] for the nodes' "ready:" lines (a loaded 2-core machine is slow)
-DISCOVERY_TIMEOUT = 20.0  # [s] for the controller's parameter service before each set
+DISCOVERY_TIMEOUT = 20.0  # [s] for the controller's parameter service before the first set
 
 
 def _ros2(*args: str, timeout: float = 30.0) -> tuple[int, str]:
@@ -175,20 +175,24 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> tuple[Path, lis
         start = time.monotonic()
         if not failures:
             log(f'all ready; running for {duration:g} s, recording {bag}')
+        found = False
         for at, name, value, accept in CHANGES if not failures else ():
-            # Discovery first, in the time before the step is due (a ros2 call takes 1-5 s
-            # on a loaded 2-core machine), so that the set itself goes out on time.
-            found, said = _wait_discovered(name)
+            # Discovery once, in the time before the first step is due (a ros2 call takes
+            # 0.3-3 s on a loaded 2-core machine). A get before every set made the later sets
+            # seconds late (the 12 s and 14 s ones at 15.8 and 21.7 s in a newcomer's run).
+            if not found:
+                found, said = _wait_discovered(name)
             time.sleep(max(0.0, start + at - time.monotonic()))
             cmd = ['ros2', 'param', 'set', '/controller', name, value]
+            issued = time.monotonic() - start
             if found:
                 code, said = _ros2(*cmd[1:])
                 problem = _set_outcome(code, said, accept)
             else:
                 problem = f'/controller not discovered within {DISCOVERY_TIMEOUT:g} s: {said}'
-            steps.append({'t': time.monotonic() - start, 'cmd': ' '.join(cmd), 'said': said,
-                          'problem': problem})
-            log(f'  t = {steps[-1]["t"]:5.2f} s  $ {" ".join(cmd)}\n      {said}'
+            steps.append({'t': issued, 'took': time.monotonic() - start - issued,
+                          'cmd': ' '.join(cmd), 'said': said, 'problem': problem})
+            log(f'  t = {issued:5.2f} s  $ {" ".join(cmd)}\n      {said}'
                 + (f'\n      FAILED: {problem}' if problem else ''))
             if problem:
                 failures.append(f'{" ".join(cmd)}: {problem}')
@@ -203,10 +207,11 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> tuple[Path, lis
             stop_groups([processes['record']], grace=15.0)
     lines = ['# Live tuning with `ros2 param set` during a recorded real-time run', '',
              'Four `ros2 run` processes (validation presets, Fig. 7 set-up) and the recorder; '
-             'after their ready lines, the commands below were run while they ran (each '
-             'waits for `ros2 param get` to answer first):', '', '```']
+             'after their ready lines, the commands below were run while they ran (the first '
+             'once `ros2 param get` answered; t counts from when all were up):', '', '```']
     for st in steps:
-        lines += [f'# t = {st["t"]:.2f} s', f'$ {st["cmd"]}', st['said']]
+        lines += [f'# t = {st["t"]:.2f} s (answered {st["took"]:.2f} s later)', f'$ {st["cmd"]}',
+                  st['said']]
         if st['problem']:
             lines.append(f'# FAILED: {st["problem"]}')
     lines += ['```', '']
