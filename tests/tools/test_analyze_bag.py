@@ -422,3 +422,29 @@ def test_what_happened_is_counted_and_kept_out_of_the_rmse(tmp_path):
     assert second['rmse_tau_err'] == pytest.approx(0.1, rel=1e-12)
     assert rep.overall['ticks_excluded'] == 70
     assert 'environment_lost' in rep.markdown()
+
+
+def test_an_unknown_environment_value_is_no_change_point():
+    """NaN (no environment state yet, or none for a while) starts no segment; a real change does.
+
+    A real-time bag began with the ticks before the first environment state: "J_e nan ->
+    0.001" was listed as a change point (a 0.008 s segment 0).
+    """
+    from types import SimpleNamespace
+
+    from mrfob_tools.analyze.segments import _changes
+
+    nan = math.nan
+    t = np.arange(8) * 0.5e-3
+    run = SimpleNamespace(
+        has_env=True, t=t, params=[],
+        mode=np.array(['mrfob'] * 8), j_r=np.full(8, 0.154), f_r=np.full(8, 0.26),
+        omega_q=np.full(8, 125.66),
+        j_e=np.array([nan, nan, 0.001, 0.001, nan, 0.001, 1.0, 1.0]),
+        d_e=np.array([nan, nan, 0.1414, 0.1414, nan, 0.1414, 20.0, 20.0]),
+        k_e=np.array([nan, nan, 5.0, 5.0, nan, 5.0, 100.0, 100.0]))
+    assert _changes(run) == [(t[6], 'environment: J_e 0.001 -> 1'),
+                             (t[6], 'environment: d_e 0.1414 -> 20'),
+                             (t[6], 'environment: k_e 5 -> 100')]
+    run.j_r = np.array([0.154] * 3 + [0.2] * 5)
+    assert (t[3], 'controller: J_r 0.154 -> 0.2') in _changes(run)

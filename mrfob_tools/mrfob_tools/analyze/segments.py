@@ -52,13 +52,18 @@ def _changes(run: Run) -> list[tuple[float, str]]:
         for name in names:
             x = getattr(run, name)
             if x.dtype.kind == 'f':
-                diff = np.flatnonzero(~((x[1:] == x[:-1]) | (np.isnan(x[1:])
-                                                              & np.isnan(x[:-1])))) + 1
+                # A value not known (NaN: no environment state yet, or none for a while) is no
+                # change: each known value is compared with the previous known one (a real-time
+                # bag read "J_e nan -> 0.001" at the first environment state).
+                known = np.flatnonzero(~np.isnan(x))
+                moved = x[known[1:]] != x[known[:-1]]
+                pairs = zip(known[:-1][moved], known[1:][moved], strict=True)
             else:
                 diff = np.flatnonzero(x[1:] != x[:-1]) + 1
-            for i in diff:
-                out.append((float(run.t[i]),
-                            f'{who}: {_SYMBOL[name]} {_change(x[i - 1])} -> {_change(x[i])}'))
+                pairs = zip(diff - 1, diff, strict=True)
+            for before, i in pairs:
+                out.append((float(run.t[i]), f'{who}: {_SYMBOL[name]} {_change(x[before])} -> '
+                                             f'{_change(x[i])}'))
     for t_ev, node, name, value, changed in run.params:
         if changed and name != 'use_sim_time' and 0.0 < t_ev <= run.t[-1]:
             out.append((t_ev, f'{node.lstrip("/")}.{name} := {_change(value)}'))
