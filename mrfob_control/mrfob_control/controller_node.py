@@ -543,7 +543,7 @@ class ControllerNode(LifecycleNode):
             self.get_logger().warn(
                 f'{w[0]} tick(s) with P, D and omega_q scaled'
                 f'{"" if first else f" in the last {_WARN_SCALED_EVERY:g} s"}, down to '
-                f'{w[2]:.2f}: ticks up to {w[1] * 1e3:.1f} ms apart ({self.period * 1e3:g} ms '
+                f'{w[2]:.2g} x: ticks up to {w[1] * 1e3:.1f} ms apart ({self.period * 1e3:g} ms '
                 f'nominal, gain_scale_interval {self.gain_scale_interval * 1e3:g} ms; a '
                 'controller short of CPU, or with trigger = state states that far apart)')
             self._scaled_since = [0, 0.0, 1.0]
