@@ -301,7 +301,7 @@ def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | 
         f'{n} runs of {sim:g} s simulated at {1 / scenario.plant.controller_period:g} Hz in '
         f'{wall:.0f} s wall time, {jobs_used} at a time (one process each). Bags: `bags/`; '
         'per-run analysis: `runs/`.', '',
-        '## Metrics from the bags (per segment)', '', comparison.markdown(), '',
+        '## Metrics from the bags (per segment)', '', comparison.markdown(level=3), '',
         '## Bag against the offline runner (same split coupling)', '', *rows, '',
         '![Fig. 7 through the nodes](comparison.png)', ''])
     report_path = out / 'report.md'

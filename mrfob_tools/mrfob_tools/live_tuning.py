@@ -228,7 +228,7 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> tuple[Path, lis
         else:
             failures += _missing_change_points(report, steps) if steps else []
             lines += ['## Metrics per segment (change points from /parameter_events)', '',
-                      report.markdown(), '']
+                      report.markdown(level=3), '']
     else:
         failures.append(f'the recorder wrote no bag in {bag} (see {out / "record.log"})')
     lines += ['## Result', '']

@@ -422,6 +422,12 @@ def test_what_happened_is_counted_and_kept_out_of_the_rmse(tmp_path):
     assert second['rmse_tau_err'] == pytest.approx(0.1, rel=1e-12)
     assert rep.overall['ticks_excluded'] == 70
     assert 'environment_lost' in rep.markdown()
+    # Embedded under a report's ## section: its headings one level below (### and ####).
+    headings = [ln.split(' ')[0] for ln in rep.markdown(level=3).splitlines()
+                if ln.startswith('#')]
+    assert headings == ['###'] + ['####'] * (len(headings) - 1) and len(headings) >= 3
+    assert [ln for ln in rep.markdown().splitlines() if ln.startswith('# ')] == [
+        ln[2:] for ln in rep.markdown(level=3).splitlines() if ln.startswith('### ')]
 
 
 def test_an_unknown_environment_value_is_no_change_point():

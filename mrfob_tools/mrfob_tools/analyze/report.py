@@ -46,9 +46,12 @@ class Report:
                     {'t': t, 'node': node, 'name': name, 'value': value, 'changed': changed}
                     for t, node, name, value, changed in self.run.params]}
 
-    def markdown(self) -> str:
-        """Return the metrics as Markdown (one table row per segment plus the whole run)."""
-        return _markdown(self)
+    def markdown(self, level: int = 1) -> str:
+        """Return the metrics as Markdown (one table row per segment plus the whole run).
+
+        ``level``: that of its top heading (3 inside a report's ``##`` section).
+        """
+        return _demote(_markdown(self), level)
 
 
 @dataclass
@@ -59,9 +62,16 @@ class CompareReport:
     rows: list[dict]
     files: dict[str, Path] = field(default_factory=dict)
 
-    def markdown(self) -> str:
-        """Return the comparison table as Markdown."""
-        return _compare_markdown(self)
+    def markdown(self, level: int = 1) -> str:
+        """Return the comparison table as Markdown (``level``: that of its top heading)."""
+        return _demote(_compare_markdown(self), level)
+
+
+def _demote(text: str, level: int) -> str:
+    """Shift every heading of ``text`` so that its top one is at ``level`` (1-6)."""
+    extra = '#' * (level - 1)
+    return '\n'.join(extra + line if line.startswith('#') else line
+                     for line in text.split('\n'))
 
 
 _YES_NO = {True: 'yes', False: 'no', None: '-'}  # a passivity verdict; None: not decided
