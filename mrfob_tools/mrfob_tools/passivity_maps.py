@@ -25,10 +25,11 @@ from mrfob_control.core.passivity import (
     SystemParams,
     is_passive,
     port_model,
+    sampled_guard_cases,
     standard_cases,
 )
 
-__all__ = ['map_cases', 'write_maps']
+__all__ = ['guard_checks', 'map_cases', 'write_maps']
 
 PASSIVE, NOT_PASSIVE = '#1a9850', '#d73027'
 
@@ -44,6 +45,14 @@ def map_cases(pd: PDClosed) -> tuple[tuple[Case, bool], ...]:
     )
 
 
+def guard_checks(case: Case, decides: bool, sampling: Sampling | None) -> bool:
+    """Whether the controller's guard checks ``case`` in a map (``decides``: in continuous time).
+
+    Sampled, it checks (and only warns on) :func:`sampled_guard_cases` alone.
+    """
+    return decides if sampling is None else case in sampled_guard_cases()
+
+
 def _legend_panel(ax, sampled: bool) -> None:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -55,9 +64,14 @@ def _legend_panel(ax, sampled: bool) -> None:
     if sampled:
         handles.append(Line2D([], [], color='b', ls=':', label='J_r omega_q T = 2 J_m'))
     ax.legend(handles=handles, loc='upper left', fontsize=10, frameon=False)
-    ax.text(0.0, 0.05, "[guard]: a panel the controller's passivity\nguard decides on "
-            '(ros2 param set is\nrefused where it is red, continuous time)', fontsize=9,
-            transform=ax.transAxes, va='bottom')
+    # The guard refuses on the continuous-time rows only; the sampled case only warns.
+    says = ("[guard]: the panel the controller's passivity\nguard checks sampled; it "
+            'only warns where it\nis red (ros2 param set refuses where the\ncontinuous-time '
+            'map is red). The other ports fail\nfor every J_r once sampled '
+            '(docs/passivity.md)') if sampled else (
+        "[guard]: a panel the controller's passivity\nguard decides on (ros2 param set is\n"
+        'refused where it is red)')
+    ax.text(0.0, 0.05, says, fontsize=9, transform=ax.transAxes, va='bottom')
     ax.axis('off')
 
 
@@ -93,7 +107,8 @@ def write_maps(out: Path, params: SystemParams, sampling: Sampling | None, pd: P
                 ax.set_xlim(ratios[0], ratios[-1])
             ax.plot(params.J_r / params.J_m, params.omega_q / (2 * math.pi), 'k*', ms=14)
             terms = case.describe().replace('; ', '\n')
-            ax.set_title(f'{"[guard] " if decides else ""}{case.port} port\n{terms}',
+            ax.set_title(f'{"[guard] " if guard_checks(case, decides, sm) else ""}'
+                         f'{case.port} port\n{terms}',
                          fontsize=10)
             ax.set_xlabel('J_r / J_m', fontsize=10)
             ax.set_ylabel('omega_q / (2 pi) [Hz]', fontsize=10)

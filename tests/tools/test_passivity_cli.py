@@ -150,3 +150,21 @@ def test_subprocess_module_entry(tmp_path):
     ok = subprocess.run([*cmd, '--J_r', '0.154', '--port', 'environment', '--no-margin'],
                         capture_output=True, text=True, env=env, timeout=60, check=False)
     assert ok.returncode == 0 and 'result: PASSIVE' in ok.stdout
+
+
+def test_map_panels_tag_what_the_guard_checks():
+    """The maps tag [guard] on exactly the cases the controller's guard checks.
+
+    Continuous time: the three it decides on; sampled: the one it checks there (the PD-closed
+    and control-port panels are red for every J_r once sampled).
+    """
+    from mrfob_control.core.passivity import PDClosed, Sampling, guard
+    from mrfob_tools.passivity_maps import guard_checks, map_cases
+
+    cases = map_cases(PDClosed())  # Table I gains, as the guard's default
+    continuous = [(c.port, c.describe()) for c, d in cases if guard_checks(c, d, None)]
+    sampled = [(c.port, c.describe()) for c, d in cases if guard_checks(c, d, Sampling(5e-4))]
+    report = guard(0.14, 58.0, 0.154, 0.0, 125.66, sample_period=5e-4)
+    assert continuous == [(v.port, v.terminations) for v in report.continuous.verdicts]
+    assert sampled == [(v.port, v.terminations) for v in report.sampled.verdicts]
+    assert len(continuous) == 3 and len(sampled) == 1
