@@ -96,8 +96,11 @@ else
       --base-paths "${PACKAGES[@]}" \
       --build-base build --install-base install \
       --event-handlers console_cohesion- summary+ status- \
-      --cmake-args -DPython3_EXECUTABLE="$VPY" -DBUILD_TESTING=OFF -Wno-dev) \
+      --cmake-args -DPython3_EXECUTABLE="$VPY" -DBUILD_TESTING=OFF -Wno-dev \
+      2> >(grep -v "in the environment variable AMENT_PREFIX_PATH doesn't contain any" >&2)) \
     || fail 'colcon build failed (see log/latest_build)'
+  # (The filtered warning says the virtual environment, an ament prefix of pip's wheels, has
+  # no local_setup.* file: true and harmless, it is not a colcon install space.)
   stamp_set build "$build_hash"
 fi
 
