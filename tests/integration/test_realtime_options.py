@@ -142,8 +142,13 @@ print(json.dumps([(os.sched_getscheduler(t), os.sched_getparam(t).sched_priority
 node.destroy_node()
 rclpy.shutdown()
 """
+    # Discovery off: no peers. Once in a full run (Dec 21) the child hung for 120 s after
+    # destroy_node, all 16 threads FIFO 2 on one CPU; under the suite's LOCALHOST range Fast
+    # DDS shares memory segments with the other processes of the domain, whose locks a
+    # normal-priority holder on that CPU may never get to release (likely, not traced).
+    env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'OFF'}
     result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                            timeout=120)
+                            timeout=120, env=env)
     assert result.returncode == 0, result.stderr
     threads = json.loads(result.stdout.strip().splitlines()[-1])
     assert len(threads) > 3  # the DDS threads too, not only the one calling
