@@ -170,7 +170,9 @@ def deferred_interrupt() -> Iterator[list[int]]:
     try:
         yield stop
     finally:
-        signal.signal(signal.SIGINT, previous)
+        # None: the previous handler was not installed from Python; Python's default then.
+        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None
+                      else previous)
     if stop:
         raise KeyboardInterrupt
 
