@@ -117,10 +117,10 @@ _EVENT_KEYS = ('ticks', 'ticks_excluded', 'stale_input_ticks', 'environment_lost
 READING = (
     '"passive (cont./sampled)" judges the MR-FOB parameters in force, before any data: the '
     "controller's passivity guard (environment and control ports of eqs. 1-2 in continuous "
-    'time, Lemmas 1, 3, 4; then the sampled-data case at the measured tick period, which only'
-    ' warns). "min eps" measures this run: the lowest eps_frc = E_frc - E_MR-FOB (eqs. 19-20)'
-    ' over the segment, counted from its start (the "all" row counts from the start of the '
-    'run, so it need not be the lowest of the segment values); it can dip below 0 while '
+    'time, Lemmas 1, 3, 4; then the sampled-data case at the measured tick period, which '
+    'only warns). "min eps" measures this run: the lowest eps_frc = E_frc - E_MR-FOB (eqs. '
+    '19-20) over the segment, counted from its start (the "all" row counts from the start of '
+    'the run, so it need not be the lowest of the segment values); it can dip below 0 while '
     'energy the observer fed in is later dissipated, so a negative value next to "passive '
     'yes" is a transient of this run, not a contradiction; a lasting negative trend is what '
     'Fig. 4a shows for a non-passive J_r. The RMSE is over the ticks that used an input (the '
