@@ -185,12 +185,13 @@ class ReferenceNode(Node):
         # it ran: a timer reset from each callback adds every callback's lateness to the
         # period (a 20 Hz heartbeat came out at 18.75 Hz on a loaded machine). More than a
         # period late, the next one counts from now (no burst of catch-up messages).
-        period = (1.0 / self.get_parameter('rate_hz').value if any(c is None for c in changes)
-                  else HEARTBEAT)
-        due_ns = (self._due_ns if self._due_ns is not None else now_ns) + int(period * 1e9)
+        continuous = any(c is None for c in changes)  # a profile that changes all the time
+        period_ns = int((1.0 / self.get_parameter('rate_hz').value if continuous
+                         else HEARTBEAT) * 1e9)
+        due_ns = (self._due_ns if self._due_ns is not None else now_ns) + period_ns
         if due_ns <= now_ns:
-            due_ns = now_ns + int(period * 1e9)
-        if not any(c is None for c in changes) and math.isfinite(min(changes)):
+            due_ns = now_ns + period_ns
+        if not continuous and math.isfinite(min(changes)):
             # just after the next change, if sooner (a constant profile has none: inf)
             change_ns = self._t0.nanoseconds + int((min(changes) + _AFTER_CHANGE) * 1e9)
             due_ns = min(due_ns, max(change_ns, now_ns))
