@@ -67,13 +67,18 @@ def _feed_until(ros, node, states, ref, cmds, n, **efforts):
 
 
 def _settled(ros, node, states, ref, cmds, tol: float, timeout: float = 20.0):
-    """Feed 40 states at a time until b's command is within ``tol`` of 0.8 N m (or timeout)."""
+    """Feed states until b's command is within ``tol`` of 0.8 N m (or timeout); return them.
+
+    Without a pause: with trigger = state, 50 ms without states scale the gains for the next
+    0.16 s (gain_scale_interval), and a machine fast enough to answer 40 states in 8 ms never
+    settled between such pauses (Dec 24).
+    """
     deadline = time.monotonic() + timeout
+    start = len(cmds)
     got = _feed_until(ros, node, states, ref, cmds, 40)
     while abs(got[-1][1] - 0.8) >= tol and time.monotonic() < deadline:
-        ros.spin_for(0.05)
         got = _feed_until(ros, node, states, ref, cmds, 40)
-    return got
+    return cmds[start:]
 
 
 def test_commands_in_joint_order_from_names_in_any_order(ros):
