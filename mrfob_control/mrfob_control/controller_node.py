@@ -273,10 +273,16 @@ class ControllerNode(LifecycleNode):
         self._outputs = ControllerOutputs(self, self.joints, publisher_qos(self.timing))
         qos = state_qos(self.timing)
         lockstep = self.timing == 'lockstep'
+        # Realtime, trigger timer: every state reaches the callback, not only the newest (depth
+        # 1 dropped the earlier of two that arrived between ticks), where the interface adds up
+        # the torque of each (MrfobIO.received); the tick still uses the newest. With trigger
+        # state every state received is a tick: a deeper queue would tick on superseded ones.
+        depth = self._io.state_depth if self.trigger == 'timer' else 1
         self._entities = [
             create_fast_subscription(self, self._io.state_type, self._io.state_topic,
                                      self._on_state_lockstep if lockstep
-                                     else self._on_state_realtime, qos),
+                                     else self._on_state_realtime,
+                                     qos if lockstep else state_qos(self.timing, depth)),
             create_fast_subscription(self, self._io.reference_type, self._io.reference_topic,
                                      self._on_reference_lockstep if lockstep
                                      else self._on_reference_realtime, qos),
@@ -380,6 +386,8 @@ class ControllerNode(LifecycleNode):
             if self.interface != 'joint_state':
                 return
             self._state.value = msg
+        else:
+            self._io.received(msg)
         if self.trigger == 'state' and self._active:
             self._compute(self._tau_ref, msg, self.get_clock().now().nanoseconds, stale=False)
 

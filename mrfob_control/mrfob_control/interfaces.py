@@ -67,6 +67,7 @@ class MrfobIO:
 
     state_type = ActuatorState
     state_topic = 'actuator_state'
+    state_depth = 8  # realtime states queued for received() (4 ms at 2 kHz) [1]
     reference_type = TorqueReference
     reference_topic = 'tau_ref'
 
@@ -82,6 +83,11 @@ class MrfobIO:
             node, TorqueCommand, 'tau_m_cmd',
             with_liveliness(out_qos, settings['liveliness_lease']))
         self._cmd = TorqueCommand()
+        # Realtime: the torque impulse applied since the state last used [N m ns], from the
+        # tau_m of every state received (see received()), and the stamps it runs between [ns].
+        self._impulse = 0.0
+        self._from_ns: int | None = None  # stamp of the state the last fresh tick used
+        self._seen_ns: int | None = None  # stamp of the newest state received
 
     @staticmethod
     def stamp(msg):
@@ -92,6 +98,22 @@ class MrfobIO:
     def environment_lost(msg) -> bool:
         """Return whether the actuator reports a lost environment."""
         return msg.environment_lost
+
+    def received(self, msg: ActuatorState) -> None:
+        """Add a newer state's impulse, tau_m over [previous state's stamp, its stamp] (realtime).
+
+        Each state's tau_m is the mean applied over the interval since the actuator's previous
+        state, so the sum over the states received is the impulse since the state last used,
+        also when the controller skipped states (two arrived between its ticks). Only the
+        used state's tau_m put a reference step's 21.5 N m over 1 ms of which 0.7 ms had run
+        at 0.7 N m: 1.6 N m read as friction in one tick (bench_realtime run, Dec 24).
+        """
+        s = ns_from_stamp(msg.header.stamp)
+        if self._seen_ns is None:
+            self._seen_ns = s
+        elif s > self._seen_ns:
+            self._impulse += msg.tau_m * (s - self._seen_ns)
+            self._seen_ns = s
 
     def fill(self, msg: ActuatorState, inputs, fresh: bool) -> None:
         """Write the joint's theta, theta', tau_e, validity and applied torque into ``inputs``."""
@@ -104,8 +126,16 @@ class MrfobIO:
         # before its stamp: that, not the last command, entered the plant over the interval
         # the observer integrates up to this sample (a clamp, a command timeout, a lost
         # environment, or a command that arrived after the sample was taken: a reference
-        # step then read 7.8 N m of friction, Dec 15). Lockstep: the command (exact loop).
-        row[I_APPLIED] = msg.tau_m
+        # step then read 7.8 N m of friction, Dec 15), averaged over the states since the one
+        # last used (received()). Lockstep: the command (exact loop).
+        applied = msg.tau_m
+        if fresh:
+            s = ns_from_stamp(msg.header.stamp)
+            if self._from_ns is not None and s == self._seen_ns and s > self._from_ns:
+                mean = self._impulse / (s - self._from_ns)
+                applied = mean if math.isfinite(mean) else applied
+            self._impulse, self._from_ns = 0.0, self._seen_ns
+        row[I_APPLIED] = applied
         row[I_USE_APPLIED] = 1.0 if fresh else 0.0
 
     def reference(self, msg: TorqueReference):
@@ -140,6 +170,7 @@ class JointStateIO:
 
     state_type = JointState
     state_topic = 'joint_states'
+    state_depth = 1  # the newest only: nothing is added up (received())
     reference_type = Float64MultiArray
     reference_topic = '~/reference'
 
@@ -167,6 +198,10 @@ class JointStateIO:
     def environment_lost(msg) -> bool:
         """Return False: a robot's JointState says nothing of an environment."""
         return False
+
+    @staticmethod
+    def received(msg: JointState) -> None:
+        """Nothing to add up: a robot's effort is measured, not the torque it applied."""
 
     def _index(self, names) -> None:
         if tuple(names) == self._names:

@@ -190,6 +190,56 @@ def test_actuator_applies_a_command_from_its_arrival_not_over_the_whole_interval
     assert applied < 1.5  # not the whole interval at 2 N m
 
 
+def _estimates_with_skipped_states(ros, name, deliver, tick):
+    """tau_frc_hat at the ticks of a controller fed a frictionless motor by hand (not spun).
+
+    2 kHz states of a motor J_m = 0.14 kg m^2, no spring (tau_e = 0), with the applied torque
+    alternating +20 / -20 N m from period to period (a derivative kick's size); the states
+    with ``deliver(k)`` true reach the controller, and it ticks after the states with
+    ``tick(k)`` true, 0.1 ms after their stamp. Returns {state index: tau_frc_hat} [N m].
+    """
+    controller = ros.add(ControllerNode(namespace=name, context=ros.context, parameter_overrides=[
+        Parameter('gain_scale_interval', value=0.0)]))
+    h_ns, J_m = 500_000, 0.14
+    theta = theta_dot = 0.0
+    out = {}
+    for k in range(1, 201):
+        tau = 20.0 if k % 2 else -20.0
+        theta += theta_dot * h_ns * 1e-9 + 0.5 * tau / J_m * (h_ns * 1e-9) ** 2
+        theta_dot += tau / J_m * h_ns * 1e-9
+        state = ActuatorState()
+        state.header.stamp.sec, state.header.stamp.nanosec = 1, k * h_ns
+        state.theta, state.theta_dot, state.tau_e, state.tau_m = theta, theta_dot, 0.0, tau
+        if deliver(k):
+            controller._on_state_realtime(state)
+        if tick(k):
+            _, outs = controller._compute([0.0], controller._state.value,
+                                          1_000_000_000 + k * h_ns + 100_000, stale=False)
+            out[k] = outs[0].tau_frc_hat
+    return out
+
+
+def test_the_observer_adds_up_the_torque_of_the_states_a_tick_skipped(ros):
+    """Ticking after every second state, the estimate stays as right as ticking after each.
+
+    True friction is 0 and the applied torque averages 0 over each pair of periods. Ticking
+    after each state, tau_frc_hat ripples by +-0.085 N m (the 10 % of tau_m that J_r = 1.1 J_m
+    attributes to friction, through Q). Ticking after every second one, the skipped state's
+    tau_m is added up (MrfobIO.received): the mean over the 1 ms integrated is 0 N m. Had the
+    skipped states not arrived (the old behaviour: the used state's -20 N m held over the whole
+    1 ms), the estimate goes to -20 N m.
+    """
+    every = _estimates_with_skipped_states(ros, 'every', lambda k: True, lambda k: True)
+    skipping = _estimates_with_skipped_states(ros, 'skipping', lambda k: True,
+                                              lambda k: k % 2 == 0)
+    lost = _estimates_with_skipped_states(ros, 'lost', lambda k: k % 2 == 0,
+                                          lambda k: k % 2 == 0)
+    late = [k for k in skipping if k > 100]
+    assert max(abs(every[k]) for k in every if k > 100) == pytest.approx(0.085, abs=0.01)
+    assert max(abs(skipping[k]) for k in late) < 0.01
+    assert min(lost[k] for k in late) < -19.0
+
+
 def test_a_starved_controller_scales_its_gains_and_recovers(ros):
     """The executor stalls 40 ms every 0.5 s: the ticks after a stall run at s ~ 0.2.
 

@@ -42,17 +42,18 @@ __all__ = [
 TIMINGS = ('realtime', 'lockstep')
 
 
-def state_qos(timing: str) -> QoSProfile:
+def state_qos(timing: str, depth: int = 1) -> QoSProfile:
     """QoS of the high-rate state topics.
 
-    realtime: best effort, depth 1 — a late sample is worthless, the newest one is what counts.
+    realtime: best effort, depth 1 — a late sample is worthless, the newest one is what counts
+    (``depth``: more, for a reader that adds up every sample while it uses the newest).
     lockstep: reliable with some depth — every sample of every step must arrive, in order.
     """
     if timing == 'lockstep':
         return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
 
