@@ -9,8 +9,10 @@ figures printed are the ones a run must meet:
 - when the environment's scheduled switch (15 s of its time) came, in wall time after its
   start (the recorder's receive times from the first recorded environment state on, plus the
   plant time before it; plant time keeps wall time: 15 +- 0.15 s);
-- controller ticks recorded per second against the nominal 2 kHz, and against what a bare
-  rclpy 2 kHz timer reaches in the same run (``--ceiling``);
+- controller ticks recorded per second against the nominal 2 kHz over the time the
+  controller ran (its first tick to its last), and against what a bare rclpy 2 kHz timer
+  reaches in the same run (``--ceiling``, measured the same way, after its start); the share
+  of the whole run, start-up included, for comparison with figures before Dec 24;
 - stale_input, environment_lost, command_timeout and saturated ticks;
 - max |tau_frc_hat| (true friction stays below 0.7 N m), the soft-segment RMSE of
   tau_ref - tau_e after 1 s (lockstep: 0.0734 N m);
@@ -160,10 +162,16 @@ def _figures(bag: Path, seconds: float, summary: str) -> dict:
     err = cs['tau_err'][order]
     ok = np.isfinite(err) & ~cs['stale_input'][order]
     soft = ok & (t >= 1.0) & (t < min(15.0, seconds))
+    # The controller's tick share over the time it ran, first tick to last, as the bare
+    # timer's ceiling is measured: dividing by the whole run also counted the 1.5-3.5 s its
+    # process took to start (Python imports, numba's cache, discovery) as missed ticks.
+    ran = (tc.max() - tc.min()) * 1e-9 if len(tc) > 1 else np.nan
     return {
         'switch [s]': switch_at,
-        'ticks/s': len(tc) / seconds,
-        'ticks %': 100.0 * len(tc) / (NOMINAL_HZ * seconds),
+        'controller ran [s]': ran,
+        'ticks/s': (len(tc) - 1) / ran,
+        'ticks %': 100.0 * (len(tc) - 1) / (NOMINAL_HZ * ran),
+        'ticks % of the run (incl. start-up)': 100.0 * len(tc) / (NOMINAL_HZ * seconds),
         'stale_input': int(np.count_nonzero(cs['stale_input'])),
         'env_lost': int(np.count_nonzero(act['environment_lost'])),
         'cmd_timeout': int(np.count_nonzero(act['command_timeout'])),
