@@ -163,7 +163,7 @@ def _figures(bag: Path, seconds: float, summary: str) -> dict:
     ok = np.isfinite(err) & ~cs['stale_input'][order]
     soft = ok & (t >= 1.0) & (t < min(15.0, seconds))
     # The controller's tick share over the time it ran, first tick to last, as the bare
-    # timer's ceiling is measured: dividing by the whole run also counted the 1.5-3.5 s its
+    # timer's ceiling is measured: dividing by the whole run also counted the 1.3-3.3 s its
     # process took to start (Python imports, numba's cache, discovery) as missed ticks.
     ran = (tc.max() - tc.min()) * 1e-9 if len(tc) > 1 else np.nan
     return {

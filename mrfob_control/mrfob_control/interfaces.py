@@ -105,12 +105,14 @@ class MrfobIO:
         Each state's tau_m is the mean applied over the interval since the actuator's previous
         state, so the sum over the states received is the impulse since the state last used,
         also when the controller skipped states (two arrived between its ticks). Only the
-        used state's tau_m put a reference step's 21.5 N m over 1 ms of which 0.7 ms had run
-        at 0.7 N m: 1.6 N m read as friction in one tick (bench_realtime run, Dec 24).
+        used state's tau_m put a reference step's 23.9 N m over 0.9 ms of which 0.8 ms had run
+        at 0.4 N m: tau_frc_hat -2.68 N m in one tick (bench_realtime run, Dec 24).
         """
         s = ns_from_stamp(msg.header.stamp)
-        if self._seen_ns is None:
-            self._seen_ns = s
+        if self._seen_ns is None or s < self._seen_ns:
+            # The first state, or the states start over (an older stamp passes the controller
+            # only after a reset: reactivated, a restarted driver's clock): a new chain.
+            self._seen_ns, self._impulse, self._from_ns = s, 0.0, None
         elif s > self._seen_ns:
             self._impulse += msg.tau_m * (s - self._seen_ns)
             self._seen_ns = s

@@ -240,6 +240,18 @@ def test_the_observer_adds_up_the_torque_of_the_states_a_tick_skipped(ros):
     assert min(lost[k] for k in late) < -19.0
 
 
+@pytest.mark.parametrize(('trigger', 'interface', 'depth'), [
+    ('timer', 'mrfob', 8), ('state', 'mrfob', 1), ('timer', 'joint_state', 1)])
+def test_the_state_subscription_queues_the_states_that_are_added_up(ros, trigger, interface,
+                                                                       depth):
+    """Depth 8 where every state is added up (trigger timer, mrfob); 1 where the newest is all."""
+    controller = ros.add(ControllerNode(context=ros.context, parameter_overrides=[
+        Parameter('trigger', value=trigger), Parameter('interface', value=interface)]))
+    topic = '/actuator_state' if interface == 'mrfob' else '/joint_states'
+    subs = [sub for sub in controller.subscriptions if sub.topic_name == topic]
+    assert [sub.qos_profile.depth for sub in subs] == [depth]
+
+
 def test_a_starved_controller_scales_its_gains_and_recovers(ros):
     """The executor stalls 40 ms every 0.5 s: the ticks after a stall run at s ~ 0.2.
 

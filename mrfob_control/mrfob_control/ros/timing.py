@@ -62,7 +62,8 @@ def publisher_qos(timing: str) -> QoSProfile:
     """QoS of the publishers of the high-rate state topics.
 
     realtime: reliable with a deep history, while the loop's own subscriptions stay best
-    effort depth 1 (:func:`state_qos`; a reliable writer matches a best-effort reader and does
+    effort (:func:`state_qos`, depth 1; the controller's of the states 8, to add up every
+    state's torque; a reliable writer matches a best-effort reader and does
     not wait for it): the loop still takes the newest sample, while a reliable reader (the
     recorder) gets every message re-sent that it missed, from the writer's last 0.5 s at
     2 kHz. lockstep: as :func:`state_qos`.
