@@ -282,7 +282,7 @@ class ControllerNode(LifecycleNode):
             create_fast_subscription(self, self._io.state_type, self._io.state_topic,
                                      self._on_state_lockstep if lockstep
                                      else self._on_state_realtime,
-                                     qos if lockstep else state_qos(self.timing, depth)),
+                                     state_qos(self.timing, depth)),
             create_fast_subscription(self, self._io.reference_type, self._io.reference_topic,
                                      self._on_reference_lockstep if lockstep
                                      else self._on_reference_realtime, qos),
@@ -387,7 +387,7 @@ class ControllerNode(LifecycleNode):
                 return
             self._state.value = msg
         else:
-            self._io.received(msg)
+            self._io.received(msg, self._state.stamp_ns)
         if self.trigger == 'state' and self._active:
             self._compute(self._tau_ref, msg, self.get_clock().now().nanoseconds, stale=False)
 

@@ -99,8 +99,8 @@ class MrfobIO:
         """Return whether the actuator reports a lost environment."""
         return msg.environment_lost
 
-    def received(self, msg: ActuatorState) -> None:
-        """Add a newer state's impulse, tau_m over [previous state's stamp, its stamp] (realtime).
+    def received(self, msg: ActuatorState, s: int) -> None:
+        """Add a newer state's impulse, tau_m over [previous state's stamp, s] (realtime; s [ns]).
 
         Each state's tau_m is the mean applied over the interval since the actuator's previous
         state, so the sum over the states received is the impulse since the state last used,
@@ -108,7 +108,6 @@ class MrfobIO:
         used state's tau_m put a reference step's 23.9 N m over 0.9 ms of which 0.8 ms had run
         at 0.4 N m: tau_frc_hat -2.68 N m in one tick (bench_realtime run, Dec 24).
         """
-        s = ns_from_stamp(msg.header.stamp)
         if self._seen_ns is None or s < self._seen_ns:
             # The first state, or the states start over (an older stamp passes the controller
             # only after a reset: reactivated, a restarted driver's clock): a new chain.
@@ -202,7 +201,7 @@ class JointStateIO:
         return False
 
     @staticmethod
-    def received(msg: JointState) -> None:
+    def received(msg: JointState, s: int) -> None:
         """Nothing to add up: a robot's effort is measured, not the torque it applied."""
 
     def _index(self, names) -> None:
