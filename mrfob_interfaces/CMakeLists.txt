@@ -14,6 +14,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ControllerState.msg"
   "msg/SimGroundTruth.msg"
   "msg/TorqueReference.msg"
+  "msg/ControllerStateArray.msg"
+  "msg/SimGroundTruthArray.msg"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

@@ -14,23 +14,36 @@ from rclpy.node import Node
 
 
 class RosHarness:
-    """One rclpy context and executor; nodes added here are spun by :meth:`spin_until`."""
+    """One rclpy context and executor; nodes added here are spun by :meth:`spin_until`.
+
+    :meth:`other_context` adds a second one (its own DDS participant), for nodes that must
+    not share a process's in-memory links (an actuator and an environment coupled over
+    topics, as in two processes).
+    """
 
     def __init__(self) -> None:
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
+        self._executors = {self.context: self.executor}
         self.nodes = []
 
+    def other_context(self):
+        """Return a new context, spun with the first (nodes of it go through :meth:`add`)."""
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        self._executors[context] = SingleThreadedExecutor(context=context)
+        return context
+
     def add(self, node):
-        """Add ``node`` to the executor (destroyed by :meth:`close`); return it."""
+        """Add ``node`` to its context's executor (destroyed by :meth:`close`); return it."""
         self.nodes.append(node)
-        self.executor.add_node(node)
+        self._executors[node.context].add_node(node)
         return node
 
     def remove(self, node) -> None:
         """Stop a node mid-run: off the executor and destroyed (its topics go away)."""
-        self.executor.remove_node(node)
+        self._executors[node.context].remove_node(node)
         self.nodes.remove(node)
         node.destroy_node()
 
@@ -46,10 +59,13 @@ class RosHarness:
     def spin_until(self, condition: Callable[[], bool], timeout: float = 10.0) -> bool:
         """Spin until ``condition()`` is true or ``timeout`` [s] passes; return the condition."""
         deadline = time.monotonic() + timeout
+        executors = list(self._executors.values())
+        wait = 0.005 / len(executors)
         while time.monotonic() < deadline:
             if condition():
                 return True
-            self.executor.spin_once(timeout_sec=0.005)
+            for executor in executors:
+                executor.spin_once(timeout_sec=wait)
         return condition()
 
     def spin_for(self, duration: float) -> None:
@@ -57,9 +73,10 @@ class RosHarness:
         self.spin_until(lambda: False, timeout=duration)
 
     def close(self) -> None:
-        """Destroy the nodes and shut the context down."""
+        """Destroy the nodes and shut the contexts down."""
         for node in list(self.nodes):
-            self.executor.remove_node(node)
+            self._executors[node.context].remove_node(node)
             node.destroy_node()
-        self.executor.shutdown()
-        rclpy.try_shutdown(context=self.context)
+        for context, executor in self._executors.items():
+            executor.shutdown()
+            rclpy.try_shutdown(context=context)

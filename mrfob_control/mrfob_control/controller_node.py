@@ -25,22 +25,12 @@ passivity conditions at the environment and control ports (Lemmas 1, 3, 4, check
 its PD) is rejected with the violated condition, unless ``allow_non_passive`` is true (then
 accepted with a warning). A change refused for one joint changes nothing.
 
-Timing (``timing``, :mod:`mrfob_control.ros.timing`):
-
-- ``realtime``: wall-clock timer at ``rate_hz`` (``trigger = timer``), or a tick on each new
-  state with the timer as watchdog (``trigger = state``); each tick integrates the time that
-  really elapsed since that joint's last update (a missed timer period is not one period); no
-  state for ``stale_periods`` periods gives zero torque and ``stale_input``; a joint whose
-  input is missing or broken gets 0 N m that tick (named in one throttled warning), the
-  others run on; when ticks come more than ``gain_scale_interval`` apart (a decaying peak
-  of the intervals), P, D and omega_q are scaled down as 1/interval (a starved loop degrades
-  instead of going unstable, :func:`~mrfob_control.core.compensation.gain_scale`); an
-  actuator state flagged ``environment_lost`` gives zero torque (observer held); a state
-  stamped earlier than the newest one received (delayed) is dropped.
-- ``lockstep``: ``use_sim_time`` on; the timer runs on simulation time (``/clock`` from the
-  actuator node). The tick at t_k is computed once both the timer for t_k has fired and the
-  state stamped t_k (and, with ``wait_for_reference``, the reference of step k) are in; a
-  re-sent state is answered with the same command.
+Timing (``timing``): the real-time and the lockstep drivers of
+:mod:`mrfob_control.control_timing` (a tick on wall time, or once a step's inputs are in). In
+real time a joint whose input is missing or broken gets 0 N m that tick (named in one
+throttled warning), the others run on; an actuator state flagged ``environment_lost`` gives
+zero torque (observer held). Lockstep needs ``use_sim_time`` (added by default): the
+controller's parameter events then carry simulation time, as its states do.
 """
 
 from __future__ import annotations
@@ -48,18 +38,9 @@ from __future__ import annotations
 import math
 import time
 
+from mrfob_control.control_timing import LockstepControl, RealtimeControl
 from mrfob_control.controller_io import ControllerOutputs
-from mrfob_control.core.compensation import (
-    ControllerParams,
-    I_DT,
-    I_DT_SAMPLE,
-    I_GAIN_CUT,
-    I_RESUME,
-    I_TAU_REF,
-    I_THETA_DOT,
-    I_VALID,
-    gain_scale,
-)
+from mrfob_control.core.compensation import ControllerParams, I_TAU_REF, I_THETA_DOT, I_VALID
 from mrfob_control.core.joints import JointControllers
 from mrfob_control.core.passivity import guard, GuardVerdict, PDClosed
 from mrfob_control.interfaces import make_io
@@ -68,15 +49,7 @@ from mrfob_control.ros.parameters import add_named_validator, declare, descripto
     rejected
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
-from mrfob_control.ros.timing import (
-    LastReply,
-    NewestSample,
-    ns_from_stamp,
-    publisher_qos,
-    state_qos,
-    StepClock,
-    StepMailbox,
-)
+from mrfob_control.ros.timing import publisher_qos, state_qos, StepClock
 from mrfob_control.ros.wire import create_fast_subscription
 from mrfob_control.schema import build, check_joint_names, joint_parameter, Schema
 from mrfob_control.schemas import CONTROLLER_JOINT, controller_schema
@@ -88,14 +61,7 @@ _JOINT = Schema('joint', CONTROLLER_JOINT)
 # Per-joint parameters that make up ControllerParams (all live), and what the guard judges.
 _CORE = tuple(p.name for p in _JOINT.feeding())
 _GUARDED = ('mode', 'J_r', 'f_r', 'omega_q', 'allow_non_passive')
-_MIN_DT = 1e-6  # [s] two ticks closer than this (a burst of states) count as this far apart
 _WARN_EVERY = 1.0  # [s] per joint, at most one warning about its input
-# [s] how long a long tick interval keeps the gains scaled (a decaying peak, see _elapsed):
-# a starved loop ticks in bursts (a 15 ms gap, then ticks 0.3 ms apart whose commands are
-# held through the next gap), so the interval of one tick does not say how long its command
-# will be held; the recent longest one does.
-_GAP_MEMORY = 0.1
-_WARN_SCALED_EVERY = 10.0  # [s] at most one line about scaled gains
 
 
 class ControllerNode(LifecycleNode):
@@ -115,8 +81,9 @@ class ControllerNode(LifecycleNode):
         p = declare(self, self.schema)
         self.timing = p['timing']
         if self.timing == 'lockstep' and not self.get_parameter('use_sim_time').value:
-            msg = 'timing = lockstep needs use_sim_time = true'
-            raise ValueError(msg)
+            # Simulation time (from -p / a params file: the overrides above did not see it):
+            # the controller's parameter events then carry t_k, as its states do.
+            self.set_parameters([Parameter('use_sim_time', value=True)])
         self.clock = StepClock.from_rate(p['rate_hz'])
         self.period = self.clock.period
         self.interface = p['interface']
@@ -126,14 +93,12 @@ class ControllerNode(LifecycleNode):
         self.wait_for_reference = p['wait_for_reference']
         self.core: JointControllers | None = None
         self._active = False
-        self._io = None
-        self._entities = []  # subscriptions, publishers, timers of the configured node
+        self.io = self.outputs = self.driver = None
+        self._subscriptions = []  # of the configured node
         self._verdicts: dict[str, tuple] = {}
         self._rate = RateMeter()
         self._warned = dict.fromkeys(self.joints, -math.inf)
-        self._warned_scaled = -math.inf
-        self._scaled_since = [0, 0.0, 1.0]  # scaled ticks, longest gap [s], lowest s
-        self._counts = {'stale': 0, 'faults': 0, 'saturated': 0, 'scaled': 0}
+        self.counts = {'stale': 0, 'faults': 0, 'saturated': 0, 'scaled': 0}
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
         Diagnostics(self, self._diagnostics)
@@ -151,7 +116,9 @@ class ControllerNode(LifecycleNode):
     @property
     def last_step(self) -> int:
         """Lockstep: index k of the last computed tick (-1 before the first)."""
-        return self._done.step if self.timing == 'lockstep' else self.tick - 1
+        if self.timing == 'lockstep' and self.driver is not None:
+            return self.driver.last_step
+        return self.tick - 1
 
     @property
     def active(self) -> bool:
@@ -260,57 +227,38 @@ class ControllerNode(LifecycleNode):
                             for n in ('theta_source', 'tau_e_source')} for j in self.joints}
             settings['commands_topic'] = self.get_parameter('commands_topic').value
             settings['clock'] = self.clock
-            settings['liveliness_lease'] = (self.get_parameter('liveliness_lease').value
-                                            if self.timing == 'realtime' else 0.0)
+            settings['lockstep'] = self.timing == 'lockstep'
             out_qos = publisher_qos(self.timing)
-            self._io = make_io(self.interface, self, self.joints, out_qos, settings)
+            self.io = make_io(self.interface, self, self.joints, out_qos, settings)
         except ValueError as exc:
             self._configure_error = str(exc)
             if not self._autostarting:  # a lifecycle request: its answer carries no reason
                 self.get_logger().error(f'configure failed: {exc}')
             return TransitionCallbackReturn.FAILURE
         self.core = JointControllers(params)
-        self._outputs = ControllerOutputs(self, self.joints, publisher_qos(self.timing))
-        qos = state_qos(self.timing)
+        self.outputs = ControllerOutputs(self, self.joints, publisher_qos(self.timing),
+                                         self.interface)
         lockstep = self.timing == 'lockstep'
+        self.driver = LockstepControl(self) if lockstep else RealtimeControl(self)
         # Realtime, trigger timer: every state reaches the callback, not only the newest (depth
         # 1 dropped the earlier of two that arrived between ticks), where the interface adds up
         # the torque of each (MrfobIO.received); the tick still uses the newest. With trigger
         # state every state received is a tick: a deeper queue would tick on superseded ones.
-        depth = self._io.state_depth if self.trigger == 'timer' else 1
-        self._entities = [
-            create_fast_subscription(self, self._io.state_type, self._io.state_topic,
-                                     self._on_state_lockstep if lockstep
-                                     else self._on_state_realtime,
-                                     state_qos(self.timing, depth)),
-            create_fast_subscription(self, self._io.reference_type, self._io.reference_topic,
-                                     self._on_reference_lockstep if lockstep
-                                     else self._on_reference_realtime, qos),
-            self.create_timer(self.period, self._on_timer_lockstep if lockstep
-                              else self._on_timer_realtime)]
-        self._tau_ref = [0.0] * len(self.joints)
-        self._reset_timing()
+        depth = self.io.state_depth if self.trigger == 'timer' else 1
+        subscribe = (lambda *a, **k: self.create_subscription(*a, **k, raw=True)) \
+            if self.io.raw else (lambda *a, **k: create_fast_subscription(self, *a, **k))
+        self._subscriptions = [
+            subscribe(self.io.state_type, self.io.state_topic, self.driver.on_state,
+                      state_qos(self.timing, depth)),
+            subscribe(self.io.reference_type, self.io.reference_topic,
+                      self.driver.on_reference, state_qos(self.timing))]
         self._log_ready(params)
         return TransitionCallbackReturn.SUCCESS
-
-    def _reset_timing(self) -> None:
-        if self.timing == 'lockstep':
-            self._states = StepMailbox()  # k -> state message
-            self._refs = StepMailbox()  # k -> reference values
-            self._due = {0}  # ticks whose timer fired (t = 0: before the first expiry)
-            self._done = LastReply()  # the last tick: (command, controller states)
-        else:
-            self._state = NewestSample()  # newest state message
-            self._last_update_ns = [None] * len(self.joints)  # per joint [ns, node clock]
-            self._last_sample_ns = [None] * len(self.joints)  # per joint [ns, state stamps]
-            self._last_tick_ns = None  # [ns, node clock] the last tick, any joint valid
-            self._gap_peak = 0.0  # [s] recent longest interval between ticks (_elapsed)
-            self._last_state_ns = -1  # stamp of the newest state used [ns]
 
     def on_activate(self, state) -> TransitionCallbackReturn:
         """Start from zero (observers and filters empty) and start the output."""
         self.core.reset()
-        self._reset_timing()
+        self.driver.reset()
         self._active = True
         self.get_logger().info('active: commands go out')
         return TransitionCallbackReturn.SUCCESS
@@ -318,8 +266,7 @@ class ControllerNode(LifecycleNode):
     def on_deactivate(self, state) -> TransitionCallbackReturn:
         """Send 0 N m for every joint once, then nothing."""
         self._active = False
-        self._io.publish([0.0] * len(self.joints), self.get_clock().now().nanoseconds, None,
-                         None, reuse=False)
+        self.io.publish([0.0] * len(self.joints), time.time_ns(), None, None)
         self.get_logger().info('inactive: sent 0 N m for every joint, no more commands')
         return TransitionCallbackReturn.SUCCESS
 
@@ -341,24 +288,25 @@ class ControllerNode(LifecycleNode):
         A ForwardCommandController keeps the last effort it got; an orderly exit must not
         leave it applied. Lockstep runs end without it (the actuator owns the run's end).
         """
-        if self._active and self.timing == 'realtime' and self._io is not None:
+        if self._active and self.timing == 'realtime' and self.io is not None:
             try:
                 self.on_deactivate(None)
             except Exception as exc:  # noqa: BLE001 (the context may be going down already)
                 self.get_logger().warn(f'could not send 0 N m at exit: {exc}')
+        if self.driver is not None:
+            self.driver.stop()
         super().destroy_node()
 
     def _teardown(self) -> None:
-        for entity in self._entities:
-            if hasattr(entity, 'cancel'):
-                self.destroy_timer(entity)
-            else:
-                self.destroy_subscription(entity)
-        self._entities = []
-        if self._io is not None:
-            self._io.destroy(self)
-            self._outputs.destroy(self)
-        self._io = self.core = None
+        for sub in self._subscriptions:
+            self.destroy_subscription(sub)
+        self._subscriptions = []
+        if self.driver is not None:
+            self.driver.stop()
+        if self.io is not None:
+            self.io.destroy(self)
+            self.outputs.destroy(self)
+        self.io = self.outputs = self.driver = self.core = None
 
     def _log_ready(self, params: list[ControllerParams]) -> None:
         parts = []
@@ -372,195 +320,51 @@ class ControllerNode(LifecycleNode):
             f'ready: {self.timing} at {1 / self.period:g} Hz, interface {self.interface}, '
             f'{"; ".join(parts)}, trigger {self.trigger}')
 
-    # ---------------------------------------------------------------- realtime
-    def _on_reference_realtime(self, msg) -> None:
-        _, values = self._io.reference(msg)
-        if len(values) == len(self.joints):
-            self._tau_ref = list(values)
-
-    def _on_state_realtime(self, msg) -> None:
-        # A delayed state (older stamp than the newest) must not replace a newer one: the
-        # jump back in tau_e would kick the D term (no torque spike from a burst). The
-        # joint_state profile flags it instead (a robot's states must not go backwards).
-        if not self._state.offer(self._io.stamp(msg), msg, time.monotonic()):
-            if self.interface != 'joint_state':
-                return
-            self._state.value = msg
-        else:
-            self._io.received(msg, self._state.stamp_ns)
-        if self.trigger == 'state' and self._active:
-            self._compute(self._tau_ref, msg, self.get_clock().now().nanoseconds, stale=False)
-
-    def _on_timer_realtime(self) -> None:
-        if not self._active:
-            return
-        stale = (not self._state.received
-                 or self._state.age(time.monotonic()) > self.stale_periods * self.period)
-        if self.trigger == 'state' and not stale:
-            return  # the states drive the ticks; the timer only watches for their absence
-        self._compute(self._tau_ref, self._state.value, self.get_clock().now().nanoseconds,
-                      stale)
-
-    # ---------------------------------------------------------------- lockstep
-    def _on_reference_lockstep(self, msg) -> None:
-        k, values = self._io.reference(msg)
-        if k is not None and self._refs.put(k, list(values), first=self._done.step + 1):
-            self._try_tick(k)
-
-    def _on_state_lockstep(self, msg) -> None:
-        k = self.clock.step(self._io.stamp(msg))
-        if self._done.is_repeat(k):
-            cmd, outs = self._done.reply
-            self._io.republish(cmd)  # the actuator re-sent: answer again
-            if self._io.environment_lost(msg) and not outs[0].environment_lost:
-                # The actuator waits for a lost environment; say so once in controller_state
-                # (same stamp and values, the flag set).
-                for out in outs:
-                    out.environment_lost = True
-                self._outputs.publish(outs)
-                self.get_logger().warn('lockstep: the actuator reports environment_lost')
-        elif self._states.put(k, msg, first=self._done.step + 1):
-            self._try_tick(k)
-
-    def _on_timer_lockstep(self) -> None:
-        k = self.clock.index(self.get_clock().now().nanoseconds)
-        if k > self._done.step:
-            self._due.add(k)
-            self._try_tick(k)
-
-    def _try_tick(self, k: int) -> None:
-        if not self._active or k not in self._due or k not in self._states:
-            return
-        if self.wait_for_reference and k not in self._refs:
-            return
-        tau_ref = self._refs.pop(k, self._tau_ref)
-        self._tau_ref = tau_ref
-        state = self._states.pop(k)
-        self._due.discard(k)
-        self._done.set(k, self._compute(tau_ref, state, self.clock.ns(k), stale=False, step=k))
-
     # ---------------------------------------------------------------- ticking
-    def _compute(self, tau_ref, state, stamp_ns: int, stale: bool, step: int | None = None):
-        """One tick for every joint: fill the core's inputs, run it, publish; return the output.
+    def compute(self, tau_ref, state, stamp_ns: int, stale: bool, step: int | None = None):
+        """One tick for every joint: fill the core's inputs, run it, publish; return the command.
 
-        The messages are reused (publish() serializes at once; building one costs more than
-        filling it): lockstep answers a re-sent state with the last tick's, which stay as they
-        were until the next tick.
+        ``state`` is what the interface read (None: none yet), ``stamp_ns`` the tick's time
+        (wall time in real time, t_k in lockstep). The bytes published are kept
+        (:attr:`outputs`): lockstep answers a re-sent state with the last tick's command.
         """
-        realtime = self.timing == 'realtime'
-        core, io = self.core, self._io
+        core, io, driver = self.core, self.io, self.driver
         x = core.inputs
         n = len(self.joints)
         lost = state is not None and io.environment_lost(state)
         if stale or state is None:
             x[:, I_VALID] = 0.0
             faults = ['stale input'] * n
-            self._counts['stale'] += 1
+            self.counts['stale'] += 1
         else:
-            fresh = False
-            if realtime:
-                stamp = ns_from_stamp(io.stamp(state))
-                fresh, self._last_state_ns = stamp > self._last_state_ns, \
-                    max(stamp, self._last_state_ns)
-            io.fill(state, x, fresh)
+            io.fill(state, x, driver.fresh(state))
             faults = list(io.faults)
             for i, c in enumerate(core.params):
                 if x[i, I_VALID] and c.velocity == 'given' and \
                         not math.isfinite(x[i, I_THETA_DOT]):
                     x[i, I_VALID], faults[i] = 0.0, 'no velocity (velocity = given)'
-            if lost and realtime:
+            if lost and self.timing == 'realtime':
                 # The actuator applies 0 N m while the environment is lost: command the same
                 # and hold the observers (as for stale input) so that they resume cleanly.
                 x[:, I_VALID] = 0.0
                 faults = ['environment lost'] * n
         x[:, I_TAU_REF] = tau_ref
-        # Realtime: the state's stamp times its measurements (0: a driver that sets none).
-        self._elapsed(x, stamp_ns, self._last_state_ns if realtime and
-                      self._last_state_ns > 0 else None)
+        driver.elapsed(x, stamp_ns)
         taus = core.step(None, True)
         if any(faults) and not (stale or state is None or lost):
             self._warn_faults(faults)
-        outs = self._outputs.fill(self, tau_ref, x, faults, stamp_ns, state is None, lost)
-        cmd = io.publish(taus, stamp_ns, None if (stale or state is None) else state, step,
-                         reuse=True)
-        self._outputs.publish(outs)
+        self.outputs.fill(core, tau_ref, x, faults, stamp_ns, state is None, lost, self.tick)
+        cmd = io.publish(taus, stamp_ns, None if (stale or state is None) else state, step)
+        self.outputs.publish()
         self.tick += 1
         self._rate.tick()
-        return cmd, outs
-
-    def _elapsed(self, x, now_ns: int, sample_ns: int | None) -> None:
-        """Write each joint's time since its last update [s] into ``x`` (I_DT, I_DT_SAMPLE).
-
-        Lockstep: the period (the exact offline loop). Realtime: dt is the time that really
-        elapsed since that joint last ran (a missed timer period is not one period), and
-        dt_sample the time between the stamps of the states used then and now
-        (``sample_ns``; None: dt). The observer and the velocity estimator integrate and
-        difference the measurements over dt_sample (the PD tau_e too, tau_ref on dt; see
-        controller_step): a
-        state that arrives late, or a tick that finds no new state, is then not read as
-        friction (with dt, a velocity change that reached the controller one tick late
-        entered tau_frc_hat as J_r omega_q delta(theta')).
-        A joint that did not run for longer than its input may be stale resumes as after a
-        hold (I_RESUME): the controller was starved, and integrating the whole gap at once
-        put 14 N m into tau_frc_hat after 33 ms without a tick (Dec 15).
-        The gains are scaled (I_GAIN_CUT, :func:`~mrfob_control.core.compensation.gain_scale`)
-        by the longest recent interval between this node's ticks, valid or not (a peak that
-        decays as exp(-t / _GAP_MEMORY)): how long the actuator held a command because the
-        controller did not run. With trigger = timer a pause of the states is not one: the
-        timer's stale ticks send 0 N m meanwhile (with trigger = state, states further apart
-        than gain_scale_interval are: the command is held that long).
-        """
-        if self.timing == 'lockstep':
-            x[:, I_DT] = x[:, I_DT_SAMPLE] = self.period
-            x[:, I_RESUME] = x[:, I_GAIN_CUT] = 0.0
-            return
-        gap = self.stale_periods * self.period
-        held = self.period if self._last_tick_ns is None else \
-            max((now_ns - self._last_tick_ns) * 1e-9, _MIN_DT)
-        self._last_tick_ns = now_ns
-        peak = self._gap_peak * math.exp(-held / _GAP_MEMORY)
-        self._gap_peak = peak = held if held > peak else peak
-        bound = self.gain_scale_interval
-        s = gain_scale(peak, max(bound, self.period) if bound > 0.0 else 0.0)
-        if s < 1.0 and x[:, I_VALID].any():
-            self._counts['scaled'] += 1
-            self._warn_scaled(peak, s)
-        last, last_sample = self._last_update_ns, self._last_sample_ns
-        for i in range(len(last)):
-            if x[i, I_VALID]:
-                x[i, I_DT] = self.period if last[i] is None else \
-                    max((now_ns - last[i]) * 1e-9, _MIN_DT)
-                last[i] = now_ns
-                if sample_ns is None or last_sample[i] is None:
-                    x[i, I_DT_SAMPLE] = x[i, I_DT]
-                else:
-                    x[i, I_DT_SAMPLE] = max((sample_ns - last_sample[i]) * 1e-9, _MIN_DT)
-                last_sample[i] = sample_ns
-                x[i, I_RESUME] = 1.0 if max(x[i, I_DT], x[i, I_DT_SAMPLE]) > gap else 0.0
-                x[i, I_GAIN_CUT] = 1.0 - s
-
-    def _warn_scaled(self, gap: float, s: float) -> None:
-        # One line per _WARN_SCALED_EVERY with what happened since the last: under load the
-        # scaling goes on for minutes, and a line a second buried the other messages.
-        w = self._scaled_since
-        w[0], w[1], w[2] = w[0] + 1, max(w[1], gap), min(w[2], s)
-        now = time.monotonic()
-        if now - self._warned_scaled >= _WARN_SCALED_EVERY:
-            first = self._warned_scaled == -math.inf
-            self._warned_scaled = now
-            self.get_logger().warn(
-                f'{w[0]} tick(s) with P, D and omega_q scaled'
-                f'{"" if first else f" in the last {_WARN_SCALED_EVERY:g} s"}, down to '
-                f'{w[2]:.2g} x: ticks up to {w[1] * 1e3:.1f} ms apart ({self.period * 1e3:g} ms '
-                f'nominal, gain_scale_interval {self.gain_scale_interval * 1e3:g} ms; a '
-                'controller short of CPU, or with trigger = state states that far apart)')
-            self._scaled_since = [0, 0.0, 1.0]
+        return cmd
 
     def _warn_faults(self, faults) -> None:
         now = time.monotonic()
         for joint, fault in zip(self.joints, faults, strict=True):
             if fault:
-                self._counts['faults'] += 1
+                self.counts['faults'] += 1
                 if now - self._warned[joint] >= _WARN_EVERY:
                     self._warned[joint] = now
                     self.get_logger().warn(f'{joint}: {fault}; commanding 0 N m for it')
@@ -568,13 +372,13 @@ class ControllerNode(LifecycleNode):
     # ---------------------------------------------------------------- diagnostics
     def _diagnostics(self) -> list[Status]:
         rate, ticks, _ = self._rate.take()
-        counts, self._counts = self._counts, dict.fromkeys(self._counts, 0)
+        counts, self.counts = self.counts, dict.fromkeys(self.counts, 0)
         values = {'lifecycle': 'active' if self._active else
                   ('inactive' if self.core is not None else 'unconfigured'),
                   'ticks per second': rate, 'nominal rate [Hz]': 1.0 / self.period,
                   'stale ticks': counts['stale'], 'joint input faults': counts['faults'],
                   'gain-scaled ticks': counts['scaled'],
-                  'saturated': self._outputs.take_saturated() if self.core is not None else 0}
+                  'saturated': self.outputs.take_saturated() if self.core is not None else 0}
         level, message = OK, 'running' if self._active else values['lifecycle']
         for joint in self.joints:
             if joint not in self._verdicts:

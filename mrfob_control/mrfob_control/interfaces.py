@@ -12,11 +12,13 @@
   ``joints`` order, reliable: what a ``ForwardCommandController`` with ``interface_name:
   effort`` consumes.
 
-Each profile fills the tick's input rows of :class:`~mrfob_control.core.joints.JointControllers`
-(``fill``), marks the joints whose input is missing or broken (they get 0 N m that tick, named
-in :attr:`faults`), and publishes the commands. Float64MultiArray has no header: in lockstep the
-step index t_k = k T travels in a ``layout.dim`` entry labelled ``lockstep_step`` (size = k), which
-a ForwardCommandController ignores (it reads ``data`` only).
+Each profile reads its state messages off the wire (no rosidl object per message:
+:mod:`mrfob_control.ros.wire`, :mod:`mrfob_control.ros.cdr`), fills the tick's input rows of
+:class:`~mrfob_control.core.joints.JointControllers` (``fill``), marks the joints whose input
+is missing or broken (they get 0 N m that tick, named in :attr:`faults`), and publishes the
+commands as bytes. Float64MultiArray has no header: in lockstep the step index t_k = k T
+travels in a ``layout.dim`` entry labelled ``lockstep_step`` (size = k), which a
+ForwardCommandController ignores (it reads ``data`` only).
 """
 
 from __future__ import annotations
@@ -31,8 +33,8 @@ from mrfob_control.core.compensation import (
     I_USE_APPLIED,
     I_VALID,
 )
-from mrfob_control.ros.timing import ns_from_stamp, set_stamp, with_liveliness
-from mrfob_control.ros.wire import create_fast_publisher, destroy_publisher
+from mrfob_control.ros.cdr import Frame, Reader
+from mrfob_control.ros.wire import codec_for, create_fast_publisher, destroy_publisher
 from mrfob_interfaces.msg import ActuatorState, TorqueCommand, TorqueReference
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -45,6 +47,7 @@ LOCKSTEP_STEP = 'lockstep_step'
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
+_COMMAND = codec_for(TorqueCommand).stamped_packer()
 
 
 def set_array(msg: Float64MultiArray, values, step: int | None = None) -> Float64MultiArray:
@@ -62,6 +65,14 @@ def array_step(msg: Float64MultiArray) -> int | None:
     return next((int(d.size) for d in msg.layout.dim if d.label == LOCKSTEP_STEP), None)
 
 
+def array_frame(n: int, lockstep: bool) -> Frame:
+    """Return a Float64MultiArray frame of ``n`` values (and a lockstep_step entry)."""
+    dims = [{'label': 'joints', 'size': n, 'stride': n}]
+    if lockstep:
+        dims.append({'label': LOCKSTEP_STEP, 'size': 0, 'stride': 0})
+    return Frame(Float64MultiArray, {'layout.dim': dims, 'data': n})
+
+
 class MrfobIO:
     """One joint through the mrfob messages (see the module docstring)."""
 
@@ -70,6 +81,7 @@ class MrfobIO:
     state_depth = 8  # realtime states queued for received() (4 ms at 2 kHz) [1]
     reference_type = TorqueReference
     reference_topic = 'tau_ref'
+    raw = False  # the subscriptions hand over views of the flat messages (wire.py)
 
     def __init__(self, node, joints, out_qos, settings) -> None:
         if len(joints) != 1:
@@ -79,10 +91,7 @@ class MrfobIO:
         self.n = 1
         self.faults = ['']
         self._clock = settings['clock']
-        self._pub = create_fast_publisher(
-            node, TorqueCommand, 'tau_m_cmd',
-            with_liveliness(out_qos, settings['liveliness_lease']))
-        self._cmd = TorqueCommand()
+        self._pub = create_fast_publisher(node, TorqueCommand, 'tau_m_cmd', out_qos)
         # Realtime: the torque impulse applied since the state last used [N m ns], from the
         # tau_m of every state received (see received()), and the stamps it runs between [ns].
         self._impulse = 0.0
@@ -90,48 +99,55 @@ class MrfobIO:
         self._seen_ns: int | None = None  # stamp of the newest state received
 
     @staticmethod
-    def stamp(msg):
-        """Return the header stamp of a state message."""
-        return msg.header.stamp
+    def read(msg):
+        """Return the state of a message (the view the subscription gave)."""
+        return msg
 
     @staticmethod
-    def environment_lost(msg) -> bool:
-        """Return whether the actuator reports a lost environment."""
-        return msg.environment_lost
+    def stamp_ns(state) -> int:
+        """Return the header stamp of a state [ns]."""
+        stamp = state.header.stamp
+        return stamp.sec * 1_000_000_000 + stamp.nanosec
 
-    def received(self, msg: ActuatorState, s: int) -> None:
+    @staticmethod
+    def environment_lost(state) -> bool:
+        """Return whether the actuator reports a lost environment."""
+        return state.environment_lost
+
+    def received(self, state, s: int) -> None:
         """Add a newer state's impulse, tau_m over [previous state's stamp, s] (realtime; s [ns]).
 
         Each state's tau_m is the mean applied over the interval since the actuator's previous
         state, so the sum over the states received is the impulse since the state last used,
         also when the controller skipped states (two arrived between its ticks). Only the
         used state's tau_m put a reference step's 23.9 N m over 0.9 ms of which 0.8 ms had run
-        at 0.4 N m: tau_frc_hat -2.68 N m in one tick (bench_realtime run, Dec 24).
+        at 0.4 N m: tau_frc_hat -2.68 N m in one tick (a bench_realtime run;
+        tests/integration/test_node_safety.py shows it).
         """
         if self._seen_ns is None or s < self._seen_ns:
             # The first state, or the states start over (an older stamp passes the controller
             # only after a reset: reactivated, a restarted driver's clock): a new chain.
             self._seen_ns, self._impulse, self._from_ns = s, 0.0, None
         elif s > self._seen_ns:
-            self._impulse += msg.tau_m * (s - self._seen_ns)
+            self._impulse += state.tau_m * (s - self._seen_ns)
             self._seen_ns = s
 
-    def fill(self, msg: ActuatorState, inputs, fresh: bool) -> None:
+    def fill(self, state, inputs, fresh: bool) -> None:
         """Write the joint's theta, theta', tau_e, validity and applied torque into ``inputs``."""
         row = inputs[0]
-        row[I_THETA], row[I_THETA_DOT], row[I_TAU_E] = msg.theta, msg.theta_dot, msg.tau_e
-        ok = math.isfinite(msg.tau_e) and math.isfinite(msg.theta)
+        row[I_THETA], row[I_THETA_DOT], row[I_TAU_E] = state.theta, state.theta_dot, state.tau_e
+        ok = math.isfinite(state.tau_e) and math.isfinite(state.theta)
         row[I_VALID] = 1.0 if ok else 0.0
         self.faults[0] = '' if ok else 'theta or tau_e not finite'
         # A new state (realtime) carries the torque applied over the actuator's last period
         # before its stamp: that, not the last command, entered the plant over the interval
         # the observer integrates up to this sample (a clamp, a command timeout, a lost
         # environment, or a command that arrived after the sample was taken: a reference
-        # step then read 7.8 N m of friction, Dec 15), averaged over the states since the one
-        # last used (received()). Lockstep: the command (exact loop).
-        applied = msg.tau_m
+        # step then read 7.8 N m of friction), averaged over the states since the one last
+        # used (received()). Lockstep: the command (exact loop).
+        applied = state.tau_m
         if fresh:
-            s = ns_from_stamp(msg.header.stamp)
+            s = self.stamp_ns(state)
             if self._from_ns is not None and s == self._seen_ns and s > self._from_ns:
                 mean = self._impulse / (s - self._from_ns)
                 applied = mean if math.isfinite(mean) else applied
@@ -139,31 +155,38 @@ class MrfobIO:
         row[I_APPLIED] = applied
         row[I_USE_APPLIED] = 1.0 if fresh else 0.0
 
-    def reference(self, msg: TorqueReference):
+    def reference(self, msg):
         """Return (lockstep step index of its stamp, values) of a reference message."""
         return self._clock.step(msg.header.stamp), (msg.tau_ref,)
 
-    def publish(self, taus, stamp_ns: int, state, step: int | None,
-                reuse: bool) -> TorqueCommand:
-        """Publish the command; return it (a new one unless ``reuse``)."""
-        cmd = self._cmd if reuse else TorqueCommand()
-        set_stamp(cmd.header.stamp, stamp_ns)
-        cmd.tau_m = float(taus[0])
+    def publish(self, taus, stamp_ns: int, state, step: int | None) -> bytes:
+        """Publish the command; return its bytes (a re-send sends them again)."""
         if state is None:
-            cmd.state_stamp.sec = cmd.state_stamp.nanosec = 0
+            source = (0, 0)
         else:  # lets the actuator time the loop
-            cmd.state_stamp.sec = state.header.stamp.sec
-            cmd.state_stamp.nanosec = state.header.stamp.nanosec
-        self._pub.publish(cmd)
-        return cmd
+            source = (state.header.stamp.sec, state.header.stamp.nanosec)
+        data = _COMMAND(stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000, float(taus[0]),
+                        *source)
+        self._pub.publisher.publish(data)
+        return data
 
-    def republish(self, cmd) -> None:
+    def republish(self, data: bytes) -> None:
         """Send a command again (lockstep: the actuator re-sent its state)."""
-        self._pub.publish(cmd)
+        self._pub.publisher.publish(data)
 
     def destroy(self, node) -> None:
         """Destroy the command publisher."""
         destroy_publisher(node, self._pub)
+
+
+class _JointStateSample:
+    """What the controller reads of a JointState: its stamp and the arrays."""
+
+    __slots__ = ('stamp_ns', 'name', 'position', 'velocity', 'effort')
+
+    def __init__(self, stamp_ns, name, position, velocity, effort) -> None:
+        self.stamp_ns, self.name = stamp_ns, name
+        self.position, self.velocity, self.effort = position, velocity, effort
 
 
 class JointStateIO:
@@ -174,6 +197,7 @@ class JointStateIO:
     state_depth = 1  # the newest only: nothing is added up (received())
     reference_type = Float64MultiArray
     reference_topic = '~/reference'
+    raw = True  # the subscriptions hand over the CDR bytes (read off the wire here)
 
     def __init__(self, node, joints, out_qos, settings) -> None:
         self.n = len(joints)
@@ -184,41 +208,53 @@ class JointStateIO:
         self._names: tuple[str, ...] | None = None
         self._pos: list[int | None] = []
         self._eff: list[int | None] = []
-        self._pub = node.create_publisher(
-            Float64MultiArray, settings['commands_topic'],
-            with_liveliness(COMMAND_QOS, settings['liveliness_lease']))
-        self._cmd = Float64MultiArray()
+        self._pub = node.create_publisher(Float64MultiArray, settings['commands_topic'],
+                                          COMMAND_QOS)
+        self._lockstep = settings['lockstep']
+        self._cmd = array_frame(self.n, self._lockstep)
         self._newest_ns = -1
+        self._states = Reader(JointState, ('header.stamp.sec', 'header.stamp.nanosec', 'name',
+                                           'position', 'velocity', 'effort'))
+        self._refs = Reader(Float64MultiArray, ('layout.dim', 'data'))
+
+    def read(self, data: bytes) -> _JointStateSample | None:
+        """Return the state in ``data`` (None: not a JointState, dropped)."""
+        try:
+            sec, nanosec, name, position, velocity, effort = self._states(data)
+        except ValueError:
+            return None
+        return _JointStateSample(sec * 1_000_000_000 + nanosec, name, position, velocity,
+                                 effort)
 
     @staticmethod
-    def stamp(msg):
-        """Return the header stamp of a state message."""
-        return msg.header.stamp
+    def stamp_ns(state) -> int:
+        """Return the header stamp of a state [ns]."""
+        return state.stamp_ns
 
     @staticmethod
-    def environment_lost(msg) -> bool:
+    def environment_lost(state) -> bool:
         """Return False: a robot's JointState says nothing of an environment."""
         return False
 
     @staticmethod
-    def received(msg: JointState, s: int) -> None:
+    def received(state, s: int) -> None:
         """Nothing to add up: a robot's effort is measured, not the torque it applied."""
 
     def _index(self, names) -> None:
-        if tuple(names) == self._names:
+        if names == self._names:
             return
-        self._names = tuple(names)
+        self._names = names
         where = {n: i for i, n in enumerate(names)}
         self._pos = [where.get(s) for s in self._theta_src]
         self._eff = [where.get(s) for s in self._tau_e_src]
 
-    def fill(self, msg: JointState, inputs, fresh: bool) -> None:
+    def fill(self, state, inputs, fresh: bool) -> None:
         """Write each joint's theta, theta', tau_e and validity into ``inputs``."""
-        self._index(msg.name)
-        stamp = ns_from_stamp(msg.header.stamp)
-        backwards = stamp < self._newest_ns
-        self._newest_ns = max(self._newest_ns, stamp)
-        n_pos, n_vel, n_eff = len(msg.position), len(msg.velocity), len(msg.effort)
+        self._index(state.name)
+        backwards = state.stamp_ns < self._newest_ns
+        self._newest_ns = max(self._newest_ns, state.stamp_ns)
+        position, velocity, effort = state.position, state.velocity, state.effort
+        n_pos, n_vel, n_eff = len(position), len(velocity), len(effort)
         for i in range(self.n):
             row = inputs[i]
             p, e = self._pos[i], self._eff[i]
@@ -230,11 +266,11 @@ class JointStateIO:
                 fault = f'no entry {missing!r} in the JointState'
             elif p >= n_pos or e >= n_eff or (n_vel and p >= n_vel):
                 fault = (f'JointState arrays too short ({n_pos} positions, {n_vel} velocities,'
-                         f' {n_eff} efforts for {len(msg.name)} names)')
+                         f' {n_eff} efforts for {len(state.name)} names)')
             else:
-                row[I_THETA] = msg.position[p]
-                row[I_THETA_DOT] = msg.velocity[p] if n_vel else math.nan
-                row[I_TAU_E] = msg.effort[e]
+                row[I_THETA] = position[p]
+                row[I_THETA_DOT] = velocity[p] if n_vel else math.nan
+                row[I_TAU_E] = effort[e]
                 if not (math.isfinite(row[I_THETA]) and math.isfinite(row[I_TAU_E])):
                     fault = 'position or effort not finite'
             if fault:  # not used this tick; shown as unknown in controller_state
@@ -243,21 +279,27 @@ class JointStateIO:
             row[I_VALID] = 0.0 if fault else 1.0
             row[I_USE_APPLIED] = 0.0  # a robot's effort is measured, not the applied command
 
-    @staticmethod
-    def reference(msg: Float64MultiArray):
+    def reference(self, data: bytes):
         """Return (lockstep step index or None, values) of a reference message."""
-        return array_step(msg), tuple(msg.data)
+        try:
+            dims, values = self._refs(data)
+        except ValueError:
+            return None, ()
+        return next((d.size for d in dims if d.label == LOCKSTEP_STEP), None), values
 
-    def publish(self, taus, stamp_ns: int, state, step: int | None,
-                reuse: bool) -> Float64MultiArray:
-        """Publish the effort commands in joints order; return the message."""
-        cmd = set_array(self._cmd if reuse else Float64MultiArray(), taus, step)
-        self._pub.publish(cmd)
-        return cmd
+    def publish(self, taus, stamp_ns: int, state, step: int | None) -> bytes:
+        """Publish the effort commands in joints order; return their bytes."""
+        frame = self._cmd
+        frame['data'][:] = taus
+        if self._lockstep:
+            frame['layout.dim.1.size'][...] = 0 if step is None else step
+        data = frame.data()
+        self._pub.publish(data)
+        return data
 
-    def republish(self, cmd) -> None:
+    def republish(self, data: bytes) -> None:
         """Send a command again (lockstep: the actuator re-sent its state)."""
-        self._pub.publish(cmd)
+        self._pub.publish(data)
 
     def destroy(self, node) -> None:
         """Destroy the command publisher."""

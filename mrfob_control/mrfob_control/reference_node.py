@@ -30,18 +30,14 @@ import math
 
 from mrfob_control.core.reference import evaluate, next_change, ReferenceProfile
 from mrfob_control.interfaces import set_array
+from mrfob_control.ros.lockstep import LockstepDriver
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
     rejected
+from mrfob_control.ros.realtime import every
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
-from mrfob_control.ros.timing import (
-    LastReply,
-    ns_from_stamp,
-    publisher_qos,
-    set_stamp,
-    state_qos,
-    StepClock,
-)
+from mrfob_control.ros.timing import ns_from_stamp, publisher_qos, set_stamp, state_qos, \
+    StepClock
 from mrfob_control.ros.wire import create_fast_publisher, create_fast_subscription
 from mrfob_control.schema import build, check_joint_names, joint_parameter, Schema
 from mrfob_control.schemas import REFERENCE_JOINT, reference_schema
@@ -86,15 +82,17 @@ class ReferenceNode(Node):
             self._publisher = self.create_publisher(Float64MultiArray, 'controller/reference',
                                                     out_qos)
         self._t0 = None
-        self._timer = None
-        self._due_ns = None  # [ns] when the realtime timer's next tick is due
+        self._task = None
+        self._due_ns = None  # [ns] when the realtime tick after the next is due
         self._msg = self._new_msg()  # reused: one message object, not one per tick
         if self.timing == 'lockstep':
-            self._last = LastReply()
+            # One input per step, /clock t_k; a repeated one is answered with the same sample.
+            self._driver = LockstepDriver(('clock',), self._step,
+                                          lambda _name, _value, msg: self._publisher.publish(msg))
             self._step_clock = StepClock.from_rate(p['rate_hz'])  # renewed when it is set
             create_fast_subscription(self, Clock, '/clock', self._on_clock, qos)
         else:
-            self._start_timer()
+            self._task = every(self, 1.0 / p['rate_hz'], self._tick, shared=False)
         apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
@@ -163,14 +161,17 @@ class ReferenceNode(Node):
             set_array(msg, values, step)
         return msg
 
-    # ---------------------------------------------------------------- realtime
-    def _start_timer(self) -> None:
-        self._timer = self.create_timer(1.0 / self.get_parameter('rate_hz').value, self._tick)
+    def destroy_node(self) -> None:
+        """Stop ticking, then destroy the node."""
+        if self._task is not None:
+            self._task.cancel()
+            self._task = None
+        super().destroy_node()
 
+    # ---------------------------------------------------------------- realtime
     def _reschedule(self, due_ns: int, now_ns: int) -> None:
         self._due_ns = due_ns
-        self._timer.timer_period_ns = max(due_ns - now_ns, 1000)
-        self._timer.reset()
+        self._task.delay(due_ns - now_ns)
 
     def _tick(self) -> None:
         now = self.get_clock().now()
@@ -199,18 +200,18 @@ class ReferenceNode(Node):
 
     # ---------------------------------------------------------------- lockstep
     def _on_clock(self, clock: Clock) -> None:
-        step_clock = self._step_clock
-        k = step_clock.step(clock.clock)
-        if self._last.is_repeat(k):
-            self._publisher.publish(self._last.reply)  # a re-sent step: the same sample
-            return
-        if k < self._last.step:
-            return
+        k = self._step_clock.step(clock.clock)
+        if k > self._driver.next_step:  # the run started later than t = 0, or skipped ahead
+            self._driver.drop_until(k)
+        self._driver.offer('clock', k, clock.clock)
+
+    def _step(self, k: int, inputs: dict):
         # As the offline runner: tau_ref(k T). The message is reused: only the last step's
         # reply is ever re-sent, and publish() serializes at once.
-        msg = self._fill(self._msg, ns_from_stamp(clock.clock), k * step_clock.period, k)
-        self._last.set(k, msg)
+        msg = self._fill(self._msg, ns_from_stamp(inputs['clock']), k * self._step_clock.period,
+                         k)
         self._publisher.publish(msg)
+        return msg
 
 
 def main(args=None) -> None:

@@ -27,7 +27,6 @@ from mrfob_control.core.validation import Bounds, FINITE
 
 __all__ = [
     'ENTRY_NAME',
-    'LIVELINESS_LEASE',
     'SCHEDULING',
     'TOPIC_NAME',
     'TIMINGS',
@@ -40,7 +39,6 @@ __all__ = [
     'from_field',
     'joint_parameter',
     'joints_spec',
-    'liveliness_spec',
     'rate_spec',
     'spec',
     'timing_spec',
@@ -263,20 +261,6 @@ def rate_spec(default: float, description: str, read_only: bool = True) -> Param
     """Declare ``rate_hz``: the node's loop rate [Hz] in [1, 1e5]."""
     return spec('rate_hz', 'double', default, description, 'Hz', ge=1.0, le=1e5,
                 read_only=read_only)
-
-
-# A SIGKILLed writer's last liveliness assertion is this long ago when the reader learns of
-# it (DDS AUTOMATIC liveliness, asserted by the middleware's own threads, not by the node's
-# Python: a starved node stays alive). 15 ms: below command_timeout (20 ms) and
-# environment_timeout (75 ms), and no false loss in 60 s beside two CPU hogs
-# (docs/reliability.md, "Liveliness").
-LIVELINESS_LEASE = 0.015  # [s]
-
-
-def liveliness_spec(description: str) -> ParameterSpec:
-    """Declare ``liveliness_lease``: DDS liveliness lease of a realtime link [s], 0 = off."""
-    return spec('liveliness_lease', 'double', LIVELINESS_LEASE, description, 's', ge=0.0,
-                le=10.0, read_only=True)
 
 
 SCHEDULING = (

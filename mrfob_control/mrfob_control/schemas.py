@@ -16,7 +16,6 @@ from mrfob_control.schema import (
     for_joints,
     from_field,
     joints_spec,
-    liveliness_spec,
     ParameterSpec,
     rate_spec,
     SCHEDULING,
@@ -89,10 +88,6 @@ _CONTROLLER_NODE = (
          'ticking', read_only=True),
     spec('autostart', 'bool', True, 'configure and activate at start (a managed node left '
          'unconfigured waits for ros2 lifecycle set)', read_only=True),
-    liveliness_spec('realtime: the command publisher (tau_m_cmd, or commands_topic) offers '
-                    'this DDS liveliness lease, so that a reader requesting one (the '
-                    'simulated actuator) learns within it that this process died; 0 = the '
-                    'default (no lease: such a reader does not match)'),
     *SCHEDULING,
 )
 

@@ -1,22 +1,25 @@
 """Virtual environment actuator (VEA) node: renders J_e q'' + d_e q' + k_e q = tau_e per joint.
 
-The environment side of each joint's series spring: it integrates q, q' from the actuator's
-published theta, theta' (the split coupling of :mod:`mrfob_sim.core.integrator`: each side
-forms the spring torque k (theta - q) from its partner's value at the start of the period) and
-publishes ``environment_state`` (``<joint>/environment_state`` with more than one joint) with
-the J_e, d_e, k_e in force. J_e, d_e (or the damping ratio zeta), k_e can be changed live with
-``ros2 param set``; ``schedule_*`` arrays switch them at given times (the paper switches from
-soft to stiff at 15 s). A live change replaces what is left of the schedule.
+The environment side of each joint's series spring: it integrates q, q' under the spring
+torque k (theta - q) and publishes ``environment_state`` (``<joint>/environment_state`` with
+more than one joint) with the J_e, d_e, k_e in force. J_e, d_e (or the damping ratio zeta), k_e
+can be changed live with ``ros2 param set``; ``schedule_*`` arrays switch them at given times
+(the paper switches from soft to stiff at 15 s). A live change replaces what is left of the
+schedule.
 
-Timing (parameter ``timing``):
+Coupled in memory (:mod:`mrfob_sim.plant_link`: the actuator node runs in the same process),
+the actuator's tick integrates this side too and the node only publishes its states; apart,
+it integrates q, q' itself from the actuator's published theta, theta' (the split couplings of
+:mod:`mrfob_sim.core.integrator`), on the timing of parameter ``timing``:
 
-- ``realtime``: a wall-clock timer at ``rate_hz`` integrates the wall time elapsed since the
-  environment's time (:mod:`mrfob_sim.plant_clock`) with the newest actuator state, and
-  publishes: the environment keeps wall time, its schedule switches at wall times after its
-  first state.
-- ``lockstep``: event driven. Each ``actuator_state`` at t_k is answered with the environment
-  state at t_(k+1); a repeated state (the actuator re-sends when it waits too long) is answered
-  with the same message again, so a lost message costs time, never a different result.
+- ``realtime``: every period of wall time (:mod:`mrfob_control.ros.realtime`) it integrates the
+  wall time elapsed since the environment's time (:mod:`mrfob_sim.plant_clock`) with the newest
+  actuator state, and publishes: the environment keeps wall time, its schedule switches at
+  wall times after its first state.
+- ``lockstep`` (:mod:`mrfob_control.ros.lockstep`): each ``actuator_state`` at t_k is answered
+  with the environment state at t_(k+1); a repeated state (the actuator re-sends when it waits
+  too long) is answered with the same message again, so a lost message costs time, never a
+  different result.
 """
 
 from __future__ import annotations
@@ -25,27 +28,27 @@ import math
 import time
 
 from mrfob_control.ros.diagnostics import Diagnostics, OK, RateMeter, Status, WARN
+from mrfob_control.ros.lockstep import LockstepDriver
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
     rejected
+from mrfob_control.ros.realtime import every
 from mrfob_control.ros.runner import run_node
 from mrfob_control.ros.scheduling import apply_scheduling
 from mrfob_control.ros.timing import (
-    LastReply,
     NewestSample,
     ns_from_stamp,
     publisher_qos,
-    set_stamp,
     state_qos,
     StepClock,
-    with_liveliness,
 )
-from mrfob_control.ros.wire import create_fast_publisher, create_fast_subscription
+from mrfob_control.ros.wire import codec_for, create_fast_publisher, create_fast_subscription
 from mrfob_control.schema import check_joint_names, joint_parameter
 from mrfob_interfaces.msg import ActuatorState, EnvironmentState
 from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
 from mrfob_sim.core.integrator import COUPLING_SPLIT_EXTRAPOLATE, X_Q, X_Q_DOT
 from mrfob_sim.core.plant import EnvironmentSim
 from mrfob_sim.plant_clock import MAX_EXTRAPOLATION, PlantClock
+from mrfob_sim.plant_link import PlantLink
 from mrfob_sim.schemas import environment_schema, SCHEDULE
 from mrfob_sim.sim_joint import topic
 from rcl_interfaces.msg import SetParametersResult
@@ -53,6 +56,7 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 
 _LIVE = ('J_e', 'k_e', 'd_e', 'zeta', 'damping')
+_PACK = codec_for(EnvironmentState).stamped_packer()
 
 
 class _EnvJoint:
@@ -62,16 +66,28 @@ class _EnvJoint:
         self.name = name
         self.sim = sim
         self.pub = None
-        self.theta = NewestSample()  # realtime: newest (theta, theta_dot, stamp [ns])
+        self.sub = None  # apart: the partner's state subscription
+        self.theta = NewestSample()  # realtime, apart: newest (theta, theta_dot, stamp [ns])
         self.theta.value = (0.0, 0.0, None)
-        self.next = 0  # lockstep: index of the next actuator state expected
-        self.last = LastReply()  # lockstep: the state answering actuator state next - 1
-        self.out = EnvironmentState()  # reused (publish() serializes at once)
-        self.initial = None
+        self.driver: LockstepDriver | None = None  # lockstep, apart
+        self.reply = b''  # the last state published [CDR bytes]
+
+    def state(self, stamp_ns: int, period: float) -> bytes:
+        """Return the CDR bytes of this joint's environment state at ``stamp_ns``."""
+        x = self.sim.x
+        active = self.sim.active(period)
+        return _PACK(stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000, float(x[X_Q]),
+                     float(x[X_Q_DOT]), active.J_e, active.damping, active.k_e)
+
+    def publish(self, stamp_ns: int, period: float) -> bytes:
+        """Publish the state at ``stamp_ns``; return its bytes."""
+        self.reply = self.state(stamp_ns, period)
+        self.pub.publisher.publish(self.reply)
+        return self.reply
 
 
 class EnvironmentNode(Node):
-    """Publish each joint's ``environment_state``; subscribe its ``actuator_state``."""
+    """Publish each joint's ``environment_state``; apart, subscribe its ``actuator_state``."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('environment', **kwargs)
@@ -84,52 +100,117 @@ class EnvironmentNode(Node):
         self.timing = p['timing']
         self.clock = StepClock.from_rate(p['rate_hz'])
         self.period = self.clock.period
-        self.joints = [
-            _EnvJoint(j, EnvironmentSim(p[self._name(j, 'k')], self._schedule(j),
-                                        coupling=p['coupling'], h=p['h']))
-            for j in self.joint_names]
-        qos = state_qos(self.timing)
+        self.h = p['h']
+        self.coupling_name = p['coupling']
+        # The split simulators' coupling: monolithic integrates both sides in the actuator's
+        # kernel, which needs them linked (_unlinked_monolithic refuses to run apart).
+        split = 'split_extrapolate' if self.coupling_name == 'monolithic' else self.coupling_name
+        self.joints = [_EnvJoint(j, EnvironmentSim(p[self._name(j, 'k')], self._schedule(j),
+                                                   coupling=split, h=self.h))
+                       for j in self.joint_names]
+        self._qos = state_qos(self.timing)
         out_qos = publisher_qos(self.timing)
         lockstep = self.timing == 'lockstep'
         for joint in self.joints:
-            joint.initial = self._state_msg(joint, 0)
             joint.pub = create_fast_publisher(
                 self, EnvironmentState, topic(self.joint_names, joint.name, 'environment_state'),
-                out_qos if lockstep else with_liveliness(out_qos, p['liveliness_lease']))
-            create_fast_subscription(
-                self, ActuatorState, topic(self.joint_names, joint.name, 'actuator_state'),
-                (lambda msg, j=joint: self._on_actuator_lockstep(j, msg)) if lockstep else
-                (lambda msg, j=joint: self._on_actuator_realtime(j, msg)), qos)
-        self._announce = None
-        if lockstep:
-            # Announce the initial states until the actuator starts the run.
-            self._announce = self.create_timer(0.05, self._announce_initial)
-        else:
-            self.plant_clock = PlantClock(p['h'], p['catch_up_limit'])
-            self._rate = RateMeter()
+                out_qos)
+        self.plant = None  # the actuator node when coupled in memory
+        self._announce = self._task = None
+        self._warned_monolithic = False
+        self._rate = RateMeter()
+        if not lockstep:
+            self.plant_clock = PlantClock(self.h, p['catch_up_limit'])
             self._behind_warned = False
-            self.create_timer(self.period, self._tick_realtime)
             Diagnostics(self, self._diagnostics)
+        self._apart()
         apply_scheduling(self, p['sched_priority'], p['cpu_affinity'])
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
-        parts = []
-        for joint in self.joints:
-            env = joint.sim.environment
-            first = env.params[0]
-            switches = ', '.join(f'{t:g} s -> J_e {e.J_e:g}, k_e {e.k_e:g}'
-                                 for t, e in zip(env.times[1:], env.params[1:], strict=True))
-            parts.append(f'{joint.name + ": " if len(self.joints) > 1 else ""}J_e '
-                         f'{first.J_e:g} kg m^2, d_e {first.damping:g} N m s/rad, k_e '
-                         f'{first.k_e:g} N m/rad' + (f'; switches: {switches}' if switches
-                                                     else ''))
         self.get_logger().info(f'ready: {self.timing} at {p["rate_hz"]:g} Hz, '
-                               + ' | '.join(parts))
+                               + ' | '.join(self._describe(j) for j in self.joints))
+        self._link = PlantLink.join(self, 'environment')
+
+    def _describe(self, joint: _EnvJoint) -> str:
+        env = joint.sim.environment
+        first = env.params[0]
+        switches = ', '.join(f'{t:g} s -> J_e {e.J_e:g}, k_e {e.k_e:g}'
+                             for t, e in zip(env.times[1:], env.params[1:], strict=True))
+        return (f'{joint.name + ": " if len(self.joints) > 1 else ""}J_e {first.J_e:g} kg m^2, '
+                f'd_e {first.damping:g} N m s/rad, k_e {first.k_e:g} N m/rad'
+                + (f'; switches: {switches}' if switches else ''))
 
     @property
     def sim(self) -> EnvironmentSim:
         """The first joint's environment simulator (the single-joint node's)."""
         return self.joints[0].sim
+
+    def destroy_node(self) -> None:
+        """Leave the plant link (the actuator goes back to the topics), then destroy."""
+        self._link.leave(self)
+        self._stop_apart()
+        super().destroy_node()
+
+    # ---------------------------------------------------------------- coupling
+    def _apart(self) -> None:
+        """Integrate this side from the actuator's states over topics (not linked)."""
+        lockstep = self.timing == 'lockstep'
+        for joint in self.joints:
+            joint.sub = create_fast_subscription(
+                self, ActuatorState, topic(self.joint_names, joint.name, 'actuator_state'),
+                (lambda msg, j=joint: self._on_actuator_lockstep(j, msg)) if lockstep else
+                (lambda msg, j=joint: self._on_actuator_realtime(j, msg)), self._qos)
+            if lockstep:
+                joint.driver = LockstepDriver(
+                    ('state',), lambda k, inputs, j=joint: self._step_lockstep(j, k, inputs),
+                    lambda _name, _msg, reply, j=joint: j.pub.publisher.publish(reply))
+        if lockstep:
+            # Announce the initial states until the actuator starts the run.
+            for joint in self.joints:
+                joint.reply = joint.state(0, self.period)
+            self._announce = self.create_timer(0.05, self._announce_initial)
+        else:
+            self._task = every(self, self.period, self._tick_realtime)
+
+    def _stop_apart(self) -> None:
+        for joint in self.joints:
+            if joint.sub is not None:
+                self.destroy_subscription(joint.sub)
+                joint.sub = None
+        if self._announce is not None:
+            self.destroy_timer(self._announce)
+            self._announce = None
+        if self._task is not None:
+            self._task.cancel()
+            self._task = None
+
+    def on_linked(self, actuator, rows: dict) -> None:
+        """Let the actuator integrate this side from now on: share its state rows."""
+        self._stop_apart()
+        for joint in self.joints:
+            row = rows[joint.name]
+            row[X_Q], row[X_Q_DOT] = joint.sim.x[X_Q], joint.sim.x[X_Q_DOT]
+            joint.sim.x = row
+        self.plant = actuator
+
+    def on_unlinked(self) -> None:
+        """Integrate this side from topics again (the actuator is gone)."""
+        for joint in self.joints:
+            joint.sim.x = joint.sim.x.copy()
+        self.plant = None
+        self._apart()
+
+    def span_params(self, index: int, span: float):
+        """Linked: [J_e, d_e, k_e] of joint ``index`` over the next ``span`` [s]."""
+        return self.joints[index].sim.params_over(span)
+
+    def advanced(self, span: float, stamp_ns: int | None) -> None:
+        """Linked: the actuator integrated ``span`` [s]; publish the states at ``stamp_ns``."""
+        for joint in self.joints:
+            joint.sim.t += span
+            if stamp_ns is not None:
+                joint.publish(stamp_ns, self.period)
+        self._rate.tick()
 
     # ---------------------------------------------------------------- parameters
     def _name(self, joint: str, name: str) -> str:
@@ -197,21 +278,10 @@ class EnvironmentNode(Node):
                     f't = {joint.sim.t:.4f} s: J_e = {active.J_e} kg m^2, d_e = '
                     f'{active.damping:.6g} N m s/rad, k_e = {active.k_e} N m/rad')
 
-    # ---------------------------------------------------------------- stepping
-    def _state_msg(self, joint: _EnvJoint, stamp_ns: int, msg: EnvironmentState | None = None
-                   ) -> EnvironmentState:
-        """Fill ``msg`` (a new one if None) at ``stamp_ns``."""
-        x = joint.sim.x
-        active = joint.sim.active(self.period)
-        msg = EnvironmentState() if msg is None else msg
-        set_stamp(msg.header.stamp, stamp_ns)
-        msg.q, msg.q_dot = float(x[X_Q]), float(x[X_Q_DOT])
-        msg.j_e, msg.d_e, msg.k_e = active.J_e, active.damping, active.k_e
-        return msg
-
+    # ---------------------------------------------------------------- apart
     def _announce_initial(self) -> None:
         for joint in self.joints:
-            joint.pub.publish(joint.initial)
+            joint.pub.publisher.publish(joint.reply)
 
     def _on_actuator_realtime(self, joint: _EnvJoint, msg: ActuatorState) -> None:
         # A delayed state (older stamp than the newest) must not replace a newer one.
@@ -221,33 +291,44 @@ class EnvironmentNode(Node):
 
     def _on_actuator_lockstep(self, joint: _EnvJoint, msg: ActuatorState) -> None:
         k = self.clock.step(msg.header.stamp)
-        if joint.last.is_repeat(k):  # a re-sent state: answer with the same message
-            joint.pub.publish(joint.last.reply)
-            return
-        if k != joint.next:
+        if k > joint.driver.next_step:
             self.get_logger().warn(f'lockstep: got actuator state for step {k}, expected '
-                                   f'{joint.next}; ignored')
+                                   f'{joint.driver.next_step}; ignored')
             return
+        joint.driver.offer('state', k, msg)
+
+    def _step_lockstep(self, joint: _EnvJoint, k: int, inputs: dict) -> bytes:
         if self._announce is not None:
             self.destroy_timer(self._announce)
             self._announce = None
+        if self._unlinked_monolithic():
+            return joint.reply
+        msg = inputs['state']
         joint.sim.step(msg.theta, msg.theta_dot, self.period)
-        joint.next += 1
-        # joint.out is reused: only the last step's reply is ever re-sent
-        joint.last.set(k, self._state_msg(joint, self.clock.ns(joint.next), joint.out))
-        joint.pub.publish(joint.last.reply)
+        return joint.publish(self.clock.ns(k + 1), self.period)
+
+    def _unlinked_monolithic(self) -> bool:
+        if self.coupling_name != 'monolithic':
+            return False
+        if not self._warned_monolithic:
+            self._warned_monolithic = True
+            self.get_logger().error(
+                'coupling monolithic integrates both sides of the spring in one process: start '
+                'the actuator and environment nodes in one (ros2 run mrfob_tools bringup) or '
+                'set coupling to a split one; not integrating')
+        return True
 
     def _tick_realtime(self) -> None:
         """Integrate the wall time elapsed since the environment's time; publish the states."""
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = time.time_ns()
         clock = self.plant_clock
         if not clock.started:
             clock.start(now_ns)
             for joint in self.joints:
-                joint.pub.publish(self._state_msg(joint, now_ns, joint.out))
+                joint.publish(now_ns, self.period)
             return
         n = clock.due(now_ns)
-        if n == 0:
+        if n == 0 or self._unlinked_monolithic():
             return
         for joint in self.joints:
             theta, theta_dot, stamp_ns = joint.theta.value
@@ -263,23 +344,27 @@ class EnvironmentNode(Node):
         clock.advance(n)
         self._rate.tick()
         for joint in self.joints:
-            joint.pub.publish(self._state_msg(joint, clock.t_ns, joint.out))
+            joint.publish(clock.t_ns, self.period)
 
     def _diagnostics(self) -> list[Status]:
         rate, _, _ = self._rate.take()
-        if not self.plant_clock.started:
-            return [Status(WARN, 'environment', 'not started', {})]
-        rtf, overruns = self.plant_clock.take(self.get_clock().now().nanoseconds)
         values = {'states per second': rate, 'nominal rate [Hz]': 1.0 / self.period,
-                  'real-time factor': rtf, 'overruns': overruns,
-                  'overruns total': self.plant_clock.overruns,
-                  'time lost [s]': self.plant_clock.lost_ns * 1e-9}
+                  'coupled in memory': self.plant is not None}
         for joint in self.joints:
             active = joint.sim.active(self.period)
             values.update({f'{joint.name} time [s]': joint.sim.t,
                            f'{joint.name} J_e [kg m^2]': active.J_e,
                            f'{joint.name} d_e [N m s/rad]': active.damping,
                            f'{joint.name} k_e [N m/rad]': active.k_e})
+        if self.plant is not None:
+            return [Status(OK, 'environment', f'running (coupled in memory with '
+                           f'{self.plant.get_fully_qualified_name()})', values)]
+        if not self.plant_clock.started:
+            return [Status(WARN, 'environment', 'not started', values)]
+        rtf, overruns = self.plant_clock.take(time.time_ns())
+        values.update({'real-time factor': rtf, 'overruns': overruns,
+                       'overruns total': self.plant_clock.overruns,
+                       'time lost [s]': self.plant_clock.lost_ns * 1e-9})
         if overruns:
             if not self._behind_warned:
                 self.get_logger().warn(

@@ -16,7 +16,6 @@ from mrfob_control.schema import (
     for_joints,
     from_field,
     joints_spec,
-    liveliness_spec,
     rate_spec,
     SCHEDULING,
     Schema,
@@ -41,7 +40,6 @@ __all__ = [
     'environment_schema',
 ]
 
-_SPLIT = tuple(c for c in COUPLINGS if c != 'monolithic')
 # friction.<name> overrides one value of the friction_preset; NaN: from the preset.
 FRICTION_OVERRIDES = ('f_m', 'f_c', 'f_s', 'v_s', 'sigma_0', 'sigma_1', 'v_eps')
 
@@ -70,8 +68,11 @@ def _h(description: str):
 
 
 def _coupling(description: str):
-    return spec('coupling', 'string', 'split_extrapolate', description, choices=_SPLIT,
-                read_only=True)
+    return spec('coupling', 'string', 'split_extrapolate', description + '; split_*: each '
+                'side forms the spring torque from the partner value at the period start '
+                '(what two processes exchanging states can compute); monolithic: one RK4 '
+                'over both sides, for an actuator and environment in one process (coupled in '
+                'memory, mrfob_sim.plant_link)', choices=tuple(COUPLINGS), read_only=True)
 
 
 _ACTUATOR_NODE = (
@@ -104,13 +105,11 @@ _ACTUATOR_NODE = (
     spec('environment_timeout', 'double', 0.075, 'realtime: once an environment state was '
          'received, zero torque and environment_lost when the newest one is older than this',
          's', ge=1e-4, le=10.0),
-    liveliness_spec('realtime: the command and environment_state subscriptions request this '
-                    "DDS liveliness lease: when a writer's process dies, 0 N m "
-                    '(command_timeout / environment_lost) within it, not only after '
-                    'command_timeout / environment_timeout (a late writer stays alive: its '
-                    'middleware asserts it); a writer must offer a lease no longer than this '
-                    "(the controller's and environment's liveliness_lease), others do not "
-                    'match; 0 = off (any writer matches)'),
+    spec('watch_writers', 'bool', True, 'realtime: watch the processes of the command and '
+         "environment writers on this host (mrfob_control.ros.writers): when an input's "
+         'every writer process is gone, 0 N m at once (command_timeout / environment_lost) '
+         'instead of after command_timeout / environment_timeout; a stalled but live writer '
+         'is left to the timeouts, a writer on another host too', read_only=True),
     spec('catch_up_limit', 'double', 0.1, 'realtime: the plant integrates the wall time that '
          'elapsed since its last step, but at most this much per tick; a longer stall of the '
          'node loses the rest (an overrun: counted on /diagnostics, warned)', 's', ge=1e-3,
@@ -174,9 +173,6 @@ _ENVIRONMENT_NODE = (
     spec('catch_up_limit', 'double', 0.1, 'realtime: the environment integrates the wall time '
          'elapsed since its last step, but at most this much per tick (overruns counted on '
          '/diagnostics, warned)', 's', ge=1e-3, le=10.0),
-    liveliness_spec('realtime: environment_state offers this DDS liveliness lease, so that '
-                    'the actuator learns within it that this process died; 0 = the default '
-                    '(no lease: an actuator requesting one does not match)'),
     *SCHEDULING,
 )
 

@@ -1,25 +1,33 @@
 """``ros2 run mrfob_tools bringup``: the four nodes (and the recorder) from one terminal.
 
-    ros2 run mrfob_tools bringup [--preset validation|simulation|two_joints]
-                                 [--timing realtime|lockstep] [--record DIR] [--duration S]
+    ros2 run mrfob_tools bringup [--preset NAME] [--timing realtime|lockstep] [--record DIR]
+                                 [--duration S] [--processes one|each|GROUPS]
 
-does what a launch file would, with the processes the README otherwise starts by hand:
-``ros2 run`` of ``actuator``, ``environment`` (mrfob_sim), ``controller`` and ``reference``
-(mrfob_control), each with its package's installed preset (``share/<pkg>/config/<preset>.yaml``
-from the ament index), and with ``--record DIR`` the recorder (``ros2 run mrfob_tools record
--o DIR``). Lockstep adds ``-p timing:=lockstep`` to every node and ``use_sim_time`` to
-controller, reference and recorder; the actuator then waits for the recorder's subscription
-before its first step, so that the bag starts at t = 0.
+does what a launch file would, with each package's installed preset
+(``share/<pkg>/config/<preset>.yaml`` from the ament index) and, with ``--record DIR``, the
+recorder. Where the nodes run (``--processes``):
 
-Every line a process prints is shown prefixed with its name (``[controller] ...``, as
-``ros2 launch`` does). Once every node is in the ROS graph one line says so::
+- ``one`` (default): every node and the recorder in one process, composed
+  (:mod:`mrfob_tools.compose`: one executor, one real-time schedule, the actuator and the
+  environment one plant in memory) — the cheapest layout;
+- ``each``: every node as its own ``ros2 run`` process, and the recorder's: what the README's
+  by-hand run does;
+- a split of your own, processes separated by ``/`` and nodes by ``,``, e.g.
+  ``actuator,environment,reference,recorder/controller``: the plant side in one process and
+  the controller in another, as on a robot.
 
-    bringup: 4 nodes up (realtime, preset validation), recording DIR; Ctrl-C to stop
+Lockstep adds ``timing:=lockstep`` (and simulation time where a node needs it) and starts the
+process with the actuator last, which waits for its readers in other processes, so the bag
+holds every step from t = 0. Every line a process prints is shown prefixed with its name
+(``[controller] ...``; a composed process is named after its nodes, ``[all]`` for all four),
+as ``ros2 launch`` does. Once everything is up one line says so::
+
+    bringup: 4 nodes up in 1 process (realtime, preset validation), recording DIR; Ctrl-C to stop
 
 Ctrl-C or SIGTERM (or the end of ``--duration``: wall seconds in real time, simulated seconds
 in lockstep, where the actuator ends the run) stops the nodes, then the recorder (which closes
-the bag and prints its counters), and reaps every process: exit status 0. A node that exits on
-its own stops the others too: exit status 1, with its name and its last lines. 2: bad
+the bag and prints its counters), and reaps every process: exit status 0. A process that
+exits on its own stops the others too: exit status 1, with its name and its last lines. 2: bad
 arguments.
 
 :class:`Bringup` is the same as a class (``start``, ``wait_ready``, ``watch``, ``stop``; a
@@ -37,6 +45,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -44,14 +53,17 @@ from mrfob_tools.cli import CommandParser, report_error
 from mrfob_tools.presets import installed_config
 from mrfob_tools.processes import start_group, stop_groups
 
-__all__ = ['NODES', 'RECORDER', 'Bringup', 'BringupError', 'available_presets', 'main']
+__all__ = ['NODES', 'RECORDER', 'Bringup', 'BringupError', 'available_presets', 'layout',
+           'main']
 
 # (package, executable) in start order; the actuator, which starts a lockstep run, last.
 NODES = (('mrfob_control', 'controller'), ('mrfob_control', 'reference'),
          ('mrfob_sim', 'environment'), ('mrfob_sim', 'actuator'))
 RECORDER = 'recorder'
+_PACKAGE = {name: package for package, name in NODES}
 _RECORDER_NODE = 'mrfob_recorder'  # the recorder's node name in the graph (record_node.py)
 _LAST_LINES = 20  # lines kept per process for the report of a node that died
+LAYOUTS = ('one', 'each')
 
 
 class BringupError(RuntimeError):
@@ -67,7 +79,43 @@ def available_presets() -> list[str]:
     return sorted(names or ())
 
 
-def _actuator_interface(preset_file: Path) -> str:
+def layout(spec: str, record: bool) -> list[list[str]]:
+    """Return the processes of ``--processes spec``: lists of members (nodes, 'recorder').
+
+    ValueError naming what is wrong (an unknown or repeated node, a node left out, the
+    recorder without recording).
+    """
+    nodes = [name for _, name in NODES]
+    members = nodes + ([RECORDER] if record else [])
+    if spec == 'one':
+        return [members]
+    if spec == 'each':
+        return [[RECORDER]] * record + [[n] for n in nodes]
+    groups = [[m.strip() for m in part.split(',') if m.strip()] for part in spec.split('/')]
+    seen = [m for g in groups for m in g]
+    for m in seen:
+        if m not in members:
+            why = 'without --record' if m == RECORDER else f'(nodes: {", ".join(members)})'
+            msg = f'--processes {spec}: unknown member {m!r} {why}'
+            raise ValueError(msg)
+    repeated = sorted({m for m in seen if seen.count(m) > 1})
+    missing = [m for m in members if m not in seen]
+    if repeated or missing or not all(groups):
+        what = (f'{", ".join(repeated)} twice' if repeated else
+                f'{", ".join(missing)} in no process' if missing else 'an empty process')
+        msg = f'--processes {spec}: {what}'
+        raise ValueError(msg)
+    return groups
+
+
+def _process_name(members: Sequence[str]) -> str:
+    if len(members) == 1:
+        return members[0]
+    nodes = [m for m in members if m != RECORDER]
+    return 'all' if len(nodes) == len(NODES) else '+'.join(members)
+
+
+def _interface(preset_file: Path) -> str:
     import yaml
 
     with open(preset_file, encoding='utf-8') as f:
@@ -77,7 +125,7 @@ def _actuator_interface(preset_file: Path) -> str:
 
 
 class Bringup:
-    """The four nodes (and optionally the recorder) as ``ros2 run`` processes.
+    """The four nodes (and optionally the recorder), in the processes of ``processes``.
 
     Parameters
     ----------
@@ -87,9 +135,10 @@ class Bringup:
     duration : lockstep only: the actuator ends the run at this simulation time [s].
     output : receives every line of every process, prefixed ``[name] ``, and the bringup's
         own lines (default: printed on stdout).
-    node_args : extra ``--ros-args`` arguments per process name (e.g. ``{'reference':
-        ['-p', 'rate_hz:=100.0']}``), appended after the preset's.
+    node_args : extra ``--ros-args`` arguments per node or ``recorder`` (e.g.
+        ``{'reference': ['-p', 'rate_hz:=100.0']}``), appended after the preset's.
     env : the processes' environment (default: this process's).
+    processes : ``one``, ``each`` or groups (see :func:`layout`).
 
     Use as ``with Bringup(...) as b: b.wait_ready(); ...``; leaving the block stops
     everything.
@@ -99,7 +148,7 @@ class Bringup:
                  record: Path | str | None = None, duration: float | None = None,
                  output: Callable[[str], None] | None = None,
                  node_args: Mapping[str, Sequence[str]] | None = None,
-                 env: Mapping[str, str] | None = None) -> None:
+                 env: Mapping[str, str] | None = None, processes: str = 'one') -> None:
         if timing not in ('realtime', 'lockstep'):
             msg = f'timing = {timing!r} must be realtime or lockstep'
             raise ValueError(msg)
@@ -113,7 +162,7 @@ class Bringup:
         if preset not in presets:
             msg = f'preset {preset!r} is not installed (available: {", ".join(presets)})'
             raise ValueError(msg)
-        unknown = set(node_args or {}) - {n for _, n in NODES} - {RECORDER}
+        unknown = set(node_args or {}) - set(_PACKAGE) - {RECORDER}
         if unknown:
             msg = f'node_args for unknown processes {sorted(unknown)}'
             raise ValueError(msg)
@@ -121,6 +170,7 @@ class Bringup:
         self.timing = timing
         self.record = None if record is None else Path(record)
         self.duration = duration
+        self.groups = {_process_name(g): g for g in layout(processes, self.record is not None)}
         self.node_args = {k: list(v) for k, v in (node_args or {}).items()}
         self.env = dict(os.environ if env is None else env)
         # Child output goes through a pipe: make Python's and rcutils' output line by line.
@@ -133,55 +183,103 @@ class Bringup:
         self._readers: list[threading.Thread] = []
         self._ready: set[str] = set()  # processes that printed their ready line
         self._pending: dict[str, list[str]] = {}  # commands not started yet
+        self._tmp: Path | None = None  # node-specific parameter files of composed processes
         self._warned = False
-        self._stopping = False
         self._stopped = False
-        self._graph = None  # (context, node) of the graph probe, made by wait_ready
+        self._graph = None  # (context, node) of the graph probe (several processes only)
 
     # ---------------------------------------------------------------- commands
     @property
     def node_names(self) -> list[str]:
-        """The node processes' names, in start order."""
+        """The nodes' names, in start order."""
         return [name for _, name in NODES]
 
+    def _preset(self, package: str) -> Path:
+        return installed_config(package) / f'{self.preset}.yaml'
+
     def commands(self) -> dict[str, list[str]]:
-        """Return {process name: command line} in start order (the recorder first)."""
+        """Return {process name: command line} in start order (the actuator's last)."""
         ros2 = shutil.which('ros2', path=self.env.get('PATH'))
         if ros2 is None:
             msg = 'no ros2 command on PATH (run through scripts/in_env)'
             raise BringupError(msg)
         lockstep = self.timing == 'lockstep'
+        order = sorted(self.groups, key=lambda name: ('actuator' in self.groups[name],
+                                                      RECORDER not in self.groups[name]))
         cmds = {}
-        if self.record is not None:
-            cmds[RECORDER] = [ros2, 'run', 'mrfob_tools', 'record', '-o', str(self.record)]
-            extra = (['-p', 'use_sim_time:=true'] if lockstep else []) \
-                + self.node_args.get(RECORDER, [])
-            if extra:
-                cmds[RECORDER] += ['--ros-args', *extra]
-        for package, name in NODES:
-            preset = installed_config(package) / f'{self.preset}.yaml'
-            args = ['--params-file', str(preset)]
-            if lockstep:
-                args += ['-p', 'timing:=lockstep']
-                if name in ('controller', 'reference'):
-                    args += ['-p', 'use_sim_time:=true']
-                if name == 'actuator':
-                    args += self._lockstep_actuator_args(preset)
-            cmds[name] = [ros2, 'run', package, name, '--ros-args', *args,
-                          *self.node_args.get(name, [])]
+        for name in order:
+            members = self.groups[name]
+            if members == [RECORDER]:
+                cmd = [ros2, 'run', 'mrfob_tools', 'record', '-o', str(self.record)]
+                extra = (['-p', 'use_sim_time:=true'] if lockstep else []) \
+                    + self.node_args.get(RECORDER, [])
+                cmds[name] = cmd + (['--ros-args', *extra] if extra else [])
+            elif len(members) == 1:
+                node = members[0]
+                args = ['--params-file', str(self._preset(_PACKAGE[node]))]
+                if lockstep:
+                    args += ['-p', 'timing:=lockstep']
+                    if node in ('controller', 'reference'):
+                        args += ['-p', 'use_sim_time:=true']
+                    if node == 'actuator':
+                        args += self._lockstep_actuator_args(members)
+                cmds[name] = [ros2, 'run', _PACKAGE[node], node, '--ros-args', *args,
+                              *self.node_args.get(node, [])]
+            else:
+                cmds[name] = self._compose_command(ros2, members)
         return cmds
 
-    def _lockstep_actuator_args(self, preset: Path) -> list[str]:
+    def _compose_command(self, ros2: str, members: Sequence[str]) -> list[str]:
+        nodes = [m for m in members if m != RECORDER]
+        cmd = [ros2, 'run', 'mrfob_tools', 'compose', *nodes]
+        if RECORDER in members:
+            cmd += ['--record', str(self.record)]
+        args = []
+        for package in dict.fromkeys(_PACKAGE[n] for n in nodes):
+            args += ['--params-file', str(self._preset(package))]
+        if self.timing == 'lockstep':
+            args += ['-p', 'timing:=lockstep']
+        # Node-specific additions (rcl's -p is for every node of the process): a parameter
+        # file of the process's own, and remaps as <node>:<from>:=<to>.
+        own: dict[str, dict[str, str]] = {}
+        for node in nodes:
+            extra = list(self.node_args.get(node, []))
+            if node == 'actuator' and self.timing == 'lockstep':
+                extra = self._lockstep_actuator_args(members) + extra
+            while extra:
+                flag, value = extra.pop(0), extra.pop(0) if extra else ''
+                if flag in ('-p', '--param') and ':=' in value:
+                    key, _, text = value.partition(':=')
+                    own.setdefault(node, {})[key] = text
+                elif flag in ('-r', '--remap'):
+                    args += ['-r', f'{node}:{value}']
+                else:
+                    msg = (f'node_args of {node}: {flag} {value} cannot be given to one node '
+                           'of a composed process (only -p NAME:=VALUE and -r FROM:=TO)')
+                    raise BringupError(msg)
+        if own:
+            if self._tmp is None:
+                self._tmp = Path(tempfile.mkdtemp(prefix='mrfob-bringup-'))
+            path = self._tmp / f'{"_".join(nodes)}.yaml'
+            path.write_text(''.join(
+                f'{node}:\n  ros__parameters:\n'
+                + ''.join(f'    {k}: {v}\n' for k, v in kv.items())
+                for node, kv in own.items()), encoding='utf-8')
+            args += ['--params-file', str(path)]
+        return cmd + ['--ros-args', *args]
+
+    def _lockstep_actuator_args(self, group: Sequence[str]) -> list[str]:
         args = []
         if self.duration is not None:
             args += ['-p', f'duration:={float(self.duration)!r}']
-        if self.record is not None:
-            # The others are up when the actuator starts (wait_ready), but the recorder sees
-            # the actuator's topics only then: the first step waits for actuator_state's
-            # subscribers (environment, controller with the mrfob interface, recorder) and
-            # the start delay lets the recorder's /clock and sim_ground_truth readers match.
-            n = 3 if _actuator_interface(preset) == 'mrfob' else 2
-            args += ['-p', f'wait_for_subscribers:={n}', '-p', 'start_delay:=0.5']
+        # The actuator's first step waits for the readers of its state that live in other
+        # processes (a composed process's own are subscribed before it spins), and a start
+        # delay lets their other subscriptions (the recorder's /clock and ground truth) match.
+        readers = ['controller'] + ([RECORDER] if self.record is not None else [])
+        if 'environment' not in group and _interface(self._preset('mrfob_sim')) == 'mrfob':
+            readers.append('environment')  # apart: the coupling over topics
+        if any(r not in group for r in readers):
+            args += ['-p', f'wait_for_subscribers:={len(readers)}', '-p', 'start_delay:=0.5']
         return args
 
     # ---------------------------------------------------------------- running
@@ -190,24 +288,31 @@ class Bringup:
         with self._lock:
             self._output(line)
 
+    def _ready_marks(self, name: str) -> tuple[str, ...]:
+        members = self.groups[name]
+        if members == [RECORDER]:
+            return ('recording to ',)
+        if len(members) > 1:
+            return ('compose: ',)
+        return (f'[{members[0]}]: ready: ',)
+
     def _pump(self, name: str, stream) -> None:
         last = self._last[name]
-        # What the process prints once it is built: every node logs "ready: ..." (the
-        # controller once configured), the recorder "recording to DIR".
-        ready = 'recording to ' if name == RECORDER else f'[{name}]: ready: '
+        marks = self._ready_marks(name)
         for raw in iter(stream.readline, ''):
             line = raw.rstrip('\n')
             last.append(line)
-            if ready in line:
+            if any(m in line for m in marks):
                 self._ready.add(name)
             self.say(f'[{name}] {line}')
         stream.close()
 
     def start(self) -> None:
-        """Start the processes (the recorder first), each leading its own process group.
+        """Start the processes, each leading its own process group.
 
-        In lockstep the actuator, which starts the run, is held back: :meth:`wait_ready`
-        starts it once the others are up, so that the bag holds every step from t = 0.
+        In lockstep the process with the actuator, which starts the run, is held back:
+        :meth:`wait_ready` starts it once the others are up, so that the bag holds every
+        step from t = 0.
         """
         if self.processes:
             msg = 'already started'
@@ -218,7 +323,8 @@ class Bringup:
         self._pending = self.commands()
         try:
             for name in list(self._pending):
-                if name == 'actuator' and self.timing == 'lockstep':
+                if 'actuator' in self.groups[name] and self.timing == 'lockstep' and \
+                        len(self._pending) > 1:
                     break
                 self._start(name)
         except BaseException:
@@ -250,7 +356,7 @@ class Bringup:
 
     def _finished(self, name: str, status: int | None) -> bool:
         """Whether ``name`` ending with ``status`` is the normal end of a lockstep run."""
-        return name == 'actuator' and status == 0 and self.duration is not None
+        return 'actuator' in self.groups[name] and status == 0 and self.duration is not None
 
     def _graph_node(self):
         import rclpy
@@ -268,15 +374,21 @@ class Bringup:
 
     def _not_up(self) -> list[str]:
         """Return the started processes that are not up yet (see :meth:`wait_ready`)."""
+        missing = [n for n in self.processes if n not in self._ready and
+                   not self._finished(n, self.processes[n].poll())]
+        if len(self.groups) == 1 or missing:
+            # One process: its ready line says that every node is built and that its
+            # recorder subscribed to their topics (no graph needed, nor rclpy here).
+            return missing
         node = self._graph_node()
         seen = [n for n, ns in node.get_node_names_and_namespaces() if ns == '/']
-        missing = []
         for name, p in self.processes.items():
-            in_graph = (_RECORDER_NODE if name == RECORDER else name) in seen
-            # A short lockstep run may be over before the graph is looked at.
-            if name not in self._ready or not (in_graph or self._finished(name, p.poll())):
-                missing.append(name)
-        if RECORDER in self.processes and not missing:
+            for member in self.groups[name]:
+                in_graph = (_RECORDER_NODE if member == RECORDER else member) in seen
+                # A short lockstep run may be over before the graph is looked at.
+                if not (in_graph or self._finished(name, p.poll())):
+                    missing.append(member)
+        if any(RECORDER in self.groups[n] for n in self.processes) and not missing:
             # The recorder subscribes to a topic once it sees its publisher (every 0.5 s).
             for topic, types in node.get_topic_names_and_types():
                 if not (types[0].startswith('mrfob_interfaces/') or topic == '/parameter_events'):
@@ -285,8 +397,8 @@ class Bringup:
                         i.node_name == _RECORDER_NODE
                         for i in node.get_subscriptions_info_by_topic(topic)):
                     missing.append(f'{RECORDER} ({topic})')
-        doubles = sorted({n for n in seen if seen.count(n) > 1} & {*self.processes,
-                                                                     _RECORDER_NODE})
+        names = {m if m != RECORDER else _RECORDER_NODE for g in self.groups.values() for m in g}
+        doubles = sorted({n for n in seen if seen.count(n) > 1} & names)
         if doubles and not self._warned:
             self._warned = True
             self.say(f'bringup: warning: more than one node named {", ".join(doubles)} in '
@@ -298,12 +410,13 @@ class Bringup:
                    poll: float = 0.1) -> bool:
         """Return True once every node (and the recorder) is up.
 
-        Up: in the ROS graph, and its ready line printed (a node's ``ready: ...`` log line,
-        the recorder's ``recording to DIR``), so that the controller is configured; with the
-        recorder, it subscribes to every mrfob topic that has a publisher. In lockstep the
-        actuator is started once the other processes are up. Returns False if ``cancel()``
-        becomes true first. Raises BringupError when a process ends before (naming it, with
-        its last lines) or when ``timeout`` [s] passes first (naming what is not up).
+        Up: its ready line printed (a node's ``ready: ...`` log line, a composed process's
+        ``compose: ...`` line, the recorder's ``recording to DIR``), so that the controller is
+        configured; with several processes also in the ROS graph and the recorder subscribed
+        to every mrfob topic that has a publisher. In lockstep the process with the actuator
+        is started once the others are up. Returns False if ``cancel()`` becomes true first.
+        Raises BringupError when a process ends before (naming it, with its last lines) or
+        when ``timeout`` [s] passes first (naming what is not up).
         """
         deadline = time.monotonic() + timeout
         while not (cancel and cancel()):
@@ -326,8 +439,9 @@ class Bringup:
     def ready_line(self) -> str:
         """Return the one line printed once the system is up."""
         what = f'recording {self.record}' if self.record is not None else 'not recording'
-        return (f'bringup: {len(NODES)} nodes up ({self.timing}, preset {self.preset}), {what}; '
-                'Ctrl-C to stop')
+        n = len(self.groups)
+        return (f'bringup: {len(NODES)} nodes up in {n} process{"es" if n > 1 else ""} '
+                f'({self.timing}, preset {self.preset}), {what}; Ctrl-C to stop')
 
     def watch(self, until: Callable[[], bool], poll: float = 0.05) -> None:
         """Block until ``until()`` is true or a process ends.
@@ -350,10 +464,10 @@ class Bringup:
         if self._stopped:
             return
         self._stopped = True
-        nodes = [p for n, p in self.processes.items() if n != RECORDER]
-        stop_groups(nodes, grace=grace)
-        if RECORDER in self.processes:
-            stop_groups([self.processes[RECORDER]], grace=grace)
+        with_recorder = [p for n, p in self.processes.items() if RECORDER in self.groups[n]]
+        stop_groups([p for p in self.processes.values() if p not in with_recorder],
+                    grace=grace)
+        stop_groups(with_recorder, grace=grace)
         for reader in self._readers:
             reader.join(timeout=5.0)
         if self._graph is not None:
@@ -363,6 +477,8 @@ class Bringup:
             node.destroy_node()
             rclpy.try_shutdown(context=context)
             self._graph = None
+        if self._tmp is not None:
+            shutil.rmtree(self._tmp, ignore_errors=True)
 
     def __enter__(self) -> Bringup:
         self.start()
@@ -374,8 +490,8 @@ class Bringup:
 
 def _parser(presets: Sequence[str]) -> CommandParser:
     p = CommandParser(prog='bringup', description='Start the actuator, environment, controller '
-                      'and reference nodes (and the recorder) as ros2 run processes with a '
-                      'preset, as a launch file would; Ctrl-C stops them all.')
+                      'and reference nodes (and the recorder) with a preset, as a launch file '
+                      'would; Ctrl-C stops them all.')
     p.add_argument('--preset', default='validation', choices=presets,
                    help='installed parameter preset of mrfob_sim and mrfob_control')
     p.add_argument('--timing', default='realtime', choices=('realtime', 'lockstep'),
@@ -385,6 +501,10 @@ def _parser(presets: Sequence[str]) -> CommandParser:
     p.add_argument('--duration', type=float, default=None, metavar='S',
                    help='stop after S seconds: wall time in real time, simulation time in '
                         'lockstep (default: until Ctrl-C)')
+    p.add_argument('--processes', default='one', metavar='LAYOUT',
+                   help='one: every node (and the recorder) in one process; each: one process '
+                        'per node; or groups such as actuator,environment,reference,recorder/'
+                        'controller (processes separated by /)')
     p.add_argument('--timeout', type=float, default=60.0, metavar='S',
                    help='give up when the nodes are not all up after S seconds')
     return p
@@ -407,8 +527,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if shutil.which('ros2') is None:
         return report_error('bringup', 'no ros2 command on PATH (run through scripts/in_env)', 2)
     lockstep = opts.timing == 'lockstep'
-    bringup = Bringup(opts.preset, timing=opts.timing, record=opts.record,
-                      duration=opts.duration if lockstep else None)
+    try:
+        bringup = Bringup(opts.preset, timing=opts.timing, record=opts.record,
+                          duration=opts.duration if lockstep else None,
+                          processes=opts.processes)
+    except ValueError as exc:
+        return report_error('bringup', exc, 2)
     status = 0
     try:
         bringup.start()

@@ -48,9 +48,10 @@ from mrfob_tools.processes import start_group, stop_groups
 
 __all__ = ['main', 'run_experiment']
 
-# The run starts once actuator_state has its three subscribers: controller, environment and
-# the recorder (so that the bag holds every step from t = 0).
-_SUBSCRIBERS = 3
+# The run starts once actuator_state has its two subscribers: the controller and the recorder
+# (so that the bag holds every step from t = 0); the environment shares the actuator's
+# process and is coupled in memory (mrfob_sim.plant_link), it subscribes to nothing.
+_SUBSCRIBERS = 2
 
 
 def _slug(label: str) -> str:

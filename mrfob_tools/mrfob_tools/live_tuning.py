@@ -1,8 +1,9 @@
 """Live-tuning demo: change J_r, f_r and omega_q with ``ros2 param set`` during a recorded run.
 
-``ros2 run mrfob_tools live_tuning [--out DIR]`` starts the four nodes as separate
-``ros2 run`` processes in real time (wall-clock timers, the validation presets of
-``mrfob_sim/config`` and ``mrfob_control/config``, i.e. the Fig. 7 set-up) and the recorder,
+``ros2 run mrfob_tools live_tuning [--out DIR] [--processes LAYOUT]`` brings up the four
+nodes and the recorder in real time as ``bringup --record`` does (wall-clock timers, the
+validation presets of ``mrfob_sim/config`` and ``mrfob_control/config``, i.e. the Fig. 7
+set-up; ``--processes`` as bringup's: one process by default, ``each`` for one per node),
 then, while they run, calls the ``ros2`` command exactly as a user would:
 
     ros2 param set /controller J_r 0.2        # accepted
@@ -10,10 +11,10 @@ then, while they run, calls the ``ros2`` command exactly as a user would:
     ros2 param set /controller omega_q 251.33 # accepted
     ros2 param set /controller J_r 0.1        # refused: J_r < J_m breaks passivity
 
-It waits for every node's ``ready:`` line, for the recorder to record all their topics and,
-before the first ``ros2 param set``, for ``ros2 param get`` to answer (the node is
-discovered). It stops everything (SIGINT: the bag is
-closed cleanly), analyses the bag and writes ``DIR/report.md``: the commands with their
+It waits until everything is up (:meth:`mrfob_tools.bringup.Bringup.wait_ready`: every
+node ready, the recorder recording their topics) and, before the first ``ros2 param set``,
+for ``ros2 param get`` to answer (the node is discovered). It stops everything (SIGINT: the
+bag is closed cleanly), analyses the bag and writes ``DIR/report.md``: the commands with their
 output, and the metrics per segment between the change points the analysis found in
 ``/parameter_events``. It exits 1 when any step does not do what it shows: a node not ready or
 not discovered, a set accepted that should be refused or the reverse, a node that died, an
@@ -33,10 +34,8 @@ import subprocess
 import sys
 import time
 
+from mrfob_tools.bringup import Bringup, BringupError
 from mrfob_tools.cli import CommandParser, report_error
-from mrfob_tools.presets import installed_config
-from mrfob_tools.processes import start_group, stop_groups
-from mrfob_tools.record_node import MRFOB_TOPICS
 
 __all__ = ['CHANGES', 'main', 'run_demo']
 
@@ -48,7 +47,6 @@ CHANGES = (
     (12.0, 'omega_q', '251.33', True),
     (14.0, 'J_r', '0.1', False),  # J_r < J_m breaks passivity (Lemma 1)
 )
-NODES = ('controller', 'reference', 'environment', 'actuator')
 READY_TIMEOUT = 60.0  # [s] for the nodes' "ready:" lines (a loaded 2-core machine is slow)
 DISCOVERY_TIMEOUT = 20.0  # [s] for the controller's parameter service before the first set
 
@@ -62,44 +60,6 @@ def _ros2(*args: str, timeout: float = 30.0) -> tuple[int, str]:
     return r.returncode, (r.stdout + r.stderr).strip()
 
 
-def _wait_ready(logs: dict[str, Path], processes: dict[str, subprocess.Popen],
-                deadline: float) -> str | None:
-    """Wait for every node's ``ready:`` line; return what went wrong, or None."""
-    waiting = set(logs)
-    while waiting:
-        for name in sorted(waiting):
-            if processes[name].poll() is not None:
-                return (f'{name} exited with status {processes[name].returncode} before it '
-                        f'was ready (see {logs[name]})')
-            if 'ready:' in logs[name].read_text(encoding='utf-8', errors='replace'):
-                waiting.discard(name)
-        if waiting and time.monotonic() > deadline:
-            return f'no ready line from {", ".join(sorted(waiting))} within {READY_TIMEOUT:g} s'
-        time.sleep(0.2)
-    return None
-
-
-def _wait_recording(log: Path, process: subprocess.Popen, deadline: float) -> str | None:
-    """Wait until the recorder subscribes to every topic the demo needs; return what is wrong.
-
-    The recorder subscribes to a topic once its graph shows the topic's publisher: a node's
-    ready line does not mean the recorder has seen it yet (in one CI run the bag of a 4 s demo
-    lacked the controller's topics), and a change made before would be missing from the bag.
-    """
-    waiting = {f'/{t}' for t in MRFOB_TOPICS} | {'/parameter_events'}
-    while True:
-        if process.poll() is not None:
-            return f'the recorder exited with status {process.returncode} (see {log})'
-        said = log.read_text(encoding='utf-8', errors='replace')
-        waiting = {t for t in waiting if f'recording {t} [' not in said}
-        if not waiting:
-            return None
-        if time.monotonic() > deadline:
-            return (f'the recorder did not subscribe to {", ".join(sorted(waiting))} within '
-                    f'{READY_TIMEOUT:g} s (see {log})')
-        time.sleep(0.2)
-
-
 def _wait_discovered(name: str) -> tuple[bool, str]:
     """Wait until ``ros2 param get /controller NAME`` answers (the node is discovered)."""
     deadline = time.monotonic() + DISCOVERY_TIMEOUT
@@ -108,6 +68,39 @@ def _wait_discovered(name: str) -> tuple[bool, str]:
         if code == 0 or time.monotonic() > deadline:
             return code == 0, said
         time.sleep(0.5)
+
+
+def _run_changes(system: Bringup, duration: float, steps: list[dict], failures: list[str],
+                 bag: Path, log) -> None:
+    """Run the ``ros2 param set`` steps at their times, while ``system`` runs."""
+    start = time.monotonic()
+    if not failures:
+        log(f'all ready; running for {duration:g} s, recording {bag}')
+    found = False
+    for at, name, value, accept in CHANGES if not failures else ():
+        # Discovery once, in the time before the first step is due (a ros2 call takes
+        # 0.3-3 s on a loaded 2-core machine). A get before every set made the later sets
+        # seconds late (the 12 s and 14 s ones at 15.8 and 21.7 s in a newcomer's run).
+        if not found:
+            found, said = _wait_discovered(name)
+        time.sleep(max(0.0, start + at - time.monotonic()))
+        cmd = ['ros2', 'param', 'set', '/controller', name, value]
+        issued = time.monotonic() - start
+        if found:
+            code, said = _ros2(*cmd[1:])
+            problem = _set_outcome(code, said, accept)
+        else:
+            problem = f'/controller not discovered within {DISCOVERY_TIMEOUT:g} s: {said}'
+        steps.append({'t': issued, 'took': time.monotonic() - start - issued,
+                      'cmd': ' '.join(cmd), 'said': said, 'problem': problem})
+        log(f'  t = {issued:5.2f} s  $ {" ".join(cmd)}\n      {said}'
+            + (f'\n      FAILED: {problem}' if problem else ''))
+        if problem:
+            failures.append(f'{" ".join(cmd)}: {problem}')
+    time.sleep(max(0.0, start + duration - time.monotonic()) if not failures else 0.0)
+    for name, status in system.exited().items():
+        failures.append(f'{name} exited with status {status} during the run (see its lines '
+                        'in bringup.log)')
 
 
 def _set_outcome(code: int, said: str, accept: bool) -> str | None:
@@ -136,7 +129,8 @@ def _missing_change_points(report, steps) -> list[str]:
     return wrong
 
 
-def run_demo(out: Path, *, duration: float = 18.0, log=print) -> tuple[Path, list[str]]:
+def run_demo(out: Path, *, duration: float = 18.0, log=print,
+             processes: str = 'one') -> tuple[Path, list[str]]:
     """Run the demo into ``out`` (replaced); return (report.md, the failed steps)."""
     from mrfob_tools.analyze import analyze_bag
     from mrfob_tools.bag import BagError
@@ -144,71 +138,30 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> tuple[Path, lis
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
-    sim = installed_config('mrfob_sim') / 'validation.yaml'
-    ctl = installed_config('mrfob_control') / 'validation.yaml'
-    commands = {
-        'controller': ['mrfob_control', 'controller', '--params-file', str(ctl)],
-        # A 100 Hz reference is plenty for a 0.2 Hz square wave and leaves CPU to the loop.
-        'reference': ['mrfob_control', 'reference', '--params-file', str(ctl),
-                      '-p', 'rate_hz:=100.0'],
-        'environment': ['mrfob_sim', 'environment', '--params-file', str(sim)],
-        'actuator': ['mrfob_sim', 'actuator', '--params-file', str(sim)],
-    }
     bag = out / 'bag'
-    logs = {name: out / f'{name}.log' for name in NODES}
-    processes: dict[str, subprocess.Popen] = {}
     steps: list[dict] = []
     failures: list[str] = []
-    try:
-        processes['record'] = start_group(
-            ['ros2', 'run', 'mrfob_tools', 'record', '-o', str(bag)], log=out / 'record.log')
-        for name in NODES:
-            pkg, exe, *args = commands[name]
-            processes[name] = start_group(['ros2', 'run', pkg, exe, '--ros-args', *args],
-                                          log=logs[name])
-        log(f'starting {len(NODES)} nodes and the recorder (real time), waiting for them')
-        deadline = time.monotonic() + READY_TIMEOUT
-        problem = (_wait_ready(logs, processes, deadline)
-                   or _wait_recording(out / 'record.log', processes['record'], deadline))
-        if problem:
-            failures.append(problem)
-        start = time.monotonic()
-        if not failures:
-            log(f'all ready; running for {duration:g} s, recording {bag}')
-        found = False
-        for at, name, value, accept in CHANGES if not failures else ():
-            # Discovery once, in the time before the first step is due (a ros2 call takes
-            # 0.3-3 s on a loaded 2-core machine). A get before every set made the later sets
-            # seconds late (the 12 s and 14 s ones at 15.8 and 21.7 s in a newcomer's run).
-            if not found:
-                found, said = _wait_discovered(name)
-            time.sleep(max(0.0, start + at - time.monotonic()))
-            cmd = ['ros2', 'param', 'set', '/controller', name, value]
-            issued = time.monotonic() - start
-            if found:
-                code, said = _ros2(*cmd[1:])
-                problem = _set_outcome(code, said, accept)
-            else:
-                problem = f'/controller not discovered within {DISCOVERY_TIMEOUT:g} s: {said}'
-            steps.append({'t': issued, 'took': time.monotonic() - start - issued,
-                          'cmd': ' '.join(cmd), 'said': said, 'problem': problem})
-            log(f'  t = {issued:5.2f} s  $ {" ".join(cmd)}\n      {said}'
-                + (f'\n      FAILED: {problem}' if problem else ''))
-            if problem:
-                failures.append(f'{" ".join(cmd)}: {problem}')
-        time.sleep(max(0.0, start + duration - time.monotonic()) if not failures else 0.0)
-        for name in NODES:
-            if processes[name].poll() is not None:
-                failures.append(f'{name} exited with status {processes[name].returncode} '
-                                f'during the run (see {logs[name]})')
-    finally:
-        stop_groups([processes[n] for n in NODES if n in processes], grace=15.0)
-        if 'record' in processes:  # after the nodes: it closes the bag
-            stop_groups([processes['record']], grace=15.0)
+    with open(out / 'bringup.log', 'w', encoding='utf-8') as output:
+        # A 100 Hz reference is plenty for a 0.2 Hz square wave and leaves CPU to the loop.
+        system = Bringup('validation', record=bag, processes=processes,
+                         node_args={'reference': ['-p', 'rate_hz:=100.0']},
+                         output=lambda line: print(line, file=output, flush=True))
+        log(f'bringing up the nodes and the recorder (real time, {len(system.groups)} '
+            'process(es)), waiting for them')
+        try:
+            system.start()
+            system.wait_ready(READY_TIMEOUT)
+        except BringupError as exc:
+            failures.append(f'{exc} (see {out / "bringup.log"})')
+        try:
+            _run_changes(system, duration, steps, failures, bag, log)
+        finally:
+            system.stop()
     lines = ['# Live tuning with `ros2 param set` during a recorded real-time run', '',
-             'Four `ros2 run` processes (validation presets, Fig. 7 set-up) and the recorder; '
-             'after their ready lines, the commands below were run while they ran (the first '
-             'once `ros2 param get` answered; t counts from when all were up):', '', '```']
+             'The four nodes (validation presets, Fig. 7 set-up) and the recorder as `bringup '
+             '--record` starts them; once they were up, the commands below were run while they '
+             'ran (the first once `ros2 param get` answered; t counts from when all were up):',
+             '', '```']
     for st in steps:
         lines += [f'# t = {st["t"]:.2f} s (answered {st["took"]:.2f} s later)', f'$ {st["cmd"]}',
                   st['said']]
@@ -230,7 +183,7 @@ def run_demo(out: Path, *, duration: float = 18.0, log=print) -> tuple[Path, lis
             lines += ['## Metrics per segment (change points from /parameter_events)', '',
                       report.markdown(level=3), '']
     else:
-        failures.append(f'the recorder wrote no bag in {bag} (see {out / "record.log"})')
+        failures.append(f'the recorder wrote no bag in {bag} (see {out / "bringup.log"})')
     lines += ['## Result', '']
     lines += [f'- FAILED: {f}' for f in failures] or [
         f'- every step did what it shows: {sum(c[3] for c in CHANGES)} changes accepted, '
@@ -247,6 +200,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='report folder, replaced if it exists (default: %(default)s)')
     parser.add_argument('--duration', type=float, default=18.0,
                         help='wall-clock run time [s] (>= 15, the last change is at 14 s)')
+    parser.add_argument('--processes', default='one', metavar='LAYOUT',
+                        help="where the nodes run, as bringup's --processes")
     args = parser.parse_args(argv)
     if not args.duration >= 15.0:
         return report_error('live_tuning', '--duration must be >= 15 s', 2)
@@ -254,7 +209,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return report_error('live_tuning',
                             'no ros2 command on PATH (run through scripts/in_env)', 2)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    path, failures = run_demo(args.out, duration=args.duration,
+    path, failures = run_demo(args.out, duration=args.duration, processes=args.processes,
                               log=lambda m: print(m, file=sys.stderr, flush=True))
     print(path.read_text(encoding='utf-8'))
     print(f'report: {path.resolve()}')

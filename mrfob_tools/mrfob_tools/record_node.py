@@ -53,6 +53,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
+from mrfob_control.ros.timing import PUBLISHER_HISTORY
 from mrfob_tools.bag import BagWriter, mrfob_typestore, STORAGES
 from mrfob_tools.bag.errors import BagError, BagExistsError
 from mrfob_tools.cli import CommandParser, report_error
@@ -60,7 +61,7 @@ from mrfob_tools.cli import CommandParser, report_error
 __all__ = ['MRFOB_TOPICS', 'RecordNode', 'TopicCounters', 'main']
 
 MRFOB_TOPICS = ('actuator_state', 'sim_ground_truth', 'environment_state', 'tau_m_cmd',
-                'controller_state', 'tau_ref')
+                'controller_state', 'tau_ref', 'joint_states')
 PARAMETER_EVENTS = '/parameter_events'
 CLOCK = '/clock'
 
@@ -73,6 +74,20 @@ class TopicCounters:
     received: int = 0
     written: int = 0
     dropped: int = 0
+
+
+def _offered(infos) -> tuple[bool, bool]:
+    """(reliable, transient local): what every writer of ``infos`` offers (none: neither).
+
+    Transient local where every writer keeps its history for late readers (the nodes'
+    real-time publishers): a recorder matched after they started still gets their first
+    messages.
+    """
+    infos = list(infos)
+    return (bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                                for i in infos),
+            bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                for i in infos))
 
 
 def _message_class(type_name: str):
@@ -94,7 +109,8 @@ class RecordNode(Node):
     """
 
     def __init__(self, writer: BagWriter, *, topics: list[str] | None = None,
-                 type_packages: tuple[str, ...] = ('mrfob_interfaces',), depth: int = 1000,
+                 type_packages: tuple[str, ...] = ('mrfob_interfaces',),
+                 depth: int = PUBLISHER_HISTORY,
                  discovery_period: float = 0.5, node_name: str = 'mrfob_recorder',
                  all_topics: bool = False, **kwargs) -> None:
         super().__init__(node_name, **kwargs)
@@ -106,6 +122,7 @@ class RecordNode(Node):
         self.contract = {self.resolve_topic_name(t) for t in MRFOB_TOPICS}
         self.counters: dict[str, TopicCounters] = {}
         self._subs = {}
+        self._qos: dict[str, tuple] = {}  # topic -> (class, bag connection, reliable, durable)
         self._skipped: set[str] = set()
         self._store = writer.typestore or mrfob_typestore()
         self._sim_time = self.get_parameter('use_sim_time').value
@@ -162,19 +179,46 @@ class RecordNode(Node):
         except (ImportError, AttributeError, ValueError) as exc:
             self._skip(topic, f'cannot import {type_name}: {exc}')
             return
-        reliable = bool(infos) and all(
-            i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+        reliable, durable = _offered(infos)
+        conn = self.writer.add_connection(topic, type_name)
+        self.counters[topic] = TopicCounters(type_name)
+        self._qos[topic] = (cls, conn, reliable, durable)
+        self._create(topic)
+        self.get_logger().info(
+            f'recording {topic} [{type_name}] ({"reliable" if reliable else "best effort"})')
+
+    def _create(self, topic: str) -> None:
+        cls, conn, reliable, durable = self._qos[topic]
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=self.depth,
             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.VOLATILE)
-        conn = self.writer.add_connection(topic, type_name)
-        counters = self.counters[topic] = TopicCounters(type_name)
-        callback = functools.partial(self._on_message, conn, counters)
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if durable else DurabilityPolicy.VOLATILE)
+        callback = functools.partial(self._on_message, conn, self.counters[topic])
         # No message_lost event callbacks: they deadlock this rmw (module docstring).
         self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True)
-        self.get_logger().info(
-            f'recording {topic} [{type_name}] ({"reliable" if reliable else "best effort"})')
+
+    def _requalify(self) -> None:
+        """Ask less of a topic whose new writer offers less (it would not match otherwise).
+
+        A reliable, transient-local subscription does not match a best-effort or volatile
+        writer that came later (a lockstep node, a user's ``ros2 topic pub``): the topic is
+        then subscribed again with what every writer offers.
+        """
+        for topic, (cls, conn, reliable, durable) in list(self._qos.items()):
+            if not (reliable or durable):
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:  # no writer now (a node restarting): nothing to match
+                continue
+            now = _offered(infos)
+            weaker = (reliable and now[0], durable and now[1])
+            if weaker != (reliable, durable):
+                self.destroy_subscription(self._subs[topic])
+                self._qos[topic] = (cls, conn, *weaker)
+                self._create(topic)
+                self.get_logger().info(f'recording {topic} again: a writer offers less '
+                                       f'({"reliable" if weaker[0] else "best effort"}, '
+                                       f'{"transient local" if weaker[1] else "volatile"})')
 
     def _on_message(self, conn, counters: TopicCounters, data: bytes) -> None:
         counters.received += 1
@@ -200,6 +244,7 @@ class RecordNode(Node):
             return
         if self.explicit is None or len(self._subs) < len(self.explicit):
             self.discover()
+        self._requalify()
         self.writer.flush()
 
     # ---------------------------------------------------------------------------------------
@@ -249,8 +294,9 @@ def _parser() -> CommandParser:
     p.add_argument('--types-package', action='append', default=None, metavar='PKG',
                    help='in discovery mode, record topics whose type is in PKG '
                         '(repeatable; default: mrfob_interfaces)')
-    p.add_argument('--depth', type=int, default=1000,
-                   help='subscription queue depth [messages] (default: 1000)')
+    p.add_argument('--depth', type=int, default=PUBLISHER_HISTORY,
+                   help='subscription queue depth [messages], at least the real-time '
+                        "publishers' history so that their first messages fit")
     p.add_argument('--duration', type=float, default=None, metavar='S',
                    help='stop after S seconds of wall-clock time [s] (default: until Ctrl-C)')
     p.add_argument('--executor', choices=('events', 'single'), default='events',

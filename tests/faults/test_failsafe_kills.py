@@ -7,10 +7,11 @@ itself, which can block a send to a dead peer for ~1 s: tests/faults/test_killed
 allows for that). The delay is kill -> the first actuator_state *received* with the flag and
 tau_m = 0, so a send blocked behind the dead peer would show.
 
-Two paths cut the torque: the actuator's inputs request a DDS liveliness lease (a dead
-writer's process is known within ``liveliness_lease``), and its timeouts (``command_timeout``,
-``environment_timeout``) catch whatever the lease does not. Each is tested alone: the lease
-with both timeouts raised to 1 s, the timeouts with the lease off.
+Two paths cut the torque: the actuator watches the processes of its inputs' writers on this
+host (``watch_writers``: a dead writer's process is known at the next tick), and its timeouts
+(``command_timeout``, ``environment_timeout``) catch whatever that does not (a stalled
+writer, one on another host). Each is tested alone: the process watch with both timeouts
+raised to 1 s, the timeouts with the watch off.
 """
 
 from __future__ import annotations
@@ -23,9 +24,10 @@ from mrfob_tools.failsafe import run_kills
 import pytest
 
 KILLS = 3
-# Measured idle (docs/reliability.md): the bound + 0.7-16 ms. The margin covers a loaded CI
-# machine; a shared-memory stall (~1000 ms) and a raised 1 s timeout stay far outside it.
+# The margin covers a loaded CI machine; a shared-memory stall (~1000 ms) and a raised 1 s
+# timeout stay far outside it (benchmarks/bench_failsafe.py measures the delays).
 MARGIN = 0.1  # s
+WATCH_BOUND = 0.0  # s: the process watch needs no timeout (the next tick sees the death)
 TIMEOUTS = {'controller': 'command_timeout', 'environment': 'environment_timeout'}
 
 
@@ -41,16 +43,16 @@ def subnet_env(monkeypatch):
     return {**os.environ, 'PYTHONUNBUFFERED': '1'}
 
 
-@pytest.mark.parametrize('path', ['liveliness', 'timeout'])
+@pytest.mark.parametrize('path', ['process', 'timeout'])
 @pytest.mark.parametrize('node', ['controller', 'environment'])
 def test_a_killed_node_means_zero_torque_within_its_bound_plus_margin(
         tmp_path, subnet_env, node, path):
-    """Every kill is flagged at 0 N m, each within the lease (or timeout) + 100 ms."""
-    if path == 'liveliness':
+    """Every kill is flagged at 0 N m, each within 100 ms (the timeout path: its timeout + it)."""
+    if path == 'process':
         params = ['command_timeout:=1.0', 'environment_timeout:=1.0']
-        name, bound = 'liveliness_lease', _default('liveliness_lease')
+        name, bound = 'watch_writers', WATCH_BOUND
     else:
-        params = ['liveliness_lease:=0.0']
+        params = ['watch_writers:=false']
         name, bound = TIMEOUTS[node], _default(TIMEOUTS[node])
     r = run_kills(node, KILLS, tmp_path, subnet_env, seed=3, params={'actuator': params},
                   log=lambda line: print(line, file=sys.stderr))

@@ -345,11 +345,7 @@ def test_realtime_burst_of_delayed_and_duplicated_states_makes_no_torque_spike(r
 
 def test_realtime_burst_of_delayed_commands_is_not_applied(ros):
     """Delayed commands of 5 N m (stamped 100 ms ago) in a burst never reach the motor."""
-    # No liveliness lease on this link: the test is about delayed samples, and the 15 ms
-    # lease of this in-process writer lapsed twice in a slow CI hour (Dec 21: 0 N m for
-    # 50-70 ms each, flagged as a lost writer; tests/faults/test_failsafe_kills.py tests it).
-    act = _make(ros, ActuatorNode, {'rate_hz': RT_RATE, 'command_timeout': 0.2,
-                                    'liveliness_lease': 0.0})
+    act = _make(ros, ActuatorNode, {'rate_hz': RT_RATE, 'command_timeout': 0.2})
     states = ros.probe('actuator_state', ActuatorState, REALTIME)
     fake = ros.add(Node('fake_controller', context=ros.context))
     pub = fake.create_publisher(TorqueCommand, 'tau_m_cmd', REALTIME)

@@ -16,6 +16,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from mrfob_control.controller_node import ControllerNode
 from mrfob_control.interfaces import COMMAND_QOS
 from mrfob_control.ros.timing import state_qos
+from mrfob_interfaces.msg import ControllerStateArray
 import numpy as np
 import pytest
 from rclpy.node import Node
@@ -97,14 +98,18 @@ def test_commands_in_joint_order_from_names_in_any_order(ros):
 
 
 def test_nan_on_one_joint_stops_that_joint_only(ros):
-    """NaN effort on a: a's command is 0 N m with a fault; b's stays what it was."""
-    ctl = _controller(ros)
+    """NaN effort on a: a's command is 0 N m with a fault; b's stays what it was.
+
+    Full gains whatever the harness's jitter (gain_scale_interval 0): a stall of this loaded
+    process between two states would scale b's gains for a while, which is not a's fault.
+    """
+    _controller(ros, gain_scale_interval=0.0)
     node, states, ref, cmds = _robot(ros)
     # Until b's D term has decayed (elapsed time, not a count of commands: 40 came within
     # 20 ms once, b then 0.083 N m off).
     before = _settled(ros, node, states, ref, cmds, 1e-3)[-1]
-    outs = []
-    node.create_subscription(type(ctl._outputs._msgs[0]), 'a/controller_state',
+    outs = []  # a's controller state: joint 0 of the one ControllerStateArray per tick
+    node.create_subscription(ControllerStateArray, 'controller_state',
                              lambda m: outs.append(m), QOS)
     after = _feed_until(ros, node, states, ref, cmds, 10, effort_a=math.nan)
     # A command or two may answer a clean state still in flight; from the first NaN on:
@@ -114,8 +119,9 @@ def test_nan_on_one_joint_stops_that_joint_only(ros):
     # the first step still decaying), never moved by a's fault.
     gaps = [abs(c[1] - 0.8) for c in [before, *after]]
     assert gaps[0] < 1e-3 and all(g2 <= g1 + 1e-15 for g1, g2 in zip(gaps, gaps[1:], strict=False))
-    assert ros.spin_until(lambda: any(o.fault for o in outs), timeout=10.0)
-    assert next(o.fault for o in outs if o.fault) == 'position or effort not finite'
+    assert ros.spin_until(lambda: any(o.fault[0] for o in outs), timeout=10.0)
+    assert next(o.fault[0] for o in outs if o.fault[0]) == 'position or effort not finite'
+    assert all(o.joint_names == ['a', 'b'] and not o.fault[1] for o in outs)
 
 
 def test_deactivate_sends_zeros_once_then_nothing(ros):
@@ -170,30 +176,29 @@ def test_per_joint_parameters_are_refused_for_that_joint_only(ros):
 
 def test_two_joint_lockstep_equals_the_two_single_joint_runs():
     """joint1 and joint2 of one joint_state lockstep stack == two mrfob stacks, bit for bit."""
-    from mrfob_interfaces.msg import ControllerState
     from mrfob_tools.stack import joint_node_parameters, run_stack
 
     sc = compressed_fig7(duration=0.3, switch_at=0.15, frequency=5.0)
     runs = [(sc, sc.controllers[3]), (sc, sc.controllers[2])]
     singles = [run_stack(s, spec, timeout=120.0) for s, spec in runs]
-    got = {'joint1': [], 'joint2': []}
+    got = []
 
     def probes(context):
         node = Node('joints_probe', context=context)
-        for j in got:
-            node.create_subscription(ControllerState, f'{j}/controller_state',
-                                     lambda m, j=j: got[j].append(m), state_qos('lockstep'))
+        node.create_subscription(ControllerStateArray, 'controller_state', got.append,
+                                 state_qos('lockstep'))
         return [node]
 
     params = joint_node_parameters(runs, ['joint1', 'joint2'])
     run_stack(sc, None, params=params, collect=False, extra_nodes=probes, timeout=120.0,
               drain=0.5)
-    for single, joint in zip(singles, got, strict=True):
-        rows = sorted(got[joint], key=lambda m: (m.header.stamp.sec, m.header.stamp.nanosec))
+    rows = sorted(got, key=lambda m: (m.header.stamp.sec, m.header.stamp.nanosec))
+    assert rows and all(m.joint_names == ['joint1', 'joint2'] for m in rows)
+    for j, single in enumerate(singles):
         assert len(rows) == len(single.t)
-        np.testing.assert_array_equal([m.tau_e for m in rows], single.tau_e)
-        np.testing.assert_array_equal([m.tau_m for m in rows], single.tau_m)
-        np.testing.assert_array_equal([m.tau_frc_hat for m in rows], single.tau_frc_hat)
+        np.testing.assert_array_equal([m.tau_e[j] for m in rows], single.tau_e)
+        np.testing.assert_array_equal([m.tau_m[j] for m in rows], single.tau_m)
+        np.testing.assert_array_equal([m.tau_frc_hat[j] for m in rows], single.tau_frc_hat)
 
 
 def test_destroying_an_active_controller_sends_zeros_once(ros):

@@ -16,8 +16,7 @@ from mrfob_interfaces.msg import (
 )
 from mrfob_sim.actuator_node import ActuatorNode
 from mrfob_sim.environment_node import EnvironmentNode
-from mrfob_control.ros.timing import state_qos, with_liveliness
-from mrfob_control.schema import LIVELINESS_LEASE
+from mrfob_control.ros.timing import state_qos
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -37,8 +36,7 @@ def test_actuator_clamps_and_times_out_to_zero_torque(ros):
         Parameter('command_timeout', value=0.03)]))
     states = ros.probe('actuator_state', ActuatorState, QOS)
     node = _driver(ros)
-    # A controller's lease: the actuator requests one (a writer without does not match).
-    pub = node.create_publisher(TorqueCommand, 'tau_m_cmd', with_liveliness(QOS, LIVELINESS_LEASE))
+    pub = node.create_publisher(TorqueCommand, 'tau_m_cmd', QOS)
 
     def send():
         msg = TorqueCommand()
@@ -169,8 +167,8 @@ def test_actuator_applies_a_command_from_its_arrival_not_over_the_whole_interval
         Parameter('command_timeout', value=5.0)]))
     assert node.interface == 'mrfob'
     now = lambda: node.get_clock().now().nanoseconds  # noqa: E731
-    node._tick_realtime()  # starts the plant clock
-    t0 = node.plant_clock.t_ns
+    node.driver.tick()  # starts the plant clock
+    t0 = node.driver.clock.t_ns
     time.sleep(0.01)
     msg = TorqueCommand()
     msg.tau_m = 2.0
@@ -179,10 +177,10 @@ def test_actuator_applies_a_command_from_its_arrival_not_over_the_whole_interval
     node._on_command_realtime(msg)
     after = now()
     time.sleep(0.01)
-    node._tick_realtime()
-    t_end = node.plant_clock.t_ns
-    applied = node.joints[0].applied
-    h = node.plant_clock.h_ns
+    node.driver.tick()
+    t_end = node.driver.clock.t_ns
+    applied = node.plant.applied[0]
+    h = node.driver.clock.h_ns
     low = 2.0 * (t_end - after - h) / (t_end - t0)
     high = 2.0 * (t_end - before + h) / (t_end - t0)
     assert t_end - t0 > 0.015e9
@@ -211,11 +209,11 @@ def _estimates_with_skipped_states(ros, name, deliver, tick):
         state.header.stamp.sec, state.header.stamp.nanosec = 1, k * h_ns
         state.theta, state.theta_dot, state.tau_e, state.tau_m = theta, theta_dot, 0.0, tau
         if deliver(k):
-            controller._on_state_realtime(state)
+            controller.driver.on_state(state)
         if tick(k):
-            _, outs = controller._compute([0.0], controller._state.value,
-                                          1_000_000_000 + k * h_ns + 100_000, stale=False)
-            out[k] = outs[0].tau_frc_hat
+            controller.compute([0.0], controller.driver.state.value,
+                               1_000_000_000 + k * h_ns + 100_000, stale=False)
+            out[k] = float(controller.core.tau_frc_hat[0])
     return out
 
 

@@ -33,9 +33,8 @@ def _run(overrides):
         return [node]
 
     sc = compressed_fig7(duration=0.4, switch_at=0.2, frequency=5.0)
-    # actuator_state subscribers: controller and probe, and without noise the environment
-    # (with noise it takes sim_coupling).
-    subscribers = 2 if overrides else 3
+    # actuator_state subscribers: controller and probe (the environment is coupled in memory).
+    subscribers = 2
     run_stack(sc, OPEN_LOOP, extra_nodes=extra, collect=True, timeout=120.0, drain=0.2,
               actuator_overrides={**overrides, 'lockstep_timeout': 60.0, 'start_delay': 0.3,
                                   'wait_for_subscribers': subscribers})

@@ -1,4 +1,8 @@
-"""`ros2 run mrfob_tools bringup`: four `ros2 run` nodes and the recorder from one command."""
+"""`ros2 run mrfob_tools bringup`: the four nodes and the recorder from one command.
+
+In one composed process (the default) and as one `ros2 run` process each (``--processes
+each``): the same ready line, output, stop order and bag.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,8 @@ import re
 import signal
 import subprocess
 import threading
+
+from pathlib import Path
 
 from mrfob_tools.analyze import load_run
 from mrfob_tools.bag import open_bag
@@ -22,7 +28,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 
 pytestmark = pytest.mark.ros
 NODES = {'actuator', 'environment', 'controller', 'reference'}
-PREFIX = re.compile(r'^(\[(actuator|environment|controller|reference|recorder)\] |bringup: )')
+PREFIX = re.compile(r'^(\[(all|actuator|environment|controller|reference|recorder)\] |bringup: )')
 
 
 class _Lines:
@@ -59,7 +65,9 @@ def _graph_nodes(node) -> set[str]:
     return {name for name, ns in node.get_node_names_and_namespaces() if ns == '/'}
 
 
-def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros, tmp_path):
+@pytest.mark.parametrize('processes', ['one', 'each'])
+def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros, tmp_path,
+                                                                            processes):
     """Up: all in the graph, one ready line, lines prefixed; SIGINT: all gone, 0, bag closed."""
     bag = tmp_path / 'my_run'
     probe = ros.add(Node('bringup_probe', context=ros.context))
@@ -67,8 +75,9 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
     # Names already in the graph are not bringup's (an earlier test of this session may leave
     # a node of the same name behind); only the ones it brought must leave.
     earlier = NODES & _graph_nodes(probe)
-    proc = _bringup('--record', str(bag))
+    proc = _bringup('--record', str(bag), '--processes', processes)
     out = _Lines(proc.stdout)
+    n = 1 if processes == 'one' else 5
     try:
         assert out.wait_for(r'^bringup: 4 nodes up', timeout=120), '\n'.join(out.lines)
         assert ros.spin_until(lambda: NODES | {'mrfob_recorder'} <= _graph_nodes(probe), 30)
@@ -87,16 +96,19 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
         stop_groups([proc])
     lines = out.join()
     ready = [ln for ln in lines if ln.startswith('bringup: 4 nodes up')]
-    assert ready == [f'bringup: 4 nodes up (realtime, preset validation), recording {bag}; '
-                     'Ctrl-C to stop']
+    assert ready == [f'bringup: 4 nodes up in {n} process{"es" if n > 1 else ""} (realtime, '
+                     f'preset validation), recording {bag}; Ctrl-C to stop']
     # Unprefixed: only the outer `ros2 run` wrapper's own note that it forwarded the SIGINT.
     assert {ln for ln in lines if not PREFIX.match(ln)} <= {
         '[ros2run]: Received signal:  Interrupt'}
-    for name in NODES:  # each node's own ready line, under its name
-        assert any(ln.startswith(f'[{name}] ') and f'[{name}]: ready: realtime' in ln
+    for name in NODES:  # each node's own ready line, under its process's name
+        process = 'all' if processes == 'one' else name
+        assert any(ln.startswith(f'[{process}] ') and f'[{name}]: ready: realtime' in ln
                    for ln in lines), name
     # Nodes first, then the recorder: its summary comes after the stop, with nothing lost.
-    summary = next(i for i, ln in enumerate(lines) if ln.startswith(f'[recorder] recorded {bag}'))
+    recorder = 'all' if processes == 'one' else 'recorder'
+    summary = next(i for i, ln in enumerate(lines)
+                   if ln.startswith(f'[{recorder}] recorded {bag}'))
     assert summary > lines.index('bringup: stopping the nodes, then the recorder')
     assert lines[-1] == 'bringup: all processes stopped'
     # A participant whose goodbye is lost leaves the graph at its DDS lease (20 s) only.
@@ -124,7 +136,7 @@ def test_lockstep_bringup_with_duration_records_the_exact_run_and_ends_itself(tm
     finally:
         stop_groups([proc])
     lines = out.join()
-    assert sum(ln.startswith('bringup: 4 nodes up (lockstep, preset validation)')
+    assert sum(ln.startswith('bringup: 4 nodes up in 1 process (lockstep, preset validation)')
                for ln in lines) == 1
     run = load_run(bag)
     sc = load_scenario('fig7')  # the validation preset is its controller 3
@@ -138,7 +150,7 @@ def test_lockstep_bringup_with_duration_records_the_exact_run_and_ends_itself(tm
 def test_a_node_that_dies_is_named_with_its_last_lines_and_the_rest_are_stopped():
     """A SIGKILLed controller: watch() names it with its last lines; stop() reaps the rest."""
     lines: list[str] = []
-    bringup = Bringup('validation', output=lines.append)
+    bringup = Bringup('validation', output=lines.append, processes='each')
     with bringup:
         assert bringup.wait_ready(timeout=120)
         signal_group(bringup.processes['controller'], signal.SIGKILL)
@@ -152,7 +164,8 @@ def test_a_node_that_dies_is_named_with_its_last_lines_and_the_rest_are_stopped(
 
 def test_lockstep_commands_use_the_installed_presets_and_wait_for_the_recorder(tmp_path):
     """Lockstep flags on the right nodes; the actuator waits for 3 subscribers (joint_state: 2)."""
-    b = Bringup('validation', timing='lockstep', record=tmp_path / 'bag', duration=1.5)
+    b = Bringup('validation', timing='lockstep', record=tmp_path / 'bag', duration=1.5,
+                processes='each')
     cmds = b.commands()
     assert list(cmds) == ['recorder', 'controller', 'reference', 'environment', 'actuator']
     assert cmds['recorder'][1:] == ['run', 'mrfob_tools', 'record', '-o', str(tmp_path / 'bag'),
@@ -165,8 +178,36 @@ def test_lockstep_commands_use_the_installed_presets_and_wait_for_the_recorder(t
         assert ('use_sim_time:=true' in cmd) == (name in ('controller', 'reference'))
     assert cmds['actuator'][-6:] == ['-p', 'duration:=1.5', '-p', 'wait_for_subscribers:=3',
                                      '-p', 'start_delay:=0.5']
-    two = Bringup('two_joints', timing='lockstep', record=tmp_path / 'bag').commands()
+    two = Bringup('two_joints', timing='lockstep', record=tmp_path / 'bag',
+                  processes='each').commands()
     assert two['actuator'][-4:] == ['-p', 'wait_for_subscribers:=2', '-p', 'start_delay:=0.5']
-    assert 'timing:=lockstep' not in ' '.join(Bringup('simulation').commands()['actuator'])
+    assert 'timing:=lockstep' not in ' '.join(Bringup('simulation', processes='each')
+                                              .commands()['actuator'])
     with pytest.raises(ValueError, match="preset 'fig9' is not installed"):
         Bringup('fig9')
+
+
+def test_composed_commands_run_the_groups_and_wait_only_for_readers_elsewhere(tmp_path):
+    """One process: compose with the recorder, nothing to wait for; a split: the controller's."""
+    one = Bringup('validation', timing='lockstep', record=tmp_path / 'bag', duration=1.5)
+    assert list(one.commands()) == ['all']
+    cmd = one.commands()['all']
+    assert cmd[1:8] == ['run', 'mrfob_tools', 'compose', 'controller', 'reference',
+                        'environment', 'actuator']
+    assert cmd[8:10] == ['--record', str(tmp_path / 'bag')]
+    assert 'timing:=lockstep' in cmd and 'wait_for_subscribers' not in ' '.join(cmd)
+    split = Bringup('validation', timing='lockstep', record=tmp_path / 'bag',
+                    processes='actuator,environment,reference,recorder/controller')
+    cmds = split.commands()
+    assert list(cmds) == ['controller', 'actuator+environment+reference+recorder']
+    params = cmds['actuator+environment+reference+recorder'][-1]
+    text = Path(params).read_text()
+    # The controller is elsewhere: its subscription (and the recorder's, in this process).
+    assert 'actuator:\n  ros__parameters:\n    wait_for_subscribers: 2\n' in text
+    split.stop()  # removes its parameter file
+    assert not Path(params).exists()
+    for bad, why in (('actuator,environment', 'controller, reference, recorder in no process'),
+                     ('actuator/actuator,environment,controller,reference,recorder', 'twice'),
+                     ('actuator,environment,controller,reference,robot', 'unknown member')):
+        with pytest.raises(ValueError, match=why):
+            Bringup('validation', record=tmp_path / 'bag', processes=bad)

@@ -1,4 +1,4 @@
-"""The live-tuning demo cannot report success after a failed step (real `ros2 run` processes)."""
+"""The live-tuning demo cannot report success after a failed step (real processes, bringup's)."""
 
 from __future__ import annotations
 
@@ -40,10 +40,13 @@ def test_a_node_that_does_not_start_fails_the_demo_and_main_exits_one(tmp_path, 
     data = yaml.safe_load(ctl.read_text())
     data['controller']['ros__parameters']['J_r'] = -1.0
     ctl.write_text(yaml.safe_dump(data))
-    monkeypatch.setattr(live_tuning, 'installed_config', lambda pkg: share / pkg)
-    code = live_tuning.main(['--out', str(tmp_path / 'demo')])
+    from mrfob_tools import bringup
+
+    monkeypatch.setattr(bringup, 'installed_config', lambda pkg: share / pkg)
+    code = live_tuning.main(['--out', str(tmp_path / 'demo'), '--processes', 'each'])
     err = capsys.readouterr().err
     assert code == 1
-    assert 'live_tuning: ' in err and 'controller exited with status' in err
+    assert 'live_tuning: ' in err and 'controller exited on its own (status 2)' in err
     report = (tmp_path / 'demo' / 'report.md').read_text()
     assert '$ ros2 param set' not in report and '- FAILED: controller exited' in report
+    assert 'J_r' in report  # the controller's one-line reason is among its last lines

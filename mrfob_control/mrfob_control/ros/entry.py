@@ -13,6 +13,7 @@ from __future__ import annotations
 import importlib
 import os
 import signal
+import sys
 
 from mrfob_control.ros.transport import choose_transport
 
@@ -36,7 +37,7 @@ def launch(module: str) -> None:
     choose_transport()  # before rclpy creates the participant (mrfob_control.ros.transport)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _exit)
-    importlib.import_module(module).main()
+    sys.exit(importlib.import_module(module).main())  # a node's main returns None: status 0
 
 
 def controller() -> None:

@@ -20,27 +20,39 @@ def spin_nodes(nodes: Sequence[Node], until: Callable[[], bool] | None = None,
                timeout_sec: float = 0.05, context=None, batch: int = 4) -> None:
     """Spin ``nodes`` on one EventsExecutor until ``until()`` is true or the context shuts down.
 
-    The EventsExecutor is driven by ``spin_once`` in a loop: its blocking ``spin()`` does not
-    serve timers or subscriptions in the rclpy 7.1 wheels, and it is the fastest executor rclpy
-    offers (lockstep real-time factor several times that of the SingleThreadedExecutor;
-    ``benchmarks/bench_nodes.py``). ``until`` and the context are looked at every ``batch``
-    events: each spin_once serves one event (a lockstep period is ~16 of them), and checking
-    the context (a lock) after each cost 5 % of a lockstep run's time under cProfile. An end
-    is then seen at most ``batch`` events, or ``batch * timeout_sec`` when idle, late.
+    The EventsExecutor is the fastest executor rclpy offers (lockstep real-time factor several
+    times that of the SingleThreadedExecutor; ``benchmarks/bench_nodes.py``), and it runs in
+    its own loop, ``spin_until_future_complete``: each of its ``spin_once`` calls costs tens
+    of microseconds even with nothing to do (``benchmarks/bench_realtime.py --section
+    executor``), more than a period's callbacks, while its blocking ``spin()`` does not serve
+    timers or subscriptions in the rclpy 7.1 wheels. ``until`` and the context are looked at
+    every ``timeout_sec`` of steady time by a timer of the first node, which ends the loop;
+    ``batch`` is kept for callers of the earlier loop (unused).
     """
+    from rclpy.clock import Clock, ClockType
     from rclpy.experimental import EventsExecutor
+    from rclpy.task import Future
 
+    context = context or rclpy.get_default_context()
     executor = EventsExecutor(context=context)
     for node in nodes:
         executor.add_node(node)
-    ok = (context or rclpy.get_default_context()).ok
-    spin_once = executor.spin_once
-    rounds = range(max(1, batch))
+    done = Future()
+
+    def check() -> None:
+        if not done.done() and (not context.ok() or (until is not None and until())):
+            done.set_result(True)
+
+    timer = nodes[0].create_timer(timeout_sec, check,
+                                  clock=Clock(clock_type=ClockType.STEADY_TIME)) \
+        if nodes else None
     try:
-        while ok() and not (until and until()):
-            for _ in rounds:
-                spin_once(timeout_sec)
+        check()
+        while not done.done() and context.ok():
+            executor.spin_until_future_complete(done, timeout_sec=1.0)
     finally:
+        if timer is not None:
+            nodes[0].destroy_timer(timer)
         for node in nodes:
             executor.remove_node(node)
         executor.shutdown()

@@ -10,8 +10,8 @@ Two timings (``TIMINGS``):
 - ``lockstep``: simulation time; every message carries the step index k of its stamp
   t_k = k T (:class:`StepClock`), inputs wait in a :class:`StepMailbox` until the step they
   belong to is computed, and a repeated request (a peer re-sends when it waited too long) is
-  answered with the same reply (:class:`LastReply`), so a lost message costs time, never a
-  different result.
+  answered with the same reply (:class:`~mrfob_control.ros.lockstep.LastReply`), so a lost
+  message costs time, never a different result (:mod:`mrfob_control.ros.lockstep`).
 """
 
 from __future__ import annotations
@@ -21,14 +21,13 @@ import math
 from typing import Any
 
 from builtin_interfaces.msg import Time
-from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, \
-    ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = [
+    'PUBLISHER_HISTORY',
     'TIMINGS',
-    'LastReply',
     'NewestSample',
+    'Readers',
     'StepClock',
     'StepMailbox',
     'ns_from_stamp',
@@ -36,10 +35,10 @@ __all__ = [
     'set_stamp',
     'stamp_from_ns',
     'state_qos',
-    'with_liveliness',
 ]
 
 TIMINGS = ('realtime', 'lockstep')
+PUBLISHER_HISTORY = 4000  # realtime publishers' history [samples] (see publisher_qos)
 
 
 def state_qos(timing: str, depth: int = 1) -> QoSProfile:
@@ -61,35 +60,20 @@ def state_qos(timing: str, depth: int = 1) -> QoSProfile:
 def publisher_qos(timing: str) -> QoSProfile:
     """QoS of the publishers of the high-rate state topics.
 
-    realtime: reliable with a deep history, while the loop's own subscriptions stay best
-    effort (:func:`state_qos`, depth 1; the controller's of the states 8, to add up every
-    state's torque; a reliable writer matches a best-effort reader and does
-    not wait for it): the loop still takes the newest sample, while a reliable reader (the
-    recorder) gets every message re-sent that it missed, from the writer's last 0.5 s at
-    2 kHz. lockstep: as :func:`state_qos`.
+    realtime: reliable and transient local with a deep history, while the loop's own
+    subscriptions stay best effort and volatile (:func:`state_qos`, depth 1; the controller's
+    of the states 8, to add up every state's torque; a reliable writer matches a best-effort
+    reader and does not wait for it): the loop still takes the newest sample, while a reliable
+    reader (the recorder) gets every message re-sent that it missed, and one that asks for
+    transient local durability gets the writer's last ``PUBLISHER_HISTORY`` samples when it
+    matches (2 s at 2 kHz): a recorder matched a second after the nodes started (discovery)
+    still holds their first messages. lockstep: as :func:`state_qos`.
     """
     if timing == 'lockstep':
         return state_qos(timing)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=PUBLISHER_HISTORY,
                       reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
-
-
-def with_liveliness(qos: QoSProfile, lease: float) -> QoSProfile:
-    """Return ``qos`` with AUTOMATIC liveliness and a lease of ``lease`` [s] (0: ``qos``).
-
-    A writer offering a lease L is alive while its process's middleware asserts it at least
-    every L; a reader requesting L learns within L that a writer's process died (its
-    liveliness_changed event) where a timeout on the data would also fire on a merely late
-    writer. DDS matches a writer to a reader only if the offered lease is no longer than the
-    requested one (a default writer's is infinite): so the realtime links' writers offer it
-    (always compatible), and a reader that requests it (the simulated actuator) says so.
-    """
-    if lease <= 0.0:
-        return qos
-    return QoSProfile(history=qos.history, depth=qos.depth, reliability=qos.reliability,
-                      durability=qos.durability, liveliness=LivelinessPolicy.AUTOMATIC,
-                      liveliness_lease_duration=Duration(seconds=lease))
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def stamp_from_ns(ns: int) -> Time:
@@ -159,7 +143,10 @@ class NewestSample:
 
     def offer(self, stamp: Time, value: Any, now: float) -> bool:
         """Keep ``value`` unless a newer stamp is held (then it arrived late: dropped)."""
-        stamp_ns = ns_from_stamp(stamp)
+        return self.offer_ns(ns_from_stamp(stamp), value, now)
+
+    def offer_ns(self, stamp_ns: int, value: Any, now: float) -> bool:
+        """:meth:`offer` with the stamp in nanoseconds."""
         if stamp_ns < self.stamp_ns:
             return False
         self.value, self.stamp_ns, self.arrival = value, stamp_ns, now
@@ -196,17 +183,28 @@ class StepMailbox:
         return self._items.get(k, default)
 
 
-class LastReply:
-    """The reply to the last request, for answering a repeated request identically."""
+class Readers:
+    """Whether a publisher has readers, asked of the middleware at most every ``period`` [s].
 
-    def __init__(self) -> None:
-        self.step = -1  # step index of the last request answered
-        self.reply: Any = None
+    What is published only for whoever listens (ground truth, the exact state of a noisy
+    actuator) is not built when nobody does; asking every period would cost a middleware call
+    per message, so the answer is refreshed at a slower pace (a new reader is served from its
+    next refresh on).
+    """
 
-    def set(self, k: int, reply: Any) -> None:
-        """Remember ``reply`` as the answer to step k."""
-        self.step, self.reply = k, reply
+    def __init__(self, publisher, period: float = 0.1) -> None:
+        import time
 
-    def is_repeat(self, k: int) -> bool:
-        """Whether step k is the last one answered (a re-sent request)."""
-        return k == self.step and self.reply is not None
+        self._publisher = publisher
+        self._period_ns = int(period * 1e9)
+        self._monotonic_ns = time.monotonic_ns
+        self._next_ns = 0
+        self._any = False
+
+    def __bool__(self) -> bool:
+        """Return whether the publisher has at least one reader."""
+        now = self._monotonic_ns()
+        if now >= self._next_ns:
+            self._next_ns = now + self._period_ns
+            self._any = self._publisher.get_subscription_count() > 0
+        return self._any

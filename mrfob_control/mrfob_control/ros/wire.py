@@ -146,9 +146,37 @@ class Codec:
             layout = self._layouts[lengths] = _Layout(self._leaves, lengths)
         return layout
 
+    @property
+    def leaves(self) -> tuple[str, ...]:
+        """The dotted paths of the message's leaves, in the order :meth:`pack` takes them."""
+        return tuple(path for path, _ in self._leaves)
+
     def encode(self, msg) -> bytes:
         """Return the CDR bytes of ``msg``."""
-        values = self._get(msg)
+        return self.pack(self._get(msg))
+
+    def stamped_packer(self):
+        """Return ``pack(sec, nanosec, *fields)``: one struct call, the fields in .msg order.
+
+        For a message whose one string is an empty ``header.frame_id`` (header first).
+        """
+        paths = self.leaves
+        if paths[:3] != ('header.stamp.sec', 'header.stamp.nanosec', 'header.frame_id') or \
+                len(self._strings) != 1:
+            msg = f'{self.msg_type.__name__} is not a message with a header and no other string'
+            raise ValueError(msg)
+        packed = self._layout((0,)).struct.pack
+
+        def pack(sec, nanosec, *fields) -> bytes:
+            return _CDR_LE + packed(sec, nanosec, 1, b'', *fields)
+
+        return pack
+
+    def pack(self, values) -> bytes:
+        """Return the CDR bytes of a message whose leaves (:attr:`leaves`) have ``values``.
+
+        The hot paths' way to publish: no message object is filled or read.
+        """
         if not self._strings:
             return _CDR_LE + self._empty.pack(*values)
         values = list(values)

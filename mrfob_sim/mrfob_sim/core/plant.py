@@ -188,6 +188,10 @@ class EnvironmentSim:
         self.environment = EnvironmentSchedule(tuple(times), tuple(kept))
         self._env_t, self._env_p = self.environment.as_arrays()
 
+    def params_over(self, span: float) -> np.ndarray:
+        """[J_e, d_e, k_e] that :meth:`advance` renders over the next ``span`` [s] (a row)."""
+        return self._env_p[self.environment.index_at(self.t + 1e-6 * span)]
+
     def active(self, dt: float) -> EnvironmentParams:
         """Environment that :meth:`step` renders over the next period of dt [s]."""
         return self.environment.params[self.environment.index_at(self.t + 1e-6 * dt)]

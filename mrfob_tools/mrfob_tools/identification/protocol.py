@@ -150,10 +150,9 @@ def run_protocol(out: Path, *, excitation: ExcitationParams = FULL,
     actuator = {**(actuator_params or {}), **noise}
     params = node_parameters(scenario, spec, timing='realtime')
     params['actuator'].update(actuator)
-    # actuator_state's subscribers: controller, recorder, and without noise the environment
-    # (with noise it takes the exact state from sim_coupling).
-    noisy = any(noise.get(k, 0.0) > 0.0 for k in DEFAULT_NOISE)
-    run_overrides = {**actuator, 'wait_for_subscribers': 2 if noisy else 3,
+    # actuator_state's subscribers: controller and recorder (the environment shares the
+    # actuator's process, coupled in memory: mrfob_sim.plant_link).
+    run_overrides = {**actuator, 'wait_for_subscribers': 2,
                      'start_delay': 0.5, 'lockstep_timeout': 60.0}
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
