@@ -1,175 +1,205 @@
-"""Messages as YAML and YAML into messages, for ``ros2 topic echo`` and ``ros2 topic pub``.
+"""ROS messages as ``topic echo`` prints them (YAML, CSV) and filled from ``topic pub``'s YAML.
 
-rosidl_runtime_py (which ros2cli uses for this) is not on PyPI, so its three functions are
-written again here from each message class's ``get_fields_and_field_types()`` (field name ->
-type string such as ``double``, ``double[3]``, ``sequence<double, 5>``, ``std_msgs/Header``):
+ros2cli does this with rosidl_runtime_py, which is not on PyPI; the same output is built here
+from what every generated message class tells about itself, ``get_fields_and_field_types()``
+(field name -> type string: ``double``, ``double[3]``, ``sequence<double, 5>``,
+``string<=8``, ``std_msgs/Header``), in the order of the .msg file.
 
-- :func:`message_to_yaml`: rosidl_runtime_py 0.13 (Jazzy) ``convert.message_to_yaml`` /
-  ``message_to_ordereddict``: fields in .msg order, ``yaml.dump(..., allow_unicode=True,
-  width=sys.maxsize, default_flow_style=flow_style)``, bytes as characters, numpy numbers as
-  Python numbers, ``truncate_length`` (``'...'`` appended), ``no_arr`` (``<array type:
-  double[3]>``, ``<sequence type: double, length: 5>``, ``<sequence type: double[5], length:
-  2>``), ``no_str`` (``<string length: <N>>``).
-- :func:`set_message_fields`: ``set_message.set_message_fields`` with ``expand_header_auto``
-  (``header: auto``) and ``expand_time_now`` (a ``builtin_interfaces/Time`` field ``now``); the
-  element class of a sequence or array of messages comes from its type string here (rosidl
-  uses the class's ``SLOT_TYPES``).
-- :func:`get_message`: ``utilities.get_message`` (``pkg/msg/Name`` or ``pkg/Name``).
-
-The output is meant to be identical to rosidl_runtime_py's; only the way the field types are
-found differs (type strings instead of ``SLOT_TYPES``, which need rosidl_parser).
+Printed values: a string or a byte sequence (as characters) longer than ``truncate_length``
+is cut and ``...`` appended; so is an array (with a last element ``'...'``); ``no_arr``
+prints ``<array type: double[3]>``, ``<sequence type: double[5], length: 2>`` or
+``<sequence type: double, length: 2>`` instead of an array; ``no_str`` prints ``<string
+length: <N>>``. ``tests/cli/test_message_yaml.py`` pins these texts.
 """
 
 from __future__ import annotations
 
 import array
-from collections import OrderedDict
-from functools import partial
 import importlib
 import sys
-from typing import Any
+from collections import OrderedDict
+import functools
+from functools import partial
+from typing import Any, NamedTuple
 
-import yaml
-
-__all__ = ['get_message', 'message_to_ordereddict', 'message_to_yaml', 'set_message_fields']
-
-
-class _Dumper(yaml.Dumper):
-    """``yaml.Dumper`` that writes an OrderedDict as a plain mapping in its own order."""
-
-
-def _represent_ordereddict(dumper: yaml.Dumper, data: OrderedDict) -> yaml.nodes.MappingNode:
-    items = [(dumper.represent_data(k), dumper.represent_data(v)) for k, v in data.items()]
-    return yaml.nodes.MappingNode('tag:yaml.org,2002:map', items)
-
-
-_Dumper.add_representer(OrderedDict, _represent_ordereddict)
+__all__ = ['get_message', 'message_to_csv', 'message_to_yaml', 'set_message_fields']
 
 
 def get_message(identifier: str):
-    """Message class of ``pkg/msg/Name`` (or ``pkg/Name``).
+    """Return the message class called ``pkg/msg/Name`` (or ``pkg/Name``).
 
     Raises
     ------
-    ValueError, ModuleNotFoundError, AttributeError
-        Not a message name, no such package, no such message (as rosidl_runtime_py).
+    ValueError
+        Not of that form, or not a message.
+    ModuleNotFoundError, AttributeError
+        No such package, no such message in it.
     """
     parts = identifier.split('/')
     if len(parts) == 2:
-        parts.insert(1, 'msg')
-    if len(parts) != 3 or not all(parts):
+        parts = [parts[0], 'msg', parts[1]]
+    if len(parts) != 3 or '' in parts:
         raise ValueError(f"Expected the full name of an interface, got '{identifier}'")
-    cls = getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])
+    package, kind, name = parts
+    cls = getattr(importlib.import_module(f'{package}.{kind}'), name)
     if not hasattr(cls, 'get_fields_and_field_types'):
         raise ValueError(f"Expected the full name of a message, got '{identifier}'")
     return cls
 
 
-# --------------------------------------------------------------------------- type strings
+# --------------------------------------------------------------------------- field types
 
 
-def _split_type(type_string: str) -> tuple[str, str, int | None]:
-    """(kind, element type, size or bound) of a field type string; kind: '', array, sequence."""
-    if type_string.startswith('sequence<') and type_string.endswith('>'):
-        inner = type_string[len('sequence<'):-1]
-        head, sep, bound = inner.rpartition(', ')
-        if sep and bound.isdigit():
-            return 'sequence', head, int(bound)
-        return 'sequence', inner, None
-    if type_string.endswith(']') and '[' in type_string:
-        head, _, size = type_string[:-1].rpartition('[')
-        if size.isdigit():
-            return 'array', head, int(size)
-    return '', type_string, None
+class FieldType(NamedTuple):
+    """A field's type string taken apart: ``kind`` '' (single), 'array' or 'sequence'."""
+
+    kind: str
+    element: str
+    size: int | None  # array size, sequence bound (None: unbounded)
+
+    @classmethod
+    def parse(cls, text: str) -> FieldType:
+        """Take a type string apart: ``sequence<double, 5>`` -> ('sequence', 'double', 5)."""
+        if text.startswith('sequence<') and text.endswith('>'):
+            element, _, bound = text[len('sequence<'):-1].rpartition(', ')
+            if element and bound.isdigit():
+                return cls('sequence', element, int(bound))
+            return cls('sequence', text[len('sequence<'):-1], None)
+        head, bracket, size = text.rstrip(']').rpartition('[')
+        if text.endswith(']') and bracket and size.isdigit():
+            return cls('array', head, int(size))
+        return cls('', text, None)
+
+    def element_name(self) -> str:
+        """Return the element type as ros2cli names it (no bounds; messages as pkg/msg/Name)."""
+        for text in ('wstring', 'string'):
+            if self.element.startswith(text):
+                return text
+        if '/' in self.element:
+            package, name = self.element.split('/', 1)
+            return f'{package}/msg/{name}'
+        return self.element
+
+    def abbreviated(self, value) -> str:
+        """Return what ``--no-arr`` prints instead of an array or sequence."""
+        if self.kind == 'array':
+            return f'<array type: {self.element_name()}[{self.size}]>'
+        bound = '' if self.size is None else f'[{self.size}]'
+        return f'<sequence type: {self.element_name()}{bound}, length: {len(value)}>'
+
+    def message_class(self):
+        """Return the class of the elements when they are messages, else None."""
+        return get_message(self.element) if self.kind and '/' in self.element else None
 
 
-def _type_name(element: str) -> str:
-    """Name rosidl_runtime_py prints for an element type (``pkg/msg/Name`` for messages)."""
-    if element.startswith('wstring'):
-        return 'wstring'
-    if element.startswith('string'):
-        return 'string'
-    if '/' in element:
-        pkg, name = element.split('/', 1)
-        return f'{pkg}/msg/{name}'
-    return element
+def _fields(msg) -> list[tuple[str, FieldType]]:
+    return [(name, FieldType.parse(text))
+            for name, text in msg.get_fields_and_field_types().items()]
 
 
-def _abbreviate_array_info(value, type_string: str) -> str:
-    kind, element, size = _split_type(type_string)
-    name = _type_name(element)
-    if kind == 'array':
-        return f'<array type: {name}[{size}]>'
-    if kind == 'sequence' and size is not None:
-        return f'<sequence type: {name}[{size}], length: {len(value)}>'
-    if kind == 'sequence':
-        return f'<sequence type: {name}, length: {len(value)}>'
-    return 'unknown'
+def _is_array(value) -> bool:
+    import numpy  # the message classes load it anyway
 
-
-def _element_message_class(type_string: str):
-    """Class of the elements of a sequence/array of messages, None for anything else."""
-    kind, element, _ = _split_type(type_string)
-    if kind and '/' in element:
-        return get_message(element)
-    return None
+    return isinstance(value, (list, tuple, array.array, numpy.ndarray))
 
 
 # --------------------------------------------------------------------------- to YAML
 
 
+def _ordered_mapping(dumper, data: OrderedDict):
+    import yaml
+
+    pairs = [(dumper.represent_data(k), dumper.represent_data(v)) for k, v in data.items()]
+    # no flow style on the mapping: --flow-style reaches only the sequences, as in ros2cli
+    return yaml.nodes.MappingNode('tag:yaml.org,2002:map', pairs)
+
+
+@functools.cache
+def _dumper():
+    """Return a YAML dumper that writes an OrderedDict as a plain mapping, keeping its order."""
+    import yaml
+
+    class Dumper(yaml.Dumper):
+        pass
+
+    Dumper.add_representer(OrderedDict, _ordered_mapping)
+    return Dumper
+
+
+class _Limits(NamedTuple):
+    truncate_length: int | None
+    no_arr: bool
+    no_str: bool
+
+
+def _plain(value, field: FieldType | None, limits: _Limits):
+    """Return a field's value as YAML should print it."""
+    import numpy
+
+    cut = limits.truncate_length
+    if isinstance(value, bytes):
+        text = ''.join(chr(b) for b in value[:cut])
+        return text + '...' if cut is not None and len(value) > cut else text
+    if isinstance(value, str):
+        if limits.no_str:
+            return f'<string length: <{len(value)}>>'
+        return value[:cut] + '...' if cut is not None and len(value) > cut else value
+    if _is_array(value):
+        if limits.no_arr and field is not None:
+            return field.abbreviated(value)
+        items = [_plain(v, None, limits) for v in value[:cut]]
+        if cut is not None and len(value) > cut:
+            items.append('...')
+        return tuple(items) if isinstance(value, tuple) else items
+    if isinstance(value, dict):
+        return {_plain(k, None, limits): _plain(v, None, limits) for k, v in value.items()}
+    if isinstance(value, numpy.number):
+        return value.item()
+    if isinstance(value, (bool, int, float)):
+        return value
+    return _as_dict(value, limits)  # a nested message
+
+
+def _as_dict(msg, limits: _Limits) -> OrderedDict:
+    return OrderedDict((name, _plain(getattr(msg, name), field, limits))
+                       for name, field in _fields(msg))
+
+
 def message_to_yaml(msg: Any, *, truncate_length: int | None = None, no_arr: bool = False,
                     no_str: bool = False, flow_style: bool = False) -> str:
-    """YAML text of ``msg`` as ``ros2 topic echo`` prints it (without the ``---``)."""
-    return yaml.dump(
-        message_to_ordereddict(msg, truncate_length=truncate_length, no_arr=no_arr,
-                               no_str=no_str),
-        Dumper=_Dumper, allow_unicode=True, width=sys.maxsize, default_flow_style=flow_style)
+    """Return the YAML ``ros2 topic echo`` prints for ``msg`` (without the ``---`` after it)."""
+    import yaml
+
+    tree = _as_dict(msg, _Limits(truncate_length, no_arr, no_str))
+    return yaml.dump(tree, Dumper=_dumper(), allow_unicode=True, width=sys.maxsize,
+                     default_flow_style=flow_style)
 
 
-def message_to_ordereddict(msg: Any, *, truncate_length: int | None = None,
-                           no_arr: bool = False, no_str: bool = False) -> OrderedDict:
-    """Field name -> converted value, in the order of the .msg file."""
-    d = OrderedDict()
-    for field_name, type_string in msg.get_fields_and_field_types().items():
-        d[field_name] = _convert_value(
-            getattr(msg, field_name, None), type_string=type_string,
-            truncate_length=truncate_length, no_arr=no_arr, no_str=no_str)
-    return d
+def message_to_csv(msg: Any, *, truncate_length: int | None = None, no_arr: bool = False,
+                   no_str: bool = False) -> str:
+    """One comma-separated line of every leaf field of ``msg`` (``topic echo --csv``)."""
+    limits = _Limits(truncate_length, no_arr, no_str)
 
+    def text(value, field: FieldType | None) -> str:
+        if _is_array(value):
+            if no_arr and field is not None:
+                return field.abbreviated(value)
+            parts = [text(v, None) for v in value[:truncate_length]]
+            if truncate_length is not None and len(value) > truncate_length:
+                parts.append('...')
+            return ','.join(parts)
+        if isinstance(value, str) and no_str:
+            return f'<string length: <{len(value)}>>'
+        if isinstance(value, (bytes, str)):
+            if truncate_length is not None and len(value) > truncate_length:
+                value = value[:truncate_length] + (b'...' if isinstance(value, bytes)
+                                                   else '...')
+            return str(value)
+        if hasattr(value, 'get_fields_and_field_types'):
+            return message_to_csv(value, **limits._asdict())
+        return str(value)
 
-def _convert_value(value, *, type_string: str | None = None, truncate_length=None,
-                   no_arr=False, no_str=False):
-    import numpy  # loaded by the message classes anyway; not by `ros2 run`
-
-    kwargs = {'truncate_length': truncate_length, 'no_arr': no_arr, 'no_str': no_str}
-    if isinstance(value, bytes):
-        if truncate_length is not None and len(value) > truncate_length:
-            value = ''.join([chr(c) for c in value[:truncate_length]]) + '...'
-        else:
-            value = ''.join([chr(c) for c in value])
-    elif isinstance(value, str):
-        if no_str is True:
-            value = f'<string length: <{len(value)}>>'
-        elif truncate_length is not None and len(value) > truncate_length:
-            value = value[:truncate_length] + '...'
-    elif isinstance(value, (list, tuple, array.array, numpy.ndarray)):
-        typename = tuple if isinstance(value, tuple) else list
-        if no_arr is True and type_string is not None:
-            value = _abbreviate_array_info(value, type_string)
-        elif truncate_length is not None and len(value) > truncate_length:
-            value = typename([_convert_value(v, **kwargs) for v in value[:truncate_length]]
-                             + ['...'])
-        else:
-            value = typename([_convert_value(v, **kwargs) for v in value])
-    elif isinstance(value, dict):
-        value = {_convert_value(k): _convert_value(v, **kwargs) for k, v in value.items()}
-    elif isinstance(value, numpy.number):
-        value = value.item()
-    elif not isinstance(value, (bool, float, int)):
-        # neither a collection nor a primitive: a nested message
-        value = message_to_ordereddict(value, **kwargs)
-    return value
+    return ','.join(text(getattr(msg, name), field) for name, field in _fields(msg))
 
 
 # --------------------------------------------------------------------------- from YAML
@@ -177,58 +207,62 @@ def _convert_value(value, *, type_string: str | None = None, truncate_length=Non
 
 def set_message_fields(msg: Any, values: dict, expand_header_auto: bool = False,
                        expand_time_now: bool = False) -> list:
-    """Set the fields of ``msg`` from ``values``; return the setters of ``auto``/``now`` stamps.
+    """Fill ``msg`` from ``values`` (nested dicts and lists, as YAML loads them).
+
+    With ``expand_header_auto`` a ``std_msgs/Header`` field given as ``auto``, and with
+    ``expand_time_now`` a ``builtin_interfaces/Time`` field given as ``now``, are left to
+    the caller: the returned list holds one function per such field that stores a stamp.
 
     Raises
     ------
     AttributeError
-        ``values`` names a field ``msg`` does not have.
+        ``values`` names a field the message does not have.
     TypeError
         A value does not fit its field.
     """
     import numpy
 
-    timestamp_fields: list = []
+    stamps: list = []
 
-    def set_fields(msg: Any, values: dict) -> None:
-        try:
-            items = values.items()
-        except AttributeError:
-            raise TypeError(
-                f"Value '{values}' is expected to be a dictionary but is a "
-                f'{type(values).__name__}') from None
-        type_strings = msg.get_fields_and_field_types()
-        for field_name, field_value in items:
-            field = getattr(msg, field_name)
-            field_type = type(field)
-            qualified_class_name = f'{field_type.__module__}.{field_type.__name__}'
-            if field_type is array.array:
-                value = field_type(field.typecode, field_value)
-            elif field_type is numpy.ndarray:
-                value = numpy.array(field_value, dtype=field.dtype)
-            elif type(field_value) is field_type:
-                value = field_value
-            elif qualified_class_name == 'std_msgs.msg._header.Header' and \
-                    field_value == 'auto' and expand_header_auto:
-                timestamp_fields.append(partial(setattr, field, 'stamp'))
+    def fill(target, given) -> None:
+        if not isinstance(given, dict):
+            raise TypeError(f"Value '{given}' is expected to be a dictionary but is a "
+                            f'{type(given).__name__}')
+        types = dict(_fields(target))
+        for name, value in given.items():
+            current = getattr(target, name)
+            kind = type(current)
+            qualified = f'{kind.__module__}.{kind.__name__}'
+            if qualified == 'std_msgs.msg._header.Header' and value == 'auto' \
+                    and expand_header_auto:
+                stamps.append(partial(setattr, current, 'stamp'))
                 continue
-            elif qualified_class_name == 'builtin_interfaces.msg._time.Time' and \
-                    field_value == 'now' and expand_time_now:
-                timestamp_fields.append(partial(setattr, msg, field_name))
+            if qualified == 'builtin_interfaces.msg._time.Time' and value == 'now' \
+                    and expand_time_now:
+                stamps.append(partial(setattr, target, name))
                 continue
+            if kind is array.array:
+                new = array.array(current.typecode, value)
+            elif kind is numpy.ndarray:
+                new = numpy.array(value, dtype=current.dtype)
+            elif type(value) is kind:
+                new = value
             else:
                 try:
-                    value = field_type(field_value)
-                except TypeError:
-                    value = field_type()
-                    set_fields(value, field_value)
-            element_class = _element_message_class(type_strings[field_name])
-            if element_class is not None:
-                for n in range(len(value)):
-                    submsg = element_class()
-                    set_fields(submsg, value[n])
-                    value[n] = submsg
-            setattr(msg, field_name, value)
+                    new = kind(value)
+                except TypeError:  # a message given as a mapping
+                    new = kind()
+                    fill(new, value)
+            element = types[name].message_class()
+            if element is not None:
+                new = [_filled(element, item, fill) for item in new]
+            setattr(target, name, new)
 
-    set_fields(msg, values)
-    return timestamp_fields
+    fill(msg, values)
+    return stamps
+
+
+def _filled(cls, given, fill):
+    msg = cls()
+    fill(msg, given)
+    return msg

@@ -1,0 +1,13 @@
+"""The one error the graph verbs raise: a sentence for the user, printed as it is."""
+
+from __future__ import annotations
+
+__all__ = ['GraphError']
+
+
+class GraphError(RuntimeError):
+    """A question to the graph or a service call failed; ``str()`` is the line to print.
+
+    Raised in this process or in the daemon (which sends the sentence back); a verb that
+    does not catch it ends with the sentence on stderr and exit status 1 (``ros2_pip.cli``).
+    """
