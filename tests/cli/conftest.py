@@ -73,6 +73,13 @@ def cli_env(probe_prefix: Path) -> dict[str, str]:
     return env
 
 
+@pytest.fixture(scope='session', autouse=True)
+def _stop_the_daemon(ros2_exe: str, cli_env: dict[str, str]) -> Iterator[None]:
+    """After the session, stop the graph daemon its ``ros2`` calls started (if they did)."""
+    yield
+    run_ros2(ros2_exe, cli_env, 'daemon', 'stop')
+
+
 def start_ros2(ros2_exe: str, env: dict[str, str], *args: str) -> subprocess.Popen:
     """Start ``ros2 <args>`` in a new session with text pipes for stdout and stderr."""
     return start_group([ros2_exe, *args], env=env, stdout=subprocess.PIPE,

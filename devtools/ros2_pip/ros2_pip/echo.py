@@ -109,7 +109,7 @@ class _Printer:
 
 def _check_field(cls, field: list[str], text: str) -> None:
     """Fail before subscribing when ``field`` is not a path of fields of ``cls``."""
-    from ros2_pip.message import get_message
+    from ros2_pip.message import NO_SUCH_MESSAGE, get_message
 
     for i, name in enumerate(field):
         types = cls.get_fields_and_field_types() if cls is not None else {}
@@ -120,7 +120,7 @@ def _check_field(cls, field: list[str], text: str) -> None:
             return
         try:
             cls = get_message(types[name])
-        except (AttributeError, ModuleNotFoundError, ValueError):
+        except NO_SUCH_MESSAGE:
             cls = None  # not a message: a later part fails on the first message
 
 

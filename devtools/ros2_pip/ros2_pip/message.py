@@ -22,7 +22,11 @@ import functools
 from functools import partial
 from typing import Any, NamedTuple
 
-__all__ = ['get_message', 'message_to_csv', 'message_to_yaml', 'set_message_fields']
+__all__ = ['NO_SUCH_MESSAGE', 'get_message', 'message_to_csv', 'message_to_yaml',
+           'set_message_fields']
+
+# What get_message raises for a name that is not a message's (see there).
+NO_SUCH_MESSAGE = (ValueError, ModuleNotFoundError, AttributeError)
 
 
 def get_message(identifier: str):

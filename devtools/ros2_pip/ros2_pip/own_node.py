@@ -53,7 +53,7 @@ def topic_class(view, topic: str, shown: str):
     RuntimeError
         The topic has several types, or its type cannot be imported.
     """
-    from ros2_pip.message import get_message
+    from ros2_pip.message import NO_SUCH_MESSAGE, get_message
 
     types = [t for name, t in view.node.get_topic_names_and_types() if name == topic]
     if not types:
@@ -63,17 +63,17 @@ def topic_class(view, topic: str, shown: str):
                            f"[{', '.join(types[0])}]")
     try:
         return get_message(types[0][0])
-    except (AttributeError, ModuleNotFoundError, ValueError):
+    except NO_SUCH_MESSAGE:
         raise RuntimeError(f"The message type '{types[0][0]}' is invalid") from None
 
 
 def given_class(message_type: str):
     """Return the class named on the command line; RuntimeError as ros2cli words it."""
-    from ros2_pip.message import get_message
+    from ros2_pip.message import NO_SUCH_MESSAGE, get_message
 
     try:
         return get_message(message_type)
-    except (AttributeError, ModuleNotFoundError, ValueError):
+    except NO_SUCH_MESSAGE:
         raise RuntimeError('The passed message type is invalid') from None
 
 

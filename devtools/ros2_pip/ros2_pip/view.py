@@ -82,7 +82,7 @@ class GraphView:
         options = SignalHandlerOptions.ALL if self._signals else SignalHandlerOptions.NO
         rclpy.init(context=self.context, signal_handler_options=options)
         self.born = time.monotonic()
-        self.node = rclpy.create_node(
+        node = rclpy.create_node(
             self.name, context=self.context, start_parameter_services=False,
             parameter_overrides=[
                 Parameter('use_sim_time', value=self._use_sim_time),
@@ -90,14 +90,12 @@ class GraphView:
                 Parameter('start_type_description_service', value=False),
             ])
         if self._events:
-            from rclpy.experimental import EventsExecutor
-
-            self.executor = EventsExecutor(context=self.context)
+            from rclpy.experimental import EventsExecutor as Executor
         else:
-            from rclpy.executors import SingleThreadedExecutor
-
-            self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+            from rclpy.executors import SingleThreadedExecutor as Executor
+        executor = Executor(context=self.context)
+        executor.add_node(node)
+        self.node, self.executor = node, executor
         self.cache: dict = {}
 
     def _close(self) -> None:
