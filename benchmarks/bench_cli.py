@@ -1,19 +1,28 @@
-"""Speed of the ``ros2`` stand-in (devtools/ros2_pip): prints figures, never asserts.
+"""Speed of the ``ros2`` stand-in (devtools/ros2_pip), the four nodes up: prints, never asserts.
 
-Run from the repository root (own ROS domain; the machine's load is not controlled):
-    export ROS_DOMAIN_ID=89 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-    scripts/in_env python benchmarks/bench_cli.py [--gets 10] [--missing 3] [--probes 40]
+Run from the repository root (it claims a free ROS domain of its own; the machine's load is
+not controlled, the load average is printed):
+    scripts/in_env python benchmarks/bench_cli.py [--calls 5] [--hogs 0 2] [--phases 5]
+                                                  [--new-nodes 10] [--no-daemon]
 
-A reference node (``ros2 run mrfob_control reference``) is started and waited for, then:
+The four nodes run as in ``ros2 run mrfob_tools bringup`` (real time, preset validation).
+Each row is the wall time of whole commands, process start to exit, as typed at a shell
+(the wheels' start-up hook re-executes the interpreter once per command):
 
-- ``param get``: ``ros2 param get /reference profile`` ``--gets`` times, one after the other;
-  wall time of each whole command (process start to exit) [s], median and max.
-- ``Node not found``: ``ros2 param get /nonexistent x`` ``--missing`` times (default options).
-- discovery: ``--probes`` fresh processes (this script in a hidden role) each create a
-  context and a node and time how long until ``/reference`` is in their graph, from just
-  before the node's (and its DDS participant's) creation [s]: median, 90th percentile, max.
-  This is the bound ``--spin-time`` (``ros2_pip.node.DEFAULT_SPIN_TIME``) has to cover for a
-  command to find every node.
+- per number of CPU hogs (``--hogs``; busy-loop processes, ``mrfob_tools.processes.CpuHogs``):
+  ``ros2 node list``, ``ros2 topic list``, ``ros2 param get /controller J_r`` and ``ros2 param
+  set /controller J_r <its value>`` (a set that changes nothing), ``--calls`` times each with
+  the daemon running: median and max [s]. Target: median <= 1 s idle, <= 2 s beside two hogs
+  (issue 29). ``--no-daemon`` adds the same calls with ``--no-daemon``.
+- the first call, ``ros2 param get`` with no daemon running, which starts it.
+- ``python -c pass``: the interpreter's own start-up and exit in this environment, the floor
+  of every call.
+- phases (``--phases`` fresh processes, each this script in a hidden role): where the time
+  of a call without the daemon goes: import of rclpy, ``rclpy.init``, node (and DDS
+  participant) creation, until /controller is in the graph, until its parameter services
+  are matched, the GetParameters call, and the exit of the process [s], medians.
+- new node (``--new-nodes`` fresh processes): from just before a new node is created until
+  the daemon lists it [s] — how soon a just-started node can be asked for.
 """
 
 from __future__ import annotations
@@ -21,103 +30,197 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
-import signal
 import statistics
 import subprocess
 import sys
 import time
 
-PROBE_TIMEOUT = 10.0  # [s] a probe gives up (and reports nan) after this
+PHASES = ('import rclpy', 'rclpy.init', 'node', '/controller seen', 'services matched',
+          'GetParameters', 'exit')
+
+
+def _shell_env() -> dict[str, str]:
+    """Return this environment as a shell has it after ``source scripts/env.sh``.
+
+    Without the wheels' guard variable, so that every command pays the interpreter's
+    re-execution by ``ros_wheels_bootstrapper`` as a command typed at a shell does.
+    """
+    return {k: v for k, v in os.environ.items() if k != '_ROS_WHEELS_BOOTSTRAP_COMPLETE'}
 
 
 def _ros2(*args: str) -> tuple[float, subprocess.CompletedProcess]:
     t0 = time.perf_counter()
     result = subprocess.run([shutil.which('ros2'), *args], capture_output=True, text=True,
-                            timeout=60)
+                            timeout=120, env=_shell_env())
     return time.perf_counter() - t0, result
 
 
-def _probe() -> None:
-    """Hidden role: print the seconds until /reference is visible to a fresh node."""
-    import rclpy
+def _row(name: str, seconds: list[float]) -> str:
+    return (f'  {name:<44} median {statistics.median(seconds):5.2f} s  max {max(seconds):5.2f}'
+            f' s  ({" ".join(f"{s:.2f}" for s in seconds)})')
 
+
+# --------------------------------------------------------------------------- hidden roles
+
+
+def _phases_role() -> None:
+    """Print the seconds of each phase of a GetParameters call made without the daemon."""
+    t0 = time.perf_counter()
+    import rclpy
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.executors import SingleThreadedExecutor
+    t1 = time.perf_counter()
     context = rclpy.Context()
     rclpy.init(context=context)
-    t0 = time.perf_counter()  # the DDS participant is created with the node
-    node = rclpy.create_node('_bench_cli_probe', context=context,
+    t2 = time.perf_counter()
+    node = rclpy.create_node('_bench_cli_phases', context=context,
                              start_parameter_services=False)
-    seen = float('nan')
-    while time.perf_counter() - t0 < PROBE_TIMEOUT:
-        if ('reference', '/') in node.get_node_names_and_namespaces():
-            seen = time.perf_counter() - t0
-            break
-        time.sleep(0.002)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    t3 = time.perf_counter()
+    while ('controller', '/') not in node.get_node_names_and_namespaces():
+        executor.spin_once(timeout_sec=0.005)
+    t4 = time.perf_counter()
+    client = node.create_client(GetParameters, '/controller/get_parameters')
+    while not client.service_is_ready():
+        executor.spin_once(timeout_sec=0.005)
+    t5 = time.perf_counter()
+    future = client.call_async(GetParameters.Request(names=['J_r']))
+    executor.spin_until_future_complete(future, timeout_sec=10.0)
+    t6 = time.perf_counter()
+    print(' '.join(f'{b - a:.4f}' for a, b in ((t0, t1), (t1, t2), (t2, t3), (t3, t4),
+                                               (t4, t5), (t5, t6))), flush=True)
     node.destroy_node()
     rclpy.try_shutdown(context=context)
-    print(seen)
 
 
-def _summary(name: str, values: list[float]) -> str:
-    ordered = sorted(values)
-    p90 = ordered[min(len(ordered) - 1, int(round(0.9 * (len(ordered) - 1))))]
-    return (f'{name}: n={len(values)} median {statistics.median(values):.2f} s, '
-            f'p90 {p90:.2f} s, max {max(values):.2f} s')
+def _new_node_role(name: str) -> None:
+    """Print time.time() just before node ``name`` is created, then keep it 8 s."""
+    import rclpy
+
+    rclpy.init()
+    print(time.time(), flush=True)
+    node = rclpy.create_node(name)
+    time.sleep(8.0)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+# --------------------------------------------------------------------------- rows
+
+
+def _calls(calls: int, set_value: str, extra: tuple[str, ...] = ()) -> dict[str, list[float]]:
+    commands = {
+        'ros2 node list': (('node', 'list'), '/controller\n'),
+        'ros2 topic list': (('topic', 'list'), '/controller_state\n'),
+        'ros2 param get /controller J_r': (('param', 'get', '/controller', 'J_r'),
+                                           f'Double value is: {set_value}\n'),
+        f'ros2 param set /controller J_r {set_value}': (
+            ('param', 'set', '/controller', 'J_r', set_value), 'Set parameter successful\n'),
+    }
+    times: dict[str, list[float]] = {}
+    for name, (args, expected) in commands.items():
+        for _ in range(calls):
+            seconds, result = _ros2(*args, *extra)
+            if result.returncode != 0 or expected not in result.stdout:
+                sys.exit(f'{name}: unexpected answer ({result.returncode}) '
+                         f'{result.stdout!r} {result.stderr!r}')
+            times.setdefault(name, []).append(seconds)
+    return times
+
+
+def _phases(n: int) -> None:
+    rows = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, __file__, '--role', 'phases'],
+                             capture_output=True, text=True, timeout=60)
+        total = time.perf_counter() - t0
+        values = [float(v) for v in out.stdout.split()]
+        rows.append([*values, total - sum(values)])  # the rest: start-up and exit
+    print(f'phases of a GetParameters call without the daemon, {n} fresh processes (medians):')
+    names = (*PHASES[:-1], 'start-up and exit')
+    for i, name in enumerate(names):
+        column = [r[i] for r in rows]
+        print(f'  {name:<24} {statistics.median(column):6.3f} s  (max {max(column):.3f})')
+
+
+def _new_nodes(n: int) -> None:
+    from ros2_pip.daemon import connect
+
+    graph = connect(start=True)
+    seen = []
+    for k in range(n):
+        name = f'bench_cli_new_{os.getpid()}_{k}'
+        process = subprocess.Popen([sys.executable, __file__, '--role', 'new-node', name],
+                                   stdout=subprocess.PIPE, text=True)
+        t0 = float(process.stdout.readline())
+        found = graph.call('find_node', node=f'/{name}', timeout=10.0)
+        seen.append(time.time() - t0 if found else float('nan'))
+        process.kill()
+        process.wait()
+    graph.close()
+    print(_row(f'a new node listed by the daemon ({n})', seen))
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument('--gets', type=int, default=10, help='param get calls with the node up')
-    p.add_argument('--missing', type=int, default=3, help='param get calls of a missing node')
-    p.add_argument('--probes', type=int, default=40, help='fresh discovery probes')
-    p.add_argument('--probe', action='store_true', help=argparse.SUPPRESS)
+    p.add_argument('--calls', type=int, default=5, help='calls of each command per row')
+    p.add_argument('--hogs', type=int, nargs='+', default=[0, 2],
+                   help='numbers of CPU hogs to run the calls beside (default: 0 2)')
+    p.add_argument('--phases', type=int, default=5, help='fresh processes for the phases')
+    p.add_argument('--new-nodes', type=int, default=10, help='fresh nodes for the last row')
+    p.add_argument('--no-daemon', action='store_true', help='add rows with --no-daemon')
+    p.add_argument('--role', nargs='+', help=argparse.SUPPRESS)
     opts = p.parse_args()
-    if opts.probe:
-        _probe()
+    if opts.role:
+        _phases_role() if opts.role[0] == 'phases' else _new_node_role(opts.role[1])
         return
-    os.environ.setdefault('ROS_DOMAIN_ID', '89')
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    print(f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} '
-          f'ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, '
-          f'load average {os.getloadavg()[0]:.2f}')
-    ref = subprocess.Popen([shutil.which('ros2'), 'run', 'mrfob_control', 'reference'],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                           start_new_session=True)
-    try:
-        deadline = time.monotonic() + 30.0
-        while _ros2('param', 'get', '/reference', 'profile', '--timeout', '5')[1].returncode:
-            if time.monotonic() > deadline or ref.poll() is not None:
-                sys.exit('the reference node did not answer within 30 s')
-        time.sleep(1.0)
 
-        gets = []
-        for _ in range(opts.gets):
-            seconds, result = _ros2('param', 'get', '/reference', 'profile')
-            if result.stdout != 'String value is: constant\n':
-                sys.exit(f'unexpected answer: {result.stdout!r} {result.stderr!r}')
-            gets.append(seconds)
-        print(_summary('ros2 param get /reference profile (node up)', gets))
-        print('  each [s]: ' + ' '.join(f'{s:.2f}' for s in gets))
+    from mrfob_tools.bringup import Bringup
+    from mrfob_tools.processes import CpuHogs
+    from mrfob_tools.ros_domains import claim_domain_ids
 
-        missing = []
-        for _ in range(opts.missing):
-            seconds, result = _ros2('param', 'get', '/nonexistent', 'x')
-            if (result.returncode, result.stderr) != (1, 'Node not found\n'):
-                sys.exit(f'unexpected answer: {result.returncode} {result.stderr!r}')
-            missing.append(seconds)
-        print(_summary('ros2 param get /nonexistent x (Node not found)', missing))
-
-        seen = []
-        for _ in range(opts.probes):
-            out = subprocess.run([sys.executable, __file__, '--probe'], capture_output=True,
-                                 text=True, timeout=60).stdout
-            seen.append(float(out.strip() or 'nan'))
-        found = [s for s in seen if s == s]
-        print(_summary('discovery of /reference by a fresh node', found)
-              + f', {len(seen) - len(found)} not found within {PROBE_TIMEOUT:g} s'
-              + f', {sum(s <= 0.5 for s in found)} within 0.5 s')
-    finally:
-        os.killpg(ref.pid, signal.SIGINT)
-        ref.wait(timeout=15)
+    with claim_domain_ids(1) as claim:
+        os.environ['ROS_DOMAIN_ID'] = str(claim.ids[0])
+        os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True,
+                                text=True).stdout.strip()
+        print(f'commit {commit}, {os.cpu_count()} cores, ROS_DOMAIN_ID={claim.ids[0]} '
+              f'ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, '
+              f'load average {os.getloadavg()[0]:.2f} at start')
+        with Bringup(output=lambda _line: None) as nodes:
+            if not nodes.wait_ready(timeout=120.0):
+                sys.exit('the four nodes did not come up within 120 s')
+            _ros2('daemon', 'stop')
+            seconds, result = _ros2('param', 'get', '/controller', 'J_r', '--timeout', '10')
+            if result.returncode != 0:
+                sys.exit(f'ros2 param get failed: {result.stderr!r}')
+            value = result.stdout.split(': ')[1].strip()
+            print(_row('first call (starts the daemon): param get', [seconds]))
+            floor = [_ros2('--help')[0] for _ in range(opts.calls)]
+            bare = []
+            for _ in range(opts.calls):
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, '-c', 'pass'], check=True, env=_shell_env())
+                bare.append(time.perf_counter() - t0)
+            print(_row('python -c pass', bare))
+            print(_row('ros2 --help (no graph)', floor))
+            for hogs in opts.hogs:
+                with CpuHogs(hogs, seconds=600.0):
+                    time.sleep(1.0)  # the hogs have the cores
+                    print(f'{hogs} CPU hogs, daemon running, load average '
+                          f'{os.getloadavg()[0]:.2f}:')
+                    for name, seconds in _calls(opts.calls, value).items():
+                        print(_row(name, seconds))
+                    if opts.no_daemon:
+                        print(f'{hogs} CPU hogs, --no-daemon:')
+                        for name, seconds in _calls(opts.calls, value, ('--no-daemon',)).items():
+                            print(_row(name, seconds))
+            _phases(opts.phases)
+            _new_nodes(opts.new_nodes)
+            _ros2('daemon', 'stop')
+        print(f'load average {os.getloadavg()[0]:.2f} at the end')
 
 
 if __name__ == '__main__':

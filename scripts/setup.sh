@@ -112,7 +112,7 @@ if [ -n "$other_ros2" ] && [ "$other_ros2" != "$VENV/bin/ros2" ]; then
 else
   # pip's in-tree build/ and egg-info copies are left out, or every install would change it.
   shim_hash="$(find "$ROOT/devtools/ros2_pip" \( -name build -o -name '*.egg-info' \) -prune \
-               -o -type f \( -name '*.py' -o -name '*.toml' \) -print0 \
+               -o -type f \( -name '*.py' -o -name '*.toml' -o -path '*/bin/*' \) -print0 \
                | sort -z | xargs -0 cat | sha256sum | cut -d' ' -f1)"
   if stamp_ok ros2 "$shim_hash" && [ -x "$VENV/bin/ros2" ]; then
     log 'ros2 stand-in: up to date'

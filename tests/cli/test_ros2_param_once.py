@@ -8,16 +8,10 @@ answers reach the command; only that check is sent again.
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
 
 from .conftest import running_reference
 from .helpers import NODE_TIMEOUT, run_beside
-
-HOG = 'while True: pass'
-
 
 @pytest.fixture(scope='module')
 def reference(ros2_exe, cli_env):
@@ -27,21 +21,37 @@ def reference(ros2_exe, cli_env):
 
 @pytest.fixture(params=[0, 2], ids=['idle', 'two-hogs'])
 def hogs(request):
-    """Start ``request.param`` processes that each keep a core busy; stop them after."""
-    processes = [subprocess.Popen([sys.executable, '-c', HOG]) for _ in range(request.param)]
-    yield len(processes)
-    for process in processes:
-        process.kill()
-        process.wait()
+    """Run ``request.param`` processes that each keep a core busy, for the test's length."""
+    from mrfob_tools.processes import CpuHogs
+
+    with CpuHogs(request.param, seconds=120.0):
+        yield request.param
 
 
-def _events(ros) -> list:
-    """Subscribe /parameter_events (reliable, deep); the list fills with the events."""
+def _events(ros, publisher: str) -> list:
+    """Subscribe /parameter_events (reliable, deep); the list fills with the events.
+
+    Returns once the subscription has matched ``publisher``'s writer: this test's
+    participant is new and may need a few seconds to discover it (ros2_pip.view).
+    """
     from rcl_interfaces.msg import ParameterEvent
+    from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    return ros.probe('/parameter_events', ParameterEvent,
-                     QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    node = ros.add(Node('parameter_event_probe', context=ros.context))
+    events = []
+    subscription = node.create_subscription(
+        ParameterEvent, '/parameter_events', lambda e: events.append(e),
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+
+    def matched() -> bool:
+        writers = node.get_publishers_info_by_topic('/parameter_events')
+        return any(w.node_name == publisher for w in writers) and \
+            subscription.get_publisher_count() >= len(writers)
+
+    assert ros.spin_until(matched, timeout=30.0), f"never matched {publisher}'s writer"
+    ros.spin_for(0.2)
+    return events
 
 
 @pytest.mark.parametrize('mode', [(), ('--no-daemon',)], ids=['daemon', 'no-daemon'])
@@ -50,15 +60,14 @@ def test_one_set_gives_one_parameter_event(ros, ros2_exe, cli_env, reference, ho
 
     The events are counted for 3 s after the command has ended (a resend came 1 s apart).
     """
-    events = _events(ros)
+    events = _events(ros, 'reference')
     value = 1.25 + 0.25 * hogs + 0.125 * len(mode)  # a value no other case sets
-    ros.spin_for(1.0)  # the probe's subscription is matched before the set
     rc, out, err = run_beside(ros, ros2_exe, cli_env, 'param', 'set', '/reference',
                               'amplitude', str(value), '--timeout', NODE_TIMEOUT, *mode,
                               timeout=60.0)
     assert (rc, out, err) == (0, 'Set parameter successful\n', '')
     ros.spin_for(3.0)
-    changes = [p.value.double_value for _, e in events if e.node == '/reference'
+    changes = [p.value.double_value for e in events if e.node == '/reference'
                for p in e.changed_parameters if p.name == 'amplitude']
     assert changes == [value]
 

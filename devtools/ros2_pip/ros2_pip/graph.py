@@ -9,6 +9,7 @@ clients matched, no ROS library loaded in this process) unless the command says
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 from ros2_pip.names import is_hidden_node
@@ -88,4 +89,8 @@ def open_graph(args: argparse.Namespace) -> Graph:
         graph = connect(start=True)
         if graph is not None:
             return graph
+        from ros2_pip.start import restart_with_site
+
+        # rclpy needs the interpreter's normal start (bin/ros2 skips it where it can)
+        restart_with_site([*sys.argv[1:], '--no-daemon'])
     return LocalGraph(args)

@@ -2,23 +2,9 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
-__all__ = ['NodeName', 'absolute', 'full_name', 'is_hidden_name', 'is_hidden_node', 'split']
+__all__ = ['absolute', 'full_name', 'is_hidden_name', 'is_hidden_node', 'split']
 
 HIDDEN = '_'  # a name part starting with it is hidden from lists unless asked for
-
-
-class NodeName(NamedTuple):
-    """A node's base name and namespace (``'/'`` at the root)."""
-
-    name: str
-    namespace: str
-
-    @property
-    def full(self) -> str:
-        """The fully qualified name, ``/ns/name``."""
-        return full_name(self.name, self.namespace)
 
 
 def absolute(name: str) -> str:
@@ -31,15 +17,15 @@ def full_name(name: str, namespace: str) -> str:
     return namespace.rstrip('/') + '/' + name
 
 
-def split(full: str) -> NodeName:
-    """Split a node name into base name and namespace (made absolute first)."""
+def split(full: str) -> tuple[str, str]:
+    """Split a node name into (base name, namespace), the namespace ``/`` at the root."""
     namespace, _, name = absolute(full).rpartition('/')
-    return NodeName(name, namespace or '/')
+    return name, namespace or '/'
 
 
 def is_hidden_node(full: str) -> bool:
     """Whether a node is hidden: its base name starts with ``_`` (as ros2cli decides)."""
-    return split(full).name.startswith(HIDDEN)
+    return split(full)[0].startswith(HIDDEN)
 
 
 def is_hidden_name(name: str) -> bool:
