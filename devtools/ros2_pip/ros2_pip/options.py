@@ -157,4 +157,5 @@ NODE = arg('node_name', help='node name, e.g. /controller (the leading / may be 
 HIDDEN_NODES = arg('--include-hidden-nodes', action='store_true',
                    help='also consider hidden nodes (a name starting with _)')
 TIMEOUT = arg('--timeout', metavar='N', type=int, default=1,
-              help='seconds to wait for the node to appear (default: %(default)s)')
+              help='wait up to N seconds for the node to appear, or --spin-time if that is '
+                   'longer (default: %(default)s)')
