@@ -15,8 +15,9 @@ Each row is the wall time of whole commands, process start to exit, as typed at 
   the daemon running: median and max [s]. Target: median <= 1 s idle, <= 2 s beside two hogs
   (issue 29). ``--no-daemon`` adds the same calls with ``--no-daemon``.
 - the first call, ``ros2 param get`` with no daemon running, which starts it.
-- ``python -c pass``: the interpreter's own start-up and exit in this environment, the floor
-  of every call.
+- per number of hogs, the floor of every call: ``python -c pass`` (the interpreter's start-up
+  and exit, with the wheels' re-execution), ``python -S -c pass`` (how ``bin/ros2`` starts
+  it) and ``ros2 --help`` (the command without the graph).
 - phases (``--phases`` fresh processes, each this script in a hidden role): where the time
   of a call without the daemon goes: import of rclpy, ``rclpy.init``, node (and DDS
   participant) creation, until /controller is in the graph, until its parameter services
@@ -109,7 +110,8 @@ def _new_node_role(name: str) -> None:
 # --------------------------------------------------------------------------- rows
 
 
-def _calls(calls: int, set_value: str, extra: tuple[str, ...] = ()) -> dict[str, list[float]]:
+def _calls(calls: int, set_value: str, extra: tuple[str, ...] = ()) -> dict[str, tuple]:
+    """{command: (seconds of each call, how many answered wrongly)}."""
     commands = {
         'ros2 node list': (('node', 'list'), '/controller\n'),
         'ros2 topic list': (('topic', 'list'), '/controller_state\n'),
@@ -118,15 +120,34 @@ def _calls(calls: int, set_value: str, extra: tuple[str, ...] = ()) -> dict[str,
         f'ros2 param set /controller J_r {set_value}': (
             ('param', 'set', '/controller', 'J_r', set_value), 'Set parameter successful\n'),
     }
-    times: dict[str, list[float]] = {}
+    rows = {}
     for name, (args, expected) in commands.items():
+        seconds, wrong = [], 0
         for _ in range(calls):
-            seconds, result = _ros2(*args, *extra)
-            if result.returncode != 0 or expected not in result.stdout:
-                sys.exit(f'{name}: unexpected answer ({result.returncode}) '
-                         f'{result.stdout!r} {result.stderr!r}')
-            times.setdefault(name, []).append(seconds)
-    return times
+            took, result = _ros2(*args, *extra)
+            seconds.append(took)
+            wrong += result.returncode != 0 or expected not in result.stdout
+        rows[name] = (seconds, wrong)
+    return rows
+
+
+def _print_calls(rows: dict[str, tuple]) -> None:
+    for name, (seconds, wrong) in rows.items():
+        print(_row(name, seconds) + (f'  {wrong} answered wrongly' if wrong else ''))
+
+
+def _floor(calls: int) -> None:
+    """Rows of the interpreter's own start-up and exit, the floor of every command."""
+    for name, command in (('python -c pass', [sys.executable, '-c', 'pass']),
+                          ('python -S -c pass (as bin/ros2 starts)',
+                           [sys.executable, '-S', '-c', 'pass'])):
+        seconds = []
+        for _ in range(calls):
+            t0 = time.perf_counter()
+            subprocess.run(command, check=True, env=_shell_env())
+            seconds.append(time.perf_counter() - t0)
+        print(_row(name, seconds))
+    print(_row('ros2 --help (no graph)', [_ros2('--help')[0] for _ in range(calls)]))
 
 
 def _phases(n: int) -> None:
@@ -198,25 +219,16 @@ def main() -> None:
                 sys.exit(f'ros2 param get failed: {result.stderr!r}')
             value = result.stdout.split(': ')[1].strip()
             print(_row('first call (starts the daemon): param get', [seconds]))
-            floor = [_ros2('--help')[0] for _ in range(opts.calls)]
-            bare = []
-            for _ in range(opts.calls):
-                t0 = time.perf_counter()
-                subprocess.run([sys.executable, '-c', 'pass'], check=True, env=_shell_env())
-                bare.append(time.perf_counter() - t0)
-            print(_row('python -c pass', bare))
-            print(_row('ros2 --help (no graph)', floor))
             for hogs in opts.hogs:
                 with CpuHogs(hogs, seconds=600.0):
                     time.sleep(1.0)  # the hogs have the cores
-                    print(f'{hogs} CPU hogs, daemon running, load average '
-                          f'{os.getloadavg()[0]:.2f}:')
-                    for name, seconds in _calls(opts.calls, value).items():
-                        print(_row(name, seconds))
+                    print(f'{hogs} CPU hogs, load average {os.getloadavg()[0]:.2f}; '
+                          'daemon running:')
+                    _print_calls(_calls(opts.calls, value))
                     if opts.no_daemon:
                         print(f'{hogs} CPU hogs, --no-daemon:')
-                        for name, seconds in _calls(opts.calls, value, ('--no-daemon',)).items():
-                            print(_row(name, seconds))
+                        _print_calls(_calls(opts.calls, value, ('--no-daemon',)))
+                    _floor(opts.calls)
             _phases(opts.phases)
             _new_nodes(opts.new_nodes)
             _ros2('daemon', 'stop')

@@ -63,7 +63,6 @@ class GraphView:
         self._events = events
         self._signals = signals
         self._spinner: threading.Thread | None = None
-        self._stop = threading.Event()
         self.lock = threading.Lock()
         self._open()
         if rediscover:
@@ -99,11 +98,10 @@ class GraphView:
         self.cache: dict = {}
 
     def _close(self) -> None:
-        self._stop.set()
-        if self._spinner is not None:
-            self._spinner.join()
-            self._spinner = None
         self.executor.shutdown()
+        if self._spinner is not None:
+            self._spinner.join(timeout=5.0)
+            self._spinner = None
         self.node.destroy_node()
         self._rclpy.try_shutdown(context=self.context)
 
@@ -152,14 +150,22 @@ class GraphView:
         self.executor.spin_once(timeout_sec=timeout)
 
     def spin_in_background(self) -> None:
-        """Spin the executor in a thread of its own from now on (the daemon serves threads)."""
+        """Spin the executor in a thread of its own from now on (the daemon serves threads).
+
+        ``spin()`` sleeps until something arrives (an answer, a new client's guard
+        condition) and returns when :meth:`close` shuts the executor down: an idle daemon
+        wakes for nothing.
+        """
         if self._spinner is not None:
             return
-        self._stop.clear()
+        if self._events:
+            raise ValueError("the EventsExecutor's spin() does not work in these wheels")
 
         def spin() -> None:
-            while not self._stop.is_set() and self.context.ok():
-                self.executor.spin_once(timeout_sec=0.1)
+            try:
+                self.executor.spin()
+            except Exception:  # noqa: BLE001 (the context went down under it: nothing to do)
+                pass
 
         self._spinner = threading.Thread(target=spin, name='ros2_pip-spin', daemon=True)
         self._spinner.start()
