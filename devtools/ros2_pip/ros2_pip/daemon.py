@@ -219,6 +219,7 @@ class _Activity:
         self._busy = 0
         self._last = time.monotonic()
         self.stop = threading.Event()
+        self.failures = 0  # ops that raised something unexpected (their traces are logged)
 
     @contextlib.contextmanager
     def busy(self):
@@ -255,6 +256,7 @@ def _answer(view, request: dict, activity: _Activity) -> dict:
         import traceback
 
         traceback.print_exc()
+        activity.failures += 1
         return {'error': f'the graph daemon failed: {type(error).__name__}: {error}'}
 
 
@@ -311,6 +313,9 @@ def serve(path: str) -> None:
                          daemon=True).start()
     if _still_ours(path, inode):
         os.unlink(path)
+        if not activity.failures:  # the log holds nothing worth keeping
+            with contextlib.suppress(OSError):
+                os.unlink(path[:-5] + '.log')
     server.close()
     print(f'graph daemon {os.getpid()} stops', flush=True)
     view.close()
