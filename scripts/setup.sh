@@ -118,6 +118,9 @@ else
     log 'ros2 stand-in: up to date'
   else
     log 'installing the ros2 stand-in (run, param, topic, node, lifecycle, bag) into the virtual environment'
+    # A fresh build: setuptools keeps the modules of earlier builds in build/lib, which the
+    # wheel would install again after they were removed from the source.
+    rm -rf "$ROOT/devtools/ros2_pip/build" "$ROOT/devtools/ros2_pip/ros2_pip.egg-info"
     pip_quiet install --no-deps --no-build-isolation "$ROOT/devtools/ros2_pip" \
       || fail 'pip install of devtools/ros2_pip failed'
     [ -x "$VENV/bin/ros2" ] || fail 'the ros2 stand-in did not install'
