@@ -112,12 +112,15 @@ if [ -n "$other_ros2" ] && [ "$other_ros2" != "$VENV/bin/ros2" ]; then
 else
   # pip's in-tree build/ and egg-info copies are left out, or every install would change it.
   shim_hash="$(find "$ROOT/devtools/ros2_pip" \( -name build -o -name '*.egg-info' \) -prune \
-               -o -type f \( -name '*.py' -o -name '*.toml' \) -print0 \
+               -o -type f \( -name '*.py' -o -name '*.toml' -o -path '*/bin/*' \) -print0 \
                | sort -z | xargs -0 cat | sha256sum | cut -d' ' -f1)"
   if stamp_ok ros2 "$shim_hash" && [ -x "$VENV/bin/ros2" ]; then
     log 'ros2 stand-in: up to date'
   else
     log 'installing the ros2 stand-in (run, param, topic, node, lifecycle, bag) into the virtual environment'
+    # A fresh build: setuptools keeps the modules of earlier builds in build/lib, which the
+    # wheel would install again after they were removed from the source.
+    rm -rf "$ROOT/devtools/ros2_pip/build" "$ROOT/devtools/ros2_pip/ros2_pip.egg-info"
     pip_quiet install --no-deps --no-build-isolation "$ROOT/devtools/ros2_pip" \
       || fail 'pip install of devtools/ros2_pip failed'
     [ -x "$VENV/bin/ros2" ] || fail 'the ros2 stand-in did not install'
