@@ -19,6 +19,7 @@ controller:
     joint1.P: 5.0  # [-]
     joint1.D: 0.1  # [s]
     joint1.omega_d: 628.3185307179587  # [rad/s]
+    joint1.derivative_on: error
     joint1.velocity: given
     joint1.omega_v: 1256.6370614359173  # [rad/s]
     joint1.model.f_m: 0.26  # [N m s/rad]
@@ -36,6 +37,7 @@ controller:
     joint2.P: 5.0  # [-]
     joint2.D: 0.1  # [s]
     joint2.omega_d: 628.3185307179587  # [rad/s]
+    joint2.derivative_on: error
     joint2.velocity: given
     joint2.omega_v: 1256.6370614359173  # [rad/s]
     joint2.model.f_m: 0.26  # [N m s/rad]

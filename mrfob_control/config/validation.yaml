@@ -17,6 +17,7 @@ controller:
     P: 5.0  # [-]
     D: 0.1  # [s]
     omega_d: 628.3185307179587  # [rad/s]
+    derivative_on: error
     velocity: given
     omega_v: 1256.6370614359173  # [rad/s]
     model.f_m: 0.26  # [N m s/rad]

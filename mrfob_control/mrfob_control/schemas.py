@@ -105,6 +105,7 @@ CONTROLLER_JOINT = (
     from_field(ControllerParams, 'pd.D', name='D', le=1e3),
     from_field(ControllerParams, 'pd.omega_d', name='omega_d', le=1e7, allow_inf=False,
                description='PD derivative filter cut-off omega_d'),
+    from_field(ControllerParams, 'pd.derivative_on', name='derivative_on'),
     from_field(ControllerParams, 'velocity'),
     from_field(ControllerParams, 'velocity_params.omega_v', name='omega_v', le=1e7,
                allow_inf=False, description='velocity estimator cut-off omega_v'),

@@ -59,7 +59,7 @@ def test_the_pd_on_one_clock_is_the_textbook_filter_to_the_bit():
     for _ in range(20000):
         tau_ref, tau_e = rng.normal(0.6, 0.3), rng.normal(0.5, 0.4)
         dt = float(rng.choice([T, 1.3e-3, 7e-5]))
-        u = pd_step(st, 0, P, D, omega_d, tau_ref, tau_e, dt, dt)
+        u = pd_step(st, 0, P, D, omega_d, False, tau_ref, tau_e, dt, dt)
         e = tau_ref - tau_e
         assert u == tau_ref + P * e + D * lowpass_difference_step(ref, 0, e, omega_d, dt)
 

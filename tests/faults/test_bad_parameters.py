@@ -47,7 +47,8 @@ SPECIAL = {
     'controller': [('J_r', 0.1, 'Lemma 1'),  # J_r < J_m = 0.14 breaks passivity
                    ('J_r', 0.139, 'Lemma 1'),
                    ('mode', 'pid', 'not one of'), ('mode', 'MRFOB', 'not one of'),
-                   ('velocity', 'guess', 'velocity')],
+                   ('velocity', 'guess', 'velocity'),
+                   ('derivative_on', 'Measurement', 'not one of')],
     'environment': [('damping', 'critical', 'not one of')],
     'reference': [('profile', 'sawtooth', 'sawtooth')],
 }

@@ -2,6 +2,9 @@
 
     tau_m = sat(u + tau_frc_hat),   u = tau_ref + P tau_err + D d_f(tau_err)   (see :mod:`pd`)
 
+(or - D d_f(tau_e) with the derivative on the measurement, ``PDParams.derivative_on``, for
+every compensation below).
+
 Compensations (``COMPENSATIONS``):
 
 - ``'none'``:  tau_frc_hat = 0 (PD only).
@@ -63,8 +66,8 @@ COMP_NONE, COMP_MODEL, COMP_MRFOB, COMP_DOB = 0, 1, 2, 3
 # Controller parameter vector layout.
 C_P, C_D, C_OMEGA_D, C_COMP, C_J_R, C_F_R, C_OMEGA_Q, C_TAU_MAX = 0, 1, 2, 3, 4, 5, 6, 7
 C_VEL_EST, C_OMEGA_V, C_M_F_M, C_M_F_C, C_M_F_S, C_M_V_S, C_M_V_EPS = 8, 9, 10, 11, 12, 13, 14
-C_TAU_RATE = 15
-N_CTRL_PARAMS = 16
+C_TAU_RATE, C_D_MEAS = 15, 16
+N_CTRL_PARAMS = 17
 
 # Controller state vector layout.
 S_PD = 0  # PD derivative filter (N_PD_STATE)
@@ -126,6 +129,7 @@ class ControllerParams:
         p[C_M_F_M], p[C_M_F_C], p[C_M_F_S], p[C_M_V_S], p[C_M_V_EPS] = (
             m.f_m, m.f_c, m.f_s, m.v_s, m.v_eps)
         p[C_TAU_RATE] = self.tau_rate_max
+        p[C_D_MEAS] = 1.0 if self.pd.derivative_on == 'measurement' else 0.0
         return p
 
 
@@ -150,7 +154,8 @@ def controller_step(cp, cs, tau_ref, tau_e, theta, theta_dot, has_theta_dot, dt,
     """
     v_est = lowpass_difference_step(cs, S_VEL, theta, cp[C_OMEGA_V], dt_sample)
     v = theta_dot if (has_theta_dot and cp[C_VEL_EST] == 0.0) else v_est
-    u = pd_step(cs, S_PD, cp[C_P], cp[C_D], cp[C_OMEGA_D], tau_ref, tau_e, dt, dt_sample)
+    u = pd_step(cs, S_PD, cp[C_P], cp[C_D], cp[C_OMEGA_D], cp[C_D_MEAS] != 0.0, tau_ref,
+                tau_e, dt, dt_sample)
     comp = int(cp[C_COMP])
     if comp == COMP_MODEL:
         hat = static_friction_model(v, cp[C_M_F_M], cp[C_M_F_C], cp[C_M_F_S], cp[C_M_V_S],
@@ -185,7 +190,11 @@ def controller_step(cp, cs, tau_ref, tau_e, theta, theta_dot, has_theta_dot, dt,
 
 @njit(cache=True)
 def controller_retune(cs, cp_old, cp_new):
-    """Carry the observer state over a parameter change without a jump of tau_m."""
+    """Carry the controller state over a parameter change without a jump of tau_m.
+
+    The observer is re-initialised (:mod:`observer`); the PD's derivative filter keeps its
+    state, which makes a change of the gains or of ``derivative_on`` bumpless (:mod:`pd`).
+    """
     old_obs = cp_old[C_COMP] == COMP_MRFOB or cp_old[C_COMP] == COMP_DOB
     new_obs = cp_new[C_COMP] == COMP_MRFOB or cp_new[C_COMP] == COMP_DOB
     # The last output used omega_q scaled by s (controller_step_joints); so does the next.
@@ -305,7 +314,8 @@ class ForceController:
         """Replace parameters (ControllerParams or field=value); observer change is bumpless.
 
         Changing J_r, f_r or omega_q keeps tau_m continuous (contract re-initialisation of z);
-        switching an observer in starts it at tau_frc_hat = 0 for the last velocity seen.
+        switching an observer in starts it at tau_frc_hat = 0 for the last velocity seen;
+        the PD keeps its derivative filter (a switch of ``pd.derivative_on`` is bumpless).
         """
         new = replace(self.params if params is None else params, **changes)
         cp_new = new.as_array()
