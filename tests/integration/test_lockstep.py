@@ -6,11 +6,13 @@ switching to stiff at 1 s) so that every test stays within seconds.
 
 from __future__ import annotations
 
+import dataclasses
 
 from mrfob_control.core.compensation import ForceController
 from mrfob_control.core.reference import evaluate
 from mrfob_sim.core.plant import ActuatorSim, EnvironmentSim
 from mrfob_tools.offline.runner import simulate
+from mrfob_tools.offline.scenario import with_derivative_on
 from mrfob_tools.stack import run_stack
 import numpy as np
 import pytest
@@ -146,3 +148,88 @@ def test_live_tuning_is_bumpless_and_rejections_keep_values(scenario):
     assert naive > 0.05  # the change happened while the motor moved
     assert jump < 0.2 * naive
     assert jump <= 3.0 * neighbours + 1e-6
+
+
+def test_lockstep_with_the_derivative_on_the_measurement_matches_offline(scenario):
+    """With derivative_on = measurement every lockstep signal equals the offline runner's.
+
+    Passes to 1e-9 relative, as for the default form, and the run is not the default one:
+    no 0.4 N m step kicks tau_m above 6 N m (the error form's kick is 21.6 N m).
+    """
+    sc = with_derivative_on(scenario, 'measurement')
+    spec = sc.controllers[3]
+    run = run_stack(sc, spec, timeout=120.0)
+    offline = simulate(sc.plant, spec.params, sc.reference, label=spec.label)
+    assert len(run.t) == len(offline.t)
+    for name in ('tau_ref', 'tau_e', 'tau_err', 'tau_m', 'u', 'tau_frc_hat', 'E_frc'):
+        a, b = getattr(run, name)[:-1], getattr(offline, name)[:-1]
+        scale = max(np.max(np.abs(b)), 1e-12)
+        assert np.max(np.abs(a - b)) <= 1e-9 * scale, name
+    assert np.max(np.abs(run.tau_m)) < 6.0
+    error_form = simulate(scenario.plant, scenario.controllers[3].params, scenario.reference)
+    assert np.max(np.abs(error_form.tau_m)) > 20.0
+
+
+def test_live_derivative_on_switch_is_exact_and_bumpless(scenario):
+    """ros2 param set derivative_on while running: exact and without a jump of tau_m.
+
+    The switches come at 0.27 s (to measurement) and 1.27 s (back to error), on plateaus of
+    tau_ref. Passes if the run equals a one-step replay switching on the tick after each set
+    to 1e-9 N m, tau_m on the 40 ticks after each switch equals that of a replay without
+    this switch (to 1e-9 N m: the derivative filter carries over), the steps at 0.5 s and 1 s kick
+    tau_m less than 6 N m and the one at 1.5 s more than 20 N m (the form did change), and
+    an unknown form is refused naming the choices.
+    """
+    spec = scenario.controllers[3]
+    tuners = []
+
+    def extra(context):
+        tuners.append(Tuner(context, [
+            (0.27, [Parameter('derivative_on', value='measurement')]),
+            (0.8, [Parameter('derivative_on', value='Measurement')]),  # refused
+            (1.27, [Parameter('derivative_on', value='error')]),
+        ]))
+        return tuners
+
+    run = run_stack(scenario, spec, extra_nodes=extra, timeout=120.0)
+    tuner = tuners[0]
+    assert len(tuner.results) == 3
+    assert tuner.results[0][0].successful and tuner.results[2][0].successful
+    (refused,) = tuner.results[1]
+    assert not refused.successful and 'not one of error, measurement' in refused.reason
+
+    plant = scenario.plant
+    T = plant.controller_period
+    n = len(run.t)
+
+    def replay(switches):
+        act = ActuatorSim(plant.actuator, plant.friction, coupling='split_extrapolate',
+                          h=plant.h)
+        env = EnvironmentSim(plant.actuator.k, plant.environment, coupling='split_extrapolate',
+                             h=plant.h)
+        ctrl = ForceController(spec.params)
+        tau_m = np.empty(n)
+        for k in range(n):
+            if k in switches:
+                ctrl.set_params(pd=dataclasses.replace(ctrl.params.pd,
+                                                       derivative_on=switches[k]))
+            theta, theta_dot = act.x[0], act.x[1]
+            tau_e = plant.actuator.k * (theta - env.x[2])
+            tau_m[k] = ctrl.update(evaluate(scenario.reference, k * T), tau_e, theta,
+                                   theta_dot, T)
+            act.step(tau_m[k], env.x[2], env.x[3], T)
+            env.step(theta, theta_dot, T)
+        return tau_m
+
+    k1, k2 = (int(np.searchsorted(run.t, t, side='right')) for t in tuner.sent_at[::2])
+    np.testing.assert_allclose(run.tau_m, replay({k1: 'measurement', k2: 'error'}),
+                               rtol=0, atol=1e-9)
+    # Without the switch at k: no switch at all for k1, the first switch only for k2.
+    for k, base in ((k1, replay({})), (k2, replay({k1: 'measurement'}))):
+        np.testing.assert_allclose(run.tau_m[k - 1:k + 40], base[k - 1:k + 40], rtol=0,
+                                   atol=1e-9)
+    steps = np.flatnonzero(np.diff(run.tau_ref)) + 1
+    kicks = {round(float(run.t[s]), 1): float(np.max(np.abs(run.tau_m[s:s + 3])))
+             for s in steps[1:]}
+    assert sorted(kicks) == [0.5, 1.0, 1.5]
+    assert kicks[0.5] < 6.0 and kicks[1.0] < 6.0 and kicks[1.5] > 20.0, kicks

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +17,7 @@ from mrfob_control.core.friction import NoFriction, friction_from_preset
 from mrfob_sim.core.plant import ActuatorSim, EnvironmentSim, Plant
 from mrfob_tools import metrics as m
 from mrfob_tools.offline.runner import PlantSetup, simulate, simulate_batch
-from mrfob_tools.offline.scenario import load_scenario
+from mrfob_tools.offline.scenario import load_scenario, scenario_dir, with_derivative_on
 
 SQUARE = ReferenceProfile(kind='square', offset=0.6, amplitude=0.2, frequency=0.2)
 ENV7 = EnvironmentSchedule.from_list([{'t': 0.0, 'J_e': 0.001, 'k_e': 5.0, 'zeta': 1.0},
@@ -138,3 +139,29 @@ def test_bad_setup_is_rejected():
         PlantSetup(ActuatorParams(), None, ENV7, 1.0, 2.5e-4)
     with pytest.raises(ValueError):
         simulate(_plant(duration=0.01), CTRL, np.zeros(3))
+
+
+def test_scenario_file_and_override_set_the_derivative_form(tmp_path):
+    """Passes if pd.derivative_on in a file and with_derivative_on reach every controller.
+
+    A bad value is refused naming the file and the choices; with_derivative_on(None) leaves
+    the scenario as it is.
+    """
+    text = (Path(scenario_dir()) / 'fig7.yaml').read_text()
+    assert 'omega_d: 628.3185307179586}' in text
+    path = tmp_path / 'fig7_measurement.yaml'
+    path.write_text(text.replace('omega_d: 628.3185307179586}',
+                                 'omega_d: 628.3185307179586, derivative_on: measurement}'))
+    sc = load_scenario(path)
+    assert {c.params.pd.derivative_on for c in sc.controllers} == {'measurement'}
+    fig7 = load_scenario('fig7')
+    assert {c.params.pd.derivative_on for c in fig7.controllers} == {'error'}
+    assert with_derivative_on(fig7, None) is fig7
+    override = with_derivative_on(fig7, 'measurement')
+    assert [c.params for c in override.controllers] == [c.params for c in sc.controllers]
+    assert override.title.endswith('(D on the measurement)')
+    path.write_text(text.replace('omega_d: 628.3185307179586}',
+                                 'omega_d: 628.3185307179586, derivative_on: tau_e}'))
+    with pytest.raises(ValueError, match=r"fig7_measurement.yaml: derivative_on 'tau_e' is "
+                                         'not one of error, measurement'):
+        load_scenario(path)

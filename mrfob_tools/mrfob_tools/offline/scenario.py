@@ -4,7 +4,8 @@ A scenario file (``mrfob_tools/config/scenarios/<name>.yaml``) holds: ``duration
 ``plant_dt`` [s] (RK4 step), ``controller_rate`` [Hz], ``coupling``, ``velocity``
 ('given'/'estimated'), ``actuator`` {J_m, k, tau_max}, ``friction`` {model, preset, overrides},
 ``environment`` (list of {t, J_e, k_e, d_e or zeta}), ``reference`` (a
-:class:`~mrfob_control.core.reference.ReferenceProfile` mapping), ``pd`` {P, D, omega_d},
+:class:`~mrfob_control.core.reference.ReferenceProfile` mapping), ``pd`` {P, D, omega_d,
+derivative_on},
 ``controllers`` (list of {label, compensation, J_r, f_r, omega_q [rad/s], model_preset,
 paper_rmse}), ``metrics`` {windows, step, settle_band, steady_fraction, min_segment},
 ``figure`` and optional ``compare_couplings``. omega_q and omega_d are in rad/s.
@@ -13,6 +14,7 @@ paper_rmse}), ``metrics`` {windows, step, settle_band, steady_fraction, min_segm
 from __future__ import annotations
 
 from collections.abc import Mapping
+import dataclasses
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
@@ -31,7 +33,7 @@ from mrfob_sim.core.integrator import DEFAULT_DT
 from mrfob_tools.offline.runner import OfflineResult, PlantSetup, simulate
 
 __all__ = ['ControllerSpec', 'Scenario', 'available_scenarios', 'load_scenario',
-           'run_scenario', 'scenario_dir']
+           'run_scenario', 'scenario_dir', 'with_derivative_on']
 
 _SOURCE_DIR = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
 
@@ -148,7 +150,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                            delay=bool(d.get('delay', False)),
                            velocity_given=str(d.get('velocity', 'given')) == 'given')
         reference = ReferenceProfile.from_dict(d['reference'])
-        pd = PDParams(**{k: float(v) for k, v in d.get('pd', {}).items()})
+        pd = PDParams(**{k: str(v) if k == 'derivative_on' else float(v)
+                         for k, v in d.get('pd', {}).items()})
         vel = VelocityParams(**({'omega_v': float(d['velocity_omega'])}
                                 if 'velocity_omega' in d else {}))
         velocity = str(d.get('velocity', 'given'))
@@ -166,6 +169,23 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                     plant=plant, reference=reference, controllers=controllers,
                     figure=str(d.get('figure', 'none')), metrics=d.get('metrics', {}) or {},
                     compare_couplings=tuple(d.get('compare_couplings', ()) or ()), raw=d)
+
+
+def with_derivative_on(scenario: Scenario, form: str | None) -> Scenario:
+    """Return ``scenario`` with every controller's PD derivative on ``form`` (None: as is).
+
+    ``form`` is one of :data:`~mrfob_control.core.pd.DERIVATIVE_ON`; the title says which
+    when it differs from the file's.
+    """
+    if form is None:
+        return scenario
+    controllers = tuple(dataclasses.replace(c, params=dataclasses.replace(
+        c.params, pd=dataclasses.replace(c.params.pd, derivative_on=form)))
+        for c in scenario.controllers)
+    title = scenario.title
+    if any(c.params.pd.derivative_on != form for c in scenario.controllers):
+        title = f'{title} (D on the {form})'
+    return dataclasses.replace(scenario, controllers=controllers, title=title)
 
 
 def run_scenario(scenario: Scenario, coupling: str | None = None) -> list[OfflineResult]:
