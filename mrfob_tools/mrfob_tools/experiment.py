@@ -1,17 +1,23 @@
 """The paper's experimental protocol (Section V, Fig. 7) through the ROS nodes: the main job.
 
-``ros2 run mrfob_tools experiment [--out DIR]`` runs the Fig. 7 scenario (square-wave
-reference, soft then stiff environment, validation friction) in lockstep once per controller
-(PD, PD + model-based, PD + MR-FOB f_r = 0, PD + MR-FOB f_r = f_m), records a bag per run with
-the recorder node, analyses each bag and compares them, and writes a report folder:
+``ros2 run mrfob_tools experiment [--out DIR] [--derivative-on FORM]`` runs the Fig. 7 scenario
+(square-wave reference, soft then stiff environment, validation friction) in lockstep once per
+controller (PD, PD + model-based, PD + MR-FOB f_r = 0, PD + MR-FOB f_r = f_m), records a bag per
+run with the recorder node, analyses each bag and compares them, and writes a report folder:
 
-    DIR/report.md        metrics table (from the bags) next to the offline runner's figures
+    DIR/report.md        metrics table (from the bags) next to the offline runner's figures;
+                         for Fig. 7 also both PD derivative forms side by side (offline), the
+                         paper's claims under each, the linear loop's damping and what would
+                         make "non-oscillatory" hold (:mod:`mrfob_tools.fig7_claims`)
     DIR/comparison.png   the four panels of Fig. 7 (from the bags)
+    DIR/derivative_forms.png  MR-FOB f_r = f_m, D on the error and on the measurement
     DIR/bags/<run>/      one rosbag2 bag per controller (MCAP)
     DIR/runs/<run>/      per-run analysis (metrics JSON/Markdown, aligned CSV, figures)
 
 It ends by printing the table and the report path. No argument is needed; the default
 folder is ``reports/experiment`` (replaced on each run, being this command's own output).
+``--derivative-on measurement`` runs every controller's PD with D on -tau_e instead of on
+tau_err (the scenario file's ``pd.derivative_on``, ``error`` for Fig. 7).
 
 The runs go one per core (``--jobs``, default: the cores available), one process each
 (``python -m mrfob_tools.experiment --_run I``); on a terminal each has a progress bar with
@@ -48,6 +54,9 @@ from mrfob_tools.processes import start_group, stop_groups
 
 __all__ = ['main', 'run_experiment']
 
+# mrfob_control.core.pd.DERIVATIVE_ON, written out: importing it loads numba, two seconds
+# before --help could answer (tests/tools/test_cli.py checks they are the same).
+DERIVATIVE_ON = ('error', 'measurement')
 # The run starts once actuator_state has its three subscribers: controller, environment and
 # the recorder (so that the bag holds every step from t = 0).
 _SUBSCRIBERS = 3
@@ -75,7 +84,7 @@ def _record_run(scenario, spec, bag: Path, duration: float | None,
 
 
 def _run_main(scenario_name: str, index: int, bag: Path, duration: float | None,
-              analysis: Path, label: str, report: Path) -> int:
+              analysis: Path, label: str, report: Path, derivative_on: str | None) -> int:
     """Hidden role ``--_run INDEX``: one recorded run, then its analysis; lines on stdout.
 
     ``progress T`` about once a second (T: simulation time [s]), ``done SUMMARY`` once the
@@ -83,9 +92,9 @@ def _run_main(scenario_name: str, index: int, bag: Path, duration: float | None,
     scenario as protocol) and the Report pickled to ``report``; the nodes' log goes to stderr.
     """
     from mrfob_tools.analyze import analyze_bag
-    from mrfob_tools.offline.scenario import load_scenario
+    from mrfob_tools.offline.scenario import load_scenario, with_derivative_on
 
-    scenario = load_scenario(scenario_name)
+    scenario = with_derivative_on(load_scenario(scenario_name), derivative_on)
     try:
         summary = _record_run(scenario, scenario.controllers[index], bag, duration,
                               progress=lambda t: print(f'progress {t:.6g}', flush=True))
@@ -164,7 +173,7 @@ def default_jobs() -> int:
 
 def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path],
                  duration: float | None, total: float, log, bars: bool,
-                 analyses: Sequence[Path], jobs: int) -> list:
+                 analyses: Sequence[Path], jobs: int, derivative_on: str | None = None) -> list:
     """Record every run, ``jobs`` at a time, each in its own process and ROS domain.
 
     Each process then analyses its bag into ``analyses[i]`` (labelled ``labels[i]``), while
@@ -204,6 +213,8 @@ def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path]
                    str(analyses[i]), '--_label', labels[i], '--_report', str(reports[i])]
             if duration is not None:
                 cmd += ['--duration', repr(duration)]
+            if derivative_on is not None:
+                cmd += ['--derivative-on', derivative_on]
             with open(logs[i], 'w', encoding='utf-8') as err:
                 processes[i] = start_group(cmd, env=env, stdout=subprocess.PIPE,
                                            stderr=err, text=True)
@@ -257,17 +268,38 @@ def _offline_rmse(scenario, duration: float | None) -> list[float]:
             for c in scenario.controllers]
 
 
+def _derivative_forms(scenario, out: Path) -> list[str]:
+    """Return the report's section on both PD derivative forms; draw derivative_forms.png.
+
+    Offline, on the full protocol with the nodes' split coupling (the bags equal it).
+    """
+    from mrfob_tools import fig7_claims as fc
+
+    plant = dataclasses.replace(scenario.plant, coupling='split_extrapolate')
+    forms = fc.compare_forms(scenario, plant)
+    text = fc.markdown(scenario, forms, fc.check_claims(scenario, forms), fc.damping(scenario),
+                       fc.remedies(scenario, plant), level=3)
+    fc.figure(scenario, out / 'derivative_forms.png', plant)
+    return ['## The PD derivative on the error or on the measurement (offline runner, whole '
+            'protocol)', '',
+            "The offline runner with the nodes' split coupling, which the bags above equal; "
+            'see docs/derivative.md.', '', text,
+            '![Both forms, MR-FOB f_r = f_m](derivative_forms.png)', '']
+
+
 def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | None = None,
-                   log=print, bars: bool | None = None, jobs: int | None = None) -> Path:
+                   log=print, bars: bool | None = None, jobs: int | None = None,
+                   derivative_on: str | None = None) -> Path:
     """Run, record, analyse and compare; return the path of report.md.
 
     ``bars``: progress bars on stderr (None: when stderr is a terminal); ``log`` gets the
-    other progress lines; ``jobs``: runs at a time (None: :func:`default_jobs`).
+    other progress lines; ``jobs``: runs at a time (None: :func:`default_jobs`);
+    ``derivative_on``: every PD's derivative form (None: the scenario file's).
     """
     from mrfob_tools.analyze.report import compare_reports, run_names
-    from mrfob_tools.offline.scenario import load_scenario
+    from mrfob_tools.offline.scenario import load_scenario, with_derivative_on
 
-    scenario = load_scenario(scenario_name)
+    scenario = with_derivative_on(load_scenario(scenario_name), derivative_on)
     if out.exists():
         shutil.rmtree(out)
     (out / 'bags').mkdir(parents=True)
@@ -281,11 +313,12 @@ def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | 
     reports = _record_runs(scenario_name, names, bags, duration, sim, log,
                            sys.stderr.isatty() if bars is None else bars,
                            [out / 'runs' / name for name in names],
-                           jobs_used)
+                           jobs_used, derivative_on)
     log(f'comparing {n} runs')
     # A paper scenario: its figures keep the paper's names (fig7_compare.png, runs/*/fig7.png).
     comparison = compare_reports(reports, out / 'runs', protocol=scenario.name)
     offline = _offline_rmse(scenario, duration)
+    forms = _derivative_forms(scenario, out) if scenario.figure == 'fig7' else []
     wall = time.monotonic() - t0
 
     rows = ['| controller | RMSE tau_err, bag [N m] | RMSE tau_err, offline runner [N m] |',
@@ -296,14 +329,16 @@ def run_experiment(out: Path, *, scenario_name: str = 'fig7', duration: float | 
     figure = comparison.files.get('fig7_compare')
     if figure is not None:
         shutil.copy(figure, out / 'comparison.png')
+    used = sorted({c.params.pd.derivative_on for c in scenario.controllers})
     text = '\n'.join([
         f'# {scenario.title}: through the ROS nodes (lockstep)', '',
         f'{n} runs of {sim:g} s simulated at {1 / scenario.plant.controller_period:g} Hz in '
-        f'{wall:.0f} s wall time, {jobs_used} at a time (one process each). Bags: `bags/`; '
-        'per-run analysis: `runs/`.', '',
+        f'{wall:.0f} s wall time, {jobs_used} at a time (one process each), the PD derivative '
+        f'on the {" / ".join(used)} (`derivative_on`). Bags: `bags/`; per-run analysis: '
+        '`runs/`.', '',
         '## Metrics from the bags (per segment)', '', comparison.markdown(level=3), '',
         '## Bag against the offline runner (same split coupling)', '', *rows, '',
-        '![Fig. 7 through the nodes](comparison.png)', ''])
+        '![Fig. 7 through the nodes](comparison.png)', '', *forms])
     report_path = out / 'report.md'
     report_path.write_text(text, encoding='utf-8')
     return report_path
@@ -329,6 +364,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='fig7 (default) or identification: record the identification '
                         'protocol (see mrfob_tools.identification.protocol; its options: '
                         '--protocol identification --help)')
+    parser.add_argument('--derivative-on', choices=DERIVATIVE_ON, default=None,
+                        help='what every PD derivative acts on: error (tau_ref - tau_e) or '
+                        'measurement (-tau_e, no kick at reference steps); default: the '
+                        "scenario file's (error for fig7)")
     parser.add_argument('--jobs', type=int, default=None,
                         help='runs at a time, one process each (default: the cores this '
                         f'process may use, here {default_jobs()})')
@@ -339,14 +378,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args._run is not None:
         return _run_main(args.scenario, args._run, args._bag, args.duration, args._analysis,
-                         args._label, args._report)
+                         args._label, args._report, args.derivative_on)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         return report_error('experiment', f'--duration {args.duration} must be > 0', 2)
     if args.jobs is not None and args.jobs < 1:
         return report_error('experiment', f'--jobs {args.jobs} must be >= 1', 2)
     try:
         report = run_experiment(args.out, scenario_name=args.scenario, duration=args.duration,
-                                jobs=args.jobs,
+                                jobs=args.jobs, derivative_on=args.derivative_on,
                                 log=lambda m: print(m, file=sys.stderr, flush=True))
     except ValueError as exc:
         return report_error('experiment', exc, 2)

@@ -1,4 +1,4 @@
-"""Paper-style PNG figures (matplotlib, Agg backend) for Figs. 4, 5 and 7.
+"""Paper-style PNG figures (matplotlib, Agg backend) for Figs. 4, 5 and 7, and step close-ups.
 
 Each function takes :class:`~mrfob_tools.offline.runner.OfflineResult` objects and a path and
 writes one PNG; nothing is shown on screen.
@@ -14,7 +14,7 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (backend must be chosen first)
 
-__all__ = ['plot_fig4', 'plot_fig5', 'plot_fig7']
+__all__ = ['plot_fig4', 'plot_fig5', 'plot_fig7', 'plot_steps']
 
 _REF = {'color': 'black', 'lw': 1.0, 'ls': '--', 'label': r'$\tau_{ref}$'}
 _OUT = {'color': 'tab:blue', 'lw': 1.0, 'label': r'$\tau_e$'}
@@ -167,6 +167,42 @@ def plot_fig7(results: Sequence, path: Path | str, switch_times: Sequence[float]
                 a.set_title(panel, fontsize=9, loc='left', pad=6.0 + 10.0 * rows)
                 fig.set_figheight(1.9 * n + 0.14 * rows)
     axes[-1, 0].set_xlabel('t [s]', fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+_FORM_COLORS = ('tab:blue', 'tab:orange', 'tab:green', 'tab:red')
+
+
+def plot_steps(results: dict, path: Path | str, windows: Sequence[tuple[float, float, str]],
+               title: str = '') -> Path:
+    """Close-ups of steps: one column per window (t0, t1 [s], name), runs overlaid.
+
+    ``results`` maps a legend label to a run; top row tau_ref and each run's tau_e [N m],
+    bottom row each run's tau_m [N m] on a symmetric-log axis (linear within +-1 N m), so that
+    a derivative kick of tens of N m and the torque between steps show on one axis.
+    """
+    n = len(windows)
+    fig, axes = plt.subplots(2, n, figsize=(3.6 * n, 4.2), squeeze=False, sharex='col')
+    for j, (t0, t1, name) in enumerate(windows):
+        top, bottom = axes[0, j], axes[1, j]
+        ref_drawn = False
+        for (label, r), color in zip(results.items(), _FORM_COLORS, strict=False):
+            w = (r.t >= t0) & (r.t <= t1)
+            if not ref_drawn:
+                top.plot(r.t[w], r.tau_ref[w], **_REF)
+                ref_drawn = True
+            top.plot(r.t[w], r.tau_e[w], color=color, lw=1.0, label=rf'$\tau_e$, {label}')
+            bottom.plot(r.t[w], r.tau_m[w], color=color, lw=1.0, label=label)
+        bottom.set_yscale('symlog', linthresh=1.0)
+        top.set_title(name, fontsize=9, loc='left')
+        top.set_ylabel('torque [N m]', fontsize=8)
+        bottom.set_ylabel(r'$\tau_m$ [N m]', fontsize=8)
+        bottom.set_xlabel('t [s]', fontsize=8)
+        for a in (top, bottom):
+            _style(a)
+    axes[0, 0].legend(fontsize=7, loc='best')
     if title:
         fig.suptitle(title, fontsize=10)
     return _save(fig, path)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    'energy_in',
     'min_eps',
     'overshoot',
     'rmse',
@@ -114,6 +115,18 @@ def settling_time(t, r, y, band: float = 0.05, min_duration: float = 0.0) -> np.
         else:
             out.append(float(t[i0 + outside[-1] + 1] - t[i0]))
     return np.asarray(out)
+
+
+def energy_in(t, effort, flow) -> float:
+    """Return the energy that flowed in through a port, int max(effort flow, 0) dt [J].
+
+    Trapezoid rule over ``t``; what flowed back out is not subtracted. E.g. tau_e [N m] and
+    q' [rad/s]: the energy the spring put into the environment (J_e q'' + d_e q' + k_e q =
+    tau_e). The net energy would count what the environment gives back, such as the energy
+    a switch of k_e stores in its present deflection (Fig. 7 at 15 s: 0.3 J).
+    """
+    t, effort, flow = _arrays(t, effort, flow)
+    return float(np.trapezoid(np.maximum(effort * flow, 0.0), t)) if t.size > 1 else 0.0
 
 
 def min_eps(eps) -> float:

@@ -1,9 +1,13 @@
-"""``reproduce --out DIR [--scenario NAME ...]``: run the paper's offline scenarios.
+"""``reproduce --out DIR [--scenario NAME ...] [--derivative-on FORM]``: the offline scenarios.
 
 Writes into DIR: ``metrics.md`` and ``metrics.json`` (RMSE of tau_err next to the paper's value
 where it gives one, steady-state error, overshoot, settling time, min eps_frc; and, for
 scenarios listing ``compare_couplings``, the RMSE of tau_e between each split coupling and the
 monolithic RK4), plus one PNG per scenario (Figs. 4, 5, 7). Prints the metrics table.
+E_env [J] is the energy the spring put into the environment over the window,
+int max(tau_e q', 0) dt (:func:`mrfob_tools.metrics.energy_in`).
+``--derivative-on measurement`` puts every PD's derivative on -tau_e instead of on tau_err
+(:mod:`mrfob_control.core.pd`; default: each scenario file's, ``error``).
 Exit status: 0 on success, 2 on bad arguments.
 """
 
@@ -16,6 +20,7 @@ import time
 
 import numpy as np
 
+from mrfob_control.core.pd import DERIVATIVE_ON
 from mrfob_tools import metrics as m
 from mrfob_tools.cli import CommandParser, format_number, to_json
 from mrfob_tools.offline.scenario import (
@@ -23,6 +28,7 @@ from mrfob_tools.offline.scenario import (
     available_scenarios,
     load_scenario,
     run_scenario,
+    with_derivative_on,
 )
 
 __all__ = ['coupling_rows', 'main', 'metric_rows']
@@ -48,7 +54,8 @@ def metric_rows(scenario: Scenario, results) -> list[dict]:
             row = {'scenario': scenario.name, 'controller': spec.label, 'window': w['name'],
                    'rmse': m.rmse(r.tau_err[mask]),
                    'paper_rmse': spec.paper_rmse if w['name'] == 'all' else None,
-                   'min_eps': m.min_eps(r.eps_frc[mask])}
+                   'min_eps': m.min_eps(r.eps_frc[mask]),
+                   'E_env': m.energy_in(t, y, r.q_dot[mask])}
             if cfg.get('step', False):
                 md = float(cfg.get('min_segment', 0.0))
                 sse = m.steady_state_error(t, ref, y, float(cfg.get('steady_fraction', 0.2)), md)
@@ -76,15 +83,15 @@ def coupling_rows(scenario: Scenario, results) -> list[dict]:
 def _markdown(rows: list[dict], crows: list[dict]) -> str:
     head = ('| scenario | controller | window | RMSE tau_err [N m] | paper RMSE [N m] | '
             'steady-state err [N m] | overshoot [%] | settling [s] | settled | '
-            'min eps_frc [J] |')
-    lines = [head, '|' + '---|' * 10]
+            'min eps_frc [J] | E_env [J] |')
+    lines = [head, '|' + '---|' * 11]
     cell = format_number
     for r in rows:
         lines.append('| ' + ' | '.join([
             r['scenario'], r['controller'], r['window'], cell(r['rmse'], '.4f'),
             cell(r['paper_rmse'], '.3f'), cell(r.get('sse'), '.4f'),
             cell(r.get('overshoot'), '.1f'), cell(r.get('settling'), '.3f'),
-            cell(r.get('settled')), cell(r['min_eps'], '.4g')]) + ' |')
+            cell(r.get('settled')), cell(r['min_eps'], '.4g'), cell(r['E_env'], '.4g')]) + ' |')
     if crows:
         lines += ['', '| scenario | controller | coupling | RMSE tau_e vs monolithic [N m] | '
                   'max abs diff [N m] |', '|' + '---|' * 5]
@@ -118,6 +125,9 @@ def main(argv: list[str] | None = None) -> int:
                         help='output folder for metrics.md, metrics.json and PNG figures')
     parser.add_argument('--scenario', action='append', metavar='NAME',
                         help=f'scenario to run (repeatable; default all: {", ".join(names)})')
+    parser.add_argument('--derivative-on', choices=DERIVATIVE_ON, default=None,
+                        help='what every PD derivative acts on: error (tau_ref - tau_e) or '
+                        "measurement (-tau_e); default: each scenario file's (error)")
     parser.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
     parser.add_argument('--no-couplings', action='store_true',
                         help='skip the split-coupling comparison')
@@ -129,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.out.exists() and not args.out.is_dir():
         parser.error(f'--out {args.out} exists and is not a folder')
     try:
-        scenarios = [load_scenario(s) for s in selected]
+        scenarios = [with_derivative_on(load_scenario(s), args.derivative_on) for s in selected]
     except ValueError as exc:
         parser.error(str(exc))
     args.out.mkdir(parents=True, exist_ok=True)

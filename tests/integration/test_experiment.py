@@ -9,12 +9,13 @@ from mcap_ros2.decoder import DecoderFactory
 from mrfob_tools.analyze import load_run
 from mrfob_tools.experiment import run_experiment
 from mrfob_tools.offline.runner import simulate
-from mrfob_tools.offline.scenario import load_scenario
+from mrfob_tools.offline.scenario import load_scenario, with_derivative_on
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
 DURATION = 0.5  # s per run
+OTHER = {'error': 'measurement', 'measurement': 'error'}
 
 
 @pytest.fixture(scope='module')
@@ -24,10 +25,27 @@ def experiment(tmp_path_factory):
     return out, report
 
 
-def test_bags_hold_exactly_the_offline_run(experiment):
-    """Every bag's tau_err, tau_e, tau_m equal the offline split runner's, all ticks present."""
-    out, _ = experiment
-    sc = load_scenario('fig7')
+@pytest.fixture(scope='module')
+def experiment_measurement(tmp_path_factory):
+    out = tmp_path_factory.mktemp('experiment_measurement')
+    report = run_experiment(out, duration=DURATION, log=lambda m: None,
+                            derivative_on='measurement')
+    return out, report
+
+
+FORMS = pytest.mark.parametrize(('form', 'run'), [('error', 'experiment'),
+                                                  ('measurement', 'experiment_measurement')])
+
+
+@FORMS
+def test_bags_hold_exactly_the_offline_run(form, run, request):
+    """Every bag's tau_err, tau_e, tau_m equal the offline split runner's, all ticks present.
+
+    For both derivative forms: the bags of ``--derivative-on measurement`` equal the offline
+    runner with that form, not the default one.
+    """
+    out, _ = request.getfixturevalue(run)
+    sc = with_derivative_on(load_scenario('fig7'), form)
     plant = dataclasses.replace(sc.plant, duration=DURATION, coupling='split_extrapolate')
     bags = sorted((out / 'bags').iterdir())
     assert len(bags) == len(sc.controllers) == 4
@@ -47,13 +65,19 @@ def test_bags_hold_exactly_the_offline_run(experiment):
             scale = max(np.max(np.abs(b)), 1e-12)
             assert np.max(np.abs(a - b)) <= 1e-9 * scale, f'{bag.name}: {name}'
         largest_E_MRFOB = max(largest_E_MRFOB, float(np.max(np.abs(offline.E_MRFOB))))
+        # The other form differs on the first reference step's ticks (the kick).
+        other = simulate(plant, dataclasses.replace(spec.params, pd=dataclasses.replace(
+            spec.params.pd, derivative_on=OTHER[form])), sc.reference)
+        assert np.max(np.abs(other.tau_m - run.tau_m)) > 5.0
     assert largest_E_MRFOB > 1e-4  # the MR-FOB runs generate energy [J]: compared, not zeros
 
 
-def test_report_table_matches_offline_rmse(experiment):
+@FORMS
+def test_report_table_matches_offline_rmse(form, run, request):
     """report.md lists, per controller, the bag RMSE equal to the offline one (6 digits)."""
-    _, report = experiment
+    _, report = request.getfixturevalue(run)
     text = report.read_text()
+    assert f'the PD derivative on the {form} (`derivative_on`)' in text
     rows = [ln for ln in text.splitlines() if ln.startswith('| PD')]
     table = [r for r in rows if r.count('|') == 4]
     assert len(table) == 4
@@ -61,6 +85,32 @@ def test_report_table_matches_offline_rmse(experiment):
         _, label, bag, offline, _ = (c.strip() for c in row.split('|'))
         assert float(bag) == pytest.approx(float(offline), rel=1e-5), label
     assert (report.parent / 'comparison.png').stat().st_size > 10_000
+
+
+def _tables(text: str) -> list[str]:
+    """Return the header rows of the report's Markdown tables, in order."""
+    lines = text.splitlines()
+    return [lines[i] for i in range(len(lines) - 1)
+            if lines[i].startswith('|') and lines[i + 1].startswith('|---')]
+
+
+def test_both_forms_write_the_same_report_with_the_comparison(experiment,
+                                                             experiment_measurement):
+    """The measurement form's report has the default's tables, columns and figures.
+
+    Both end with the section on both derivative forms (per controller and environment, the
+    paper's claims, the linear loop, the remedies), which is the same in both: it runs both
+    forms on the whole protocol offline.
+    """
+    (_, a), (_, b) = experiment, experiment_measurement
+    ta, tb = a.read_text(), b.read_text()
+    assert _tables(ta) == _tables(tb)
+    assert len(_tables(ta)) == 2 + 4  # bags, bag vs offline; the comparison's four
+    section = '## The PD derivative on the error or on the measurement'
+    assert ta[ta.index(section):] == tb[tb.index(section):]
+    assert '| 7d | MR-FOB f_r = f_m' in ta
+    for report in (a, b):
+        assert (report.parent / 'derivative_forms.png').stat().st_size > 10_000
 
 
 def test_bag_opens_with_anyreader_and_mcap_without_registration(experiment):

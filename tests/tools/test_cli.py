@@ -83,3 +83,11 @@ def test_to_json_writes_numpy_as_numbers_and_non_finite_as_null():
     assert json.loads(text) == {'a': 1.5, 'b': 3, 'c': None, 'd': [None, 2.0], 'e': [None],
                                 'f': [1.0, None], 'g': '/x/y', 'h': True}
     assert to_json([1], indent=None) == '[1]'
+
+
+def test_experiment_offers_the_derivative_forms_of_the_pd():
+    """Passes if experiment's written-out choices are mrfob_control.core.pd.DERIVATIVE_ON."""
+    from mrfob_control.core.pd import DERIVATIVE_ON
+    from mrfob_tools import experiment
+
+    assert experiment.DERIVATIVE_ON == DERIVATIVE_ON

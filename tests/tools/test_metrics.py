@@ -65,3 +65,13 @@ def test_mismatched_arrays_are_rejected():
     """Passes if arrays of different lengths raise ValueError."""
     with pytest.raises(ValueError, match='equal length'):
         m.overshoot(t, r[:-1], r)
+
+
+def test_energy_in_counts_only_what_flows_in():
+    """Passes if int max(sin t, 0) dt over two periods is 4 and a constant power P gives P t."""
+    tt = np.linspace(0.0, 4 * math.pi, 40001)
+    assert m.energy_in(tt, np.sin(tt), np.ones_like(tt)) == pytest.approx(4.0, rel=1e-6)
+    assert m.energy_in(tt, -np.sin(tt), np.ones_like(tt)) == pytest.approx(4.0, rel=1e-6)
+    assert m.energy_in(t, np.full(t.size, 2.0), np.full(t.size, 0.5)) == pytest.approx(
+        t[-1] - t[0], rel=1e-12)
+    assert m.energy_in([0.0], [1.0], [1.0]) == 0.0
