@@ -14,6 +14,8 @@
   <exec_depend>mrfob_control</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <!-- The arm plant (mrfob_sim.core.arm); pinned in requirements/python.txt. -->
+  <exec_depend>python3-mujoco-pip</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -10,6 +10,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
+    # The arm's MJCF, loaded beside its module (mrfob_sim.core.arm.model).
+    package_data={'mrfob_sim.core.arm': ['sea_arm.xml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

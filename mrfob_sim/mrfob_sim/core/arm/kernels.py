@@ -1,0 +1,172 @@
+"""Jitted RK4 of the six-joint SEA arm: MuJoCo's dynamics, the project's friction and contact.
+
+State (all in MuJoCo's ``MjData`` or the plant's arrays, SI units):
+qpos = [theta_1, q_1, ..., theta_6, q_6] [rad], qvel the rates [rad/s], and per joint the
+friction model's internal state z [rad] (LuGre bristles), the energy dissipated by friction
+E_frc [J] (eq. 19) and the energy the joint's spring delivered to the link side
+E_port = int tau_s q_dot dt [J]; E_env [J], the energy that went into the surface.
+
+One evaluation of the rates (a stage) is MuJoCo's forward dynamics split at its stages:
+
+1. ``mj_fwdPosition``: kinematics, mass matrix, tendon lengths (the springs theta - q) and the
+   contact actuator's length, the signed gap delta of the end effector to the surface along
+   its normal (> 0: apart);
+2. ``mj_fwdVelocity``: bias forces, the springs' passive torques (tau_s = k (theta - q) on the
+   link, -tau_s on the rotor) and the gap rate delta_dot;
+3. the project's laws: the surface force F = max(0, -k_e delta - d_e delta_dot) for delta < 0
+   and 0 otherwise, a penalty contact (the paper's environment E(s) = d_e s + k_e made
+   unilateral, without a pre-contact pull or a sticky release; ``surface`` = [k_e, d_e,
+   delta_0], delta = actuator length - delta_0, the gap to the plane's current place, see
+   :class:`~mrfob_sim.core.arm.plant.ArmPlant`); the friction torque of each
+   rotor by :func:`mrfob_control.core.friction.friction_torque`, the kernel of the one-joint
+   simulator, with the applied torque tau_app = tau_m - tau_s its stick term needs; the rotor
+   gets tau_m - tau_frc as a generalised force (``qfrc_applied``);
+4. ``mj_fwdActuation`` maps F onto the joints through the actuator's moment (J^T n);
+   ``mj_fwdAcceleration`` solves M qacc = qfrc_smooth (no constraints: MuJoCo's contact is off).
+
+Friction and contact thus enter every RK4 stage, as in the one-joint simulator
+(:mod:`mrfob_sim.core.integrator`): MuJoCo's own RK4 would hold qfrc_applied over the step,
+a first-order treatment of the friction (the bench ``benchmarks/bench_arm.py`` compares both).
+The classical RK4 is written out here because its stages must run this sequence; all joints
+are hinges, so qpos_dot = qvel entry for entry.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from mrfob_control.core.friction import friction_state_derivative, friction_torque
+from mrfob_sim.core.arm.native import (
+    call_model_data,
+    F_ACCELERATION,
+    F_ACTUATION,
+    F_POSITION,
+    F_VELOCITY,
+)
+
+__all__ = ['advance', 'contact_force', 'evaluate', 'N_EXTRA']
+
+# Layout of the extra RK4 state ``w`` next to qpos/qvel: per joint z, E_frc, E_port, then
+# E_env. Its length is 3 n + 1 for n joints.
+N_EXTRA = 3
+
+
+@njit(cache=True)
+def contact_force(delta, delta_dot, k_e, d_e):
+    """Return the surface force F [N] >= 0 on the end effector along the normal.
+
+    delta [m] is the signed gap (< 0: penetration), delta_dot [m/s] its rate, k_e [N/m] and
+    d_e [N s/m] the surface's stiffness and damping: F = max(0, -k_e delta - d_e delta_dot)
+    in contact (delta < 0), 0 apart.
+    """
+    if delta >= 0.0:
+        return 0.0
+    f = -k_e * delta - d_e * delta_dot
+    return f if f > 0.0 else 0.0
+
+
+@njit(cache=True)
+def _rates(fns, m_ptr, d_ptr, qpos, qvel, qfrc_applied, qfrc_passive, ctrl, act_length,
+           act_velocity, qacc_smooth, rot, lnk, tau_m, codes, frp, surface, w, dq, dv, dw):
+    """Evaluate the rates at the state in qpos, qvel (already written) and w.
+
+    dq, dv receive qpos_dot and qvel_dot, dw the rates of w. Returns nothing.
+    """
+    n = rot.shape[0]
+    call_model_data(fns[F_POSITION], m_ptr, d_ptr)
+    call_model_data(fns[F_VELOCITY], m_ptr, d_ptr)
+    delta = act_length[0] - surface[2]
+    delta_dot = act_velocity[0]
+    f_c = contact_force(delta, delta_dot, surface[0], surface[1])
+    ctrl[0] = f_c
+    for j in range(n):
+        r = rot[j]
+        tau_s = qfrc_passive[lnk[j]]
+        v = qvel[r]
+        z = w[j]
+        tau_frc = friction_torque(codes[j], frp[j], v, z, tau_m[j] - tau_s)
+        qfrc_applied[r] = tau_m[j] - tau_frc
+        dw[j] = friction_state_derivative(codes[j], frp[j], v, z)
+        dw[n + j] = v * tau_frc
+        dw[2 * n + j] = tau_s * qvel[lnk[j]]
+    dw[3 * n] = -f_c * delta_dot
+    call_model_data(fns[F_ACTUATION], m_ptr, d_ptr)
+    call_model_data(fns[F_ACCELERATION], m_ptr, d_ptr)
+    for i in range(qvel.shape[0]):
+        dq[i] = qvel[i]
+        dv[i] = qacc_smooth[i]
+
+
+@njit(cache=True)
+def advance(fns, m_ptr, d_ptr, qpos, qvel, qfrc_applied, qfrc_passive, ctrl, act_length,
+            act_velocity, qacc_smooth, rot, lnk, tau_m, codes, frp, surface, w, h, n_steps,
+            scratch):
+    """Advance the arm by n_steps classical RK4 steps of h [s] with tau_m [N m] held (ZOH).
+
+    fns: the MuJoCo stage functions (:data:`~mrfob_sim.core.arm.native.FUNCTIONS`); m_ptr,
+    d_ptr: the model's and data's addresses; the arrays after them are views of that data.
+
+    qpos, qvel, w are updated in place (the caller keeps MjData.time). ``scratch`` is a
+    (15, max(nv, len(w))) work array (no allocation per call).
+    tau_m must already be clamped to the motor limits.
+    """
+    nv = qvel.shape[0]
+    nw = w.shape[0]
+    q0 = scratch[0]
+    v0 = scratch[1]
+    w0 = scratch[2]
+    kq = scratch[3:7]
+    kv = scratch[7:11]
+    kw = scratch[11:15]
+    for _ in range(n_steps):
+        for i in range(nv):
+            q0[i] = qpos[i]
+            v0[i] = qvel[i]
+        for i in range(nw):
+            w0[i] = w[i]
+        for s in range(4):
+            if s > 0:
+                c = h if s == 3 else 0.5 * h
+                for i in range(nv):
+                    qpos[i] = q0[i] + c * kq[s - 1, i]
+                    qvel[i] = v0[i] + c * kv[s - 1, i]
+                for i in range(nw):
+                    w[i] = w0[i] + c * kw[s - 1, i]
+            _rates(fns, m_ptr, d_ptr, qpos, qvel, qfrc_applied, qfrc_passive, ctrl, act_length,
+                   act_velocity, qacc_smooth, rot, lnk, tau_m, codes, frp, surface, w, kq[s],
+                   kv[s], kw[s])
+        b = h / 6.0
+        for i in range(nv):
+            qpos[i] = q0[i] + b * (kq[0, i] + 2.0 * kq[1, i] + 2.0 * kq[2, i] + kq[3, i])
+            qvel[i] = v0[i] + b * (kv[0, i] + 2.0 * kv[1, i] + 2.0 * kv[2, i] + kv[3, i])
+        for i in range(nw):
+            w[i] = w0[i] + b * (kw[0, i] + 2.0 * kw[1, i] + 2.0 * kw[2, i] + kw[3, i])
+
+
+@njit(cache=True)
+def evaluate(fns, m_ptr, d_ptr, qpos, qvel, qfrc_passive, ctrl, act_length, act_velocity, rot, lnk,
+             tau_m, codes, frp, surface, w, theta, theta_dot, q, q_dot, tau_s, tau_frc,
+             contact):
+    """Fill the outputs at the current state: MuJoCo's position and velocity stages only.
+
+    theta, theta_dot, q, q_dot, tau_s (MuJoCo's spring torque on each link), tau_frc (the
+    friction at this state for the held tau_m) per joint; ``contact`` = [F [N], delta [m],
+    delta_dot [m/s]].
+    """
+    call_model_data(fns[F_POSITION], m_ptr, d_ptr)
+    call_model_data(fns[F_VELOCITY], m_ptr, d_ptr)
+    delta = act_length[0] - surface[2]
+    delta_dot = act_velocity[0]
+    f_c = contact_force(delta, delta_dot, surface[0], surface[1])
+    ctrl[0] = f_c
+    contact[0] = f_c
+    contact[1] = delta
+    contact[2] = delta_dot
+    for j in range(rot.shape[0]):
+        r = rot[j]
+        theta[j] = qpos[r]
+        theta_dot[j] = qvel[r]
+        q[j] = qpos[lnk[j]]
+        q_dot[j] = qvel[lnk[j]]
+        tau_s[j] = qfrc_passive[lnk[j]]
+        tau_frc[j] = friction_torque(codes[j], frp[j], qvel[r], w[j], tau_m[j] - tau_s[j])

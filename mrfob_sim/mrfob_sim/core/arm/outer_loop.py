@@ -1,0 +1,140 @@
+"""The outer loop: each joint's torque reference from a task-space force at the end effector.
+
+    tau_ref = g_hat(q) + J_hat(q)^T W,
+    W = [F_d + S (K_t (x_0 - x) - D_t x_dot);  K_r e_R - D_r omega]
+
+g_hat is the gravity torque and J_hat = [J_p; J_r] the end effector's Jacobian (world frame,
+link joints) of the loop's *own* MuJoCo model instance (:func:`~mrfob_sim.core.arm.model.
+load_arm_model`, optionally with scaled link masses: a model error), never the plant's.
+F_d [N] is the force the end effector is to apply to the surface (pushing in: along -n).
+
+The hold terms keep the pose in the five directions the frictionless surface does not
+constrain: the surface carries only a force along its normal n, so under g + J^T F_d alone
+the arm is in neutral equilibrium along the surface and in orientation, and any torque error
+(a mass error, friction the controller removes or leaves) makes it drift. S = I - n n^T takes
+the normal out of the translational hold, so the hold never pushes against F_d; e_R is the
+orientation error of the end effector's frame R to the held R_0,
+e_R = (r_1 x r_01 + r_2 x r_02 + r_3 x r_03) / 2 (columns r_i), omega its angular velocity.
+With all hold gains 0 the loop is exactly tau_ref = g_hat(q) + J_hat^T F_d.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from mrfob_control.core.validation import quantity, validate_fields
+from mrfob_sim.core.arm.model import ArmIndex, load_arm_model
+from mrfob_sim.core.arm.params import ArmParams
+
+__all__ = ['NO_HOLD', 'HoldGains', 'OuterLoop', 'normal_mass']
+
+
+@dataclass(frozen=True)
+class HoldGains:
+    """Gains of the pose hold in the directions the surface leaves free."""
+
+    K_t: float = quantity(300.0, 'N/m', 'hold stiffness along the surface', ge=0.0)
+    D_t: float = quantity(30.0, 'N s/m', 'hold damping along the surface', ge=0.0)
+    K_r: float = quantity(3.0, 'N m/rad', 'hold stiffness of the tool orientation', ge=0.0)
+    D_r: float = quantity(0.1, 'N m s/rad', 'hold damping of the tool orientation', ge=0.0)
+
+    def __post_init__(self) -> None:
+        """Validate: every gain finite and >= 0."""
+        validate_fields(self)
+
+
+NO_HOLD = HoldGains(0.0, 0.0, 0.0, 0.0)
+
+
+def normal_mass(model: mujoco.MjModel, index: ArmIndex, q: np.ndarray, n: np.ndarray) -> float:
+    """Return the link side's inertia seen along direction n at the site [kg].
+
+    m_n = 1 / (n^T J_p M_q^-1 J_p^T n), M_q the links' mass matrix (rotors left out: behind
+    their springs they do not move with a fast contact motion).
+    """
+    lnk = index.lnk
+    d = mujoco.MjData(model)
+    d.qpos[lnk] = q
+    d.qpos[index.rot] = q
+    mujoco.mj_forward(model, d)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, full, d.qM)
+    M = full[np.ix_(lnk, lnk)]
+    jacp = np.zeros((3, model.nv))
+    mujoco.mj_jacSite(model, d, jacp, None, index.ee)
+    Jn = n @ jacp[:, lnk]
+    return float(1.0 / (Jn @ np.linalg.solve(M, Jn)))
+
+
+class OuterLoop:
+    """tau_ref of every joint from q, q_dot and the force F_d (see the module docstring)."""
+
+    def __init__(self, params: ArmParams | None = None, hold: HoldGains | None = None,
+                 mass_scale: Sequence[float] | None = None) -> None:
+        """Build the loop's own model; hold the contact pose's end-effector frame."""
+        self.params = ArmParams() if params is None else params
+        self.hold = HoldGains() if hold is None else hold
+        self.model, self.index = load_arm_model(self.params, mass_scale)
+        self.data = mujoco.MjData(self.model)
+        nv = self.model.nv
+        self._jacp = np.zeros((3, nv))
+        self._jacr = np.zeros((3, nv))
+        self._lnk = self.index.lnk
+        self._rot = self.index.rot
+        # The surface normal n and the held pose, both from this model (its own estimate).
+        self.normal = self._site_normal()
+        self._S = np.eye(3) - np.outer(self.normal, self.normal)
+        self._kinematics(np.asarray(self.params.contact_pose, dtype=float))
+        self.x_0 = self.data.site_xpos[self.index.ee].copy()
+        self.R_0 = self.data.site_xmat[self.index.ee].reshape(3, 3).copy()
+        # Input written in place: the force [N] the end effector applies (world frame).
+        self.F_d = np.zeros(3)
+        self.tau_ref = np.zeros(len(self._lnk))
+        # Parts of the last update (for logs): gravity torque and hold wrench.
+        self.g = np.zeros(len(self._lnk))
+        self.wrench = np.zeros(6)
+
+    def _site_normal(self) -> np.ndarray:
+        d = mujoco.MjData(self.model)
+        mujoco.mj_kinematics(self.model, d)
+        return d.site_xmat[self.index.surface].reshape(3, 3)[:, 2].copy()
+
+    def _kinematics(self, q: np.ndarray) -> None:
+        d = self.data
+        d.qpos[self._lnk] = q
+        d.qpos[self._rot] = q
+        d.qvel[:] = 0.0
+        # Positions, then velocity-dependent forces at q_dot = 0: qfrc_bias = g(q).
+        mujoco.mj_fwdPosition(self.model, d)
+        mujoco.mj_fwdVelocity(self.model, d)
+
+    def push(self, f: float) -> None:
+        """Set F_d to a push of f [N] into the surface (F_d = -f n)."""
+        np.multiply(self.normal, -float(f), out=self.F_d)
+
+    def update(self, q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
+        """Return tau_ref [N m] per joint (a view, valid until the next call)."""
+        self._kinematics(q)
+        d = self.data
+        ee = self.index.ee
+        mujoco.mj_jacSite(self.model, d, self._jacp, self._jacr, ee)
+        Jp = self._jacp[:, self._lnk]
+        Jr = self._jacr[:, self._lnk]
+        self.g[:] = d.qfrc_bias[self._lnk]
+        h = self.hold
+        w = self.wrench
+        w[:3] = self.F_d
+        w[3:] = 0.0
+        if h.K_t or h.D_t:
+            x_dot = Jp @ q_dot
+            w[:3] += self._S @ (h.K_t * (self.x_0 - d.site_xpos[ee]) - h.D_t * x_dot)
+        if h.K_r or h.D_r:
+            R = d.site_xmat[ee].reshape(3, 3)
+            e_R = 0.5 * np.cross(R.T, self.R_0.T).sum(axis=0)
+            w[3:] = h.K_r * e_R - h.D_r * (Jr @ q_dot)
+        self.tau_ref[:] = self.g + Jp.T @ w[:3] + Jr.T @ w[3:]
+        return self.tau_ref

@@ -1,0 +1,218 @@
+"""The six-joint SEA arm as a plant object: numpy arrays in and out, ``advance(n)`` per tick.
+
+Shaped for a node's tick and for the offline runner alike, with nothing allocated per call:
+
+- input: :attr:`ArmPlant.tau_m`, the motor torque command of every joint [N m], written in
+  place by the caller and held over the next ``advance`` (zero-order hold); it is clamped to
+  each joint's tau_max as it is applied;
+- ``advance(n_steps)``: n RK4 steps of h (:mod:`mrfob_sim.core.arm.kernels`: MuJoCo's
+  dynamics, friction and contact in every stage), one Python call;
+- outputs, refreshed by ``advance`` (arrays owned by the plant, overwritten in place):
+  theta, theta_dot (rotor side), q, q_dot (link side) [rad, rad/s]; tau_s = k (theta - q),
+  the joint torque sensor [N m]; tau_frc, the friction the rotor feels (ground truth) [N m];
+  E_frc (eq. 19) and E_port = int tau_s q_dot dt, the energy each joint's spring delivered
+  to the links [J]; the contact force F, the gap delta and its rate, E_env (energy into the
+  surface) and the end effector's position.
+
+The surface switches its stiffness and damping at the times of its
+:class:`~mrfob_sim.core.arm.params.SurfaceSchedule`: the surface in effect at the start of an
+``advance`` holds for all of it (call with n_steps per controller period, as the one-joint
+plant does). A switch while the tool presses in keeps the spring force continuous: the new
+plane sits where k_new (-delta_new) = k_old (-delta_old), delta_0 [m] being how far it moved
+along the normal (``surface_shift``); the gap ``contact[1]`` is measured to the current plane.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from mrfob_sim.core.arm import kernels
+from mrfob_sim.core.arm.model import ArmIndex, load_arm_model
+from mrfob_sim.core.arm.native import address, FUNCTIONS
+from mrfob_sim.core.arm.params import ArmParams, SurfaceParams, SurfaceSchedule
+
+__all__ = ['ArmPlant', 'static_rotor_angles']
+
+
+def static_rotor_angles(model: mujoco.MjModel, index: ArmIndex, q: np.ndarray) -> np.ndarray:
+    """Return theta [rad] that holds the links still at ``q`` against gravity (no contact).
+
+    At rest the springs carry gravity: k (theta - q) = g(q), with g(q) MuJoCo's bias force on
+    the links (rotor masses included); the rotors sit on their own axes.
+    """
+    d = mujoco.MjData(model)
+    d.qpos[index.lnk] = q
+    d.qpos[index.rot] = q
+    mujoco.mj_forward(model, d)
+    g = d.qfrc_bias[index.lnk]
+    k = model.tendon_stiffness[index.spring]
+    return np.asarray(q, dtype=float) + g / k
+
+
+class ArmPlant:
+    """Six SEA joints on a MuJoCo arm touching a switchable surface (see the module doc)."""
+
+    def __init__(self, params: ArmParams | None = None,
+                 surface: SurfaceSchedule | None = None) -> None:
+        """Build the plant at rest at the contact pose, springs holding gravity."""
+        self.params = ArmParams() if params is None else params
+        self.surface = (SurfaceSchedule.constant(SurfaceParams(k_e=0.0)) if surface is None
+                        else surface)
+        self.model, self.index = load_arm_model(self.params)
+        self.data = mujoco.MjData(self.model)
+        self.h = self.params.h
+        n = self.params.n
+        self.n = n
+        self._rot = np.ascontiguousarray(self.index.rot)
+        self._lnk = np.ascontiguousarray(self.index.lnk)
+        self._codes = np.array([f.code for f in self.params.frictions], dtype=np.int64)
+        self._frp = np.ascontiguousarray(np.stack([f.as_array() for f in self.params.frictions]))
+        self._tau_max = np.array([a.tau_max for a in self.params.actuators])
+        self._surface = np.zeros(3)  # [k_e, d_e, delta_0] in effect
+        self._i_surface = -1
+        self._w = np.zeros(kernels.N_EXTRA * n + 1)
+        self._scratch = np.zeros((15, max(self.model.nv, self._w.shape[0])))
+        self._applied = np.zeros(n)
+        # Input, written in place by the caller.
+        self.tau_m = np.zeros(n)
+        # Outputs (overwritten in place).
+        self.theta = np.zeros(n)
+        self.theta_dot = np.zeros(n)
+        self.q = np.zeros(n)
+        self.q_dot = np.zeros(n)
+        self.tau_s = np.zeros(n)
+        self.tau_frc = np.zeros(n)
+        self.contact = np.zeros(3)  # F [N], delta [m], delta_dot [m/s]
+        # The kernels' arguments, built once: views of MjData's arrays and the plant's own.
+        d = self.data
+        views = (FUNCTIONS, address(self.model), address(d), d.qpos, d.qvel)
+        self._advance_args = (
+            *views, d.qfrc_applied, d.qfrc_passive, d.ctrl, d.actuator_length,
+            d.actuator_velocity, d.qacc_smooth, self._rot, self._lnk, self._applied,
+            self._codes, self._frp, self._surface, self._w, self.h)
+        self._evaluate_args = (
+            *views, d.qfrc_passive, d.ctrl, d.actuator_length, d.actuator_velocity, self._rot,
+            self._lnk, self._applied, self._codes, self._frp, self._surface, self._w,
+            self.theta, self.theta_dot, self.q, self.q_dot, self.tau_s, self.tau_frc,
+            self.contact)
+        self.reset()
+
+    # -- state --------------------------------------------------------------------------------
+    def reset(self, q: np.ndarray | None = None, theta: np.ndarray | None = None) -> None:
+        """Return to rest at t = 0 with links at ``q`` and rotors at ``theta`` [rad].
+
+        Defaults: the contact pose, and rotors where the springs hold the links against
+        gravity (:func:`static_rotor_angles`).
+        """
+        q0 = np.asarray(self.params.contact_pose if q is None else q, dtype=float)
+        th0 = (static_rotor_angles(self.model, self.index, q0) if theta is None
+               else np.asarray(theta, dtype=float))
+        mujoco.mj_resetData(self.model, self.data)
+        self._steps = 0
+        self.data.qpos[self._lnk] = q0
+        self.data.qpos[self._rot] = th0
+        self._w[:] = 0.0
+        self.tau_m[:] = 0.0
+        self._applied[:] = 0.0
+        self._i_surface = -1
+        self._select_surface()
+        # Compile (or load from the numba cache) the kernels now, not in a first real tick.
+        self.advance(0)
+
+    @property
+    def t(self) -> float:
+        """Plant time [s]."""
+        return float(self.data.time)
+
+    @property
+    def z(self) -> np.ndarray:
+        """Friction model state per joint (LuGre bristle deflection) [rad] (a view)."""
+        return self._w[:self.n]
+
+    @property
+    def E_frc(self) -> np.ndarray:
+        """Energy dissipated by each joint's friction since reset, eq. (19) [J] (a view)."""
+        return self._w[self.n:2 * self.n]
+
+    @property
+    def E_port(self) -> np.ndarray:
+        """Energy each joint's spring delivered to the links, int tau_s q_dot dt [J] (view)."""
+        return self._w[2 * self.n:3 * self.n]
+
+    @property
+    def E_env(self) -> float:
+        """Energy that went into the surface since reset, int F (-delta_dot) dt [J]."""
+        return float(self._w[3 * self.n])
+
+    @property
+    def F(self) -> float:
+        """Surface force on the end effector along the normal [N] (>= 0)."""
+        return float(self.contact[0])
+
+    @property
+    def ee_position(self) -> np.ndarray:
+        """End-effector position in the world [m] (a view of MuJoCo's data)."""
+        return self.data.site_xpos[self.index.ee]
+
+    @property
+    def surface_shift(self) -> float:
+        """How far switches moved the surface plane along its normal, delta_0 [m]."""
+        return float(self._surface[2])
+
+    @property
+    def surface_params(self) -> SurfaceParams:
+        """The surface in effect."""
+        return self.surface.params[self._i_surface]
+
+    def set_surface(self, params: SurfaceParams) -> None:
+        """Render ``params`` from now on, replacing the rest of the schedule."""
+        times = [t for t in self.surface.times if t <= self.t]
+        kept = list(self.surface.params[:len(times)])
+        if times and abs(times[-1] - self.t) <= 1e-12:
+            kept[-1] = params
+        else:
+            times.append(self.t)
+            kept.append(params)
+        self.surface = SurfaceSchedule(tuple(times), tuple(kept))
+        self._i_surface = -1
+        self._select_surface()
+        self._evaluate()
+
+    def _select_surface(self) -> None:
+        # A switch within a small fraction of a step counts as reached (as the one-joint plant).
+        i = self.surface.index_at(self.t + 1e-6 * self.h)
+        if i == self._i_surface:
+            return
+        p = self.surface.params[i]
+        s = self._surface
+        if self._i_surface < 0:
+            s[2] = 0.0
+        else:
+            # The new surface takes over the spring force of the old one where the tool is: a
+            # massless surface would otherwise change its force at once by the stiffness ratio
+            # (25 times on the soft-to-stiff switch), a blow no real surface change gives.
+            delta = self.data.actuator_length[self.index.contact] - s[2]
+            if delta < 0.0 and p.k_e > 0.0:
+                s[2] += delta * (1.0 - s[0] / p.k_e)
+        s[0], s[1] = p.k_e, p.d_e
+        self._i_surface = i
+
+    # -- stepping -----------------------------------------------------------------------------
+    def advance(self, n_steps: int) -> None:
+        """Apply :attr:`tau_m` (clamped to +-tau_max) for ``n_steps`` RK4 steps of h."""
+        np.clip(self.tau_m, -self._tau_max, self._tau_max, out=self._applied)
+        self._select_surface()
+        if n_steps > 0:
+            kernels.advance(*self._advance_args, int(n_steps), self._scratch)
+            self._steps += int(n_steps)
+            self.data.time = self._steps * self.h  # counted in steps: no rounding drift
+        self._evaluate()
+
+    def _evaluate(self) -> None:
+        kernels.evaluate(*self._evaluate_args)
+
+    @property
+    def applied(self) -> np.ndarray:
+        """The torque applied over the last ``advance`` (tau_m clamped) [N m] (a view)."""
+        return self._applied
