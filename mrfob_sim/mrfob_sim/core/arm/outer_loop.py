@@ -35,12 +35,18 @@ __all__ = ['NO_HOLD', 'HoldGains', 'OuterLoop', 'normal_mass']
 
 @dataclass(frozen=True)
 class HoldGains:
-    """Gains of the pose hold in the directions the surface leaves free."""
+    """Gains of the pose hold in the directions the surface leaves free.
 
-    K_t: float = quantity(300.0, 'N/m', 'hold stiffness along the surface', ge=0.0)
-    D_t: float = quantity(30.0, 'N s/m', 'hold damping along the surface', ge=0.0)
-    K_r: float = quantity(3.0, 'N m/rad', 'hold stiffness of the tool orientation', ge=0.0)
-    D_r: float = quantity(0.1, 'N m s/rad', 'hold damping of the tool orientation', ge=0.0)
+    The damping is small on purpose: the hold acts through the joints' force loops (about
+    15 Hz), and its velocity feedback seen at the light wrist links is a stiff loop.
+    D_t = 30 N s/m with D_r = 0.1 N m s/rad made a 30 Hz mode of the frictionless arm grow
+    under PD at 2 kHz; these defaults leave it decaying (docs/arm.md, "The outer loop").
+    """
+
+    K_t: float = quantity(200.0, 'N/m', 'hold stiffness along the surface', ge=0.0)
+    D_t: float = quantity(5.0, 'N s/m', 'hold damping along the surface', ge=0.0)
+    K_r: float = quantity(1.0, 'N m/rad', 'hold stiffness of the tool orientation', ge=0.0)
+    D_r: float = quantity(0.02, 'N m s/rad', 'hold damping of the tool orientation', ge=0.0)
 
     def __post_init__(self) -> None:
         """Validate: every gain finite and >= 0."""
