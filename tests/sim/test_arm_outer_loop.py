@@ -93,6 +93,20 @@ def test_without_hold_the_loop_is_gravity_plus_j_transpose_f_and_the_hold_restor
     assert hold_force @ tangential < -0.9 * HoldGains().K_t * (tangential @ tangential)
 
 
+def test_the_surface_is_tilted_about_x_through_the_tool_at_the_contact_pose():
+    """The loop's normal is (0, -sin a, cos a); the plane passes through the tool at q_c."""
+    params = ArmParams(surface_tilt=0.3)
+    loop = OuterLoop(params, NO_HOLD)
+    np.testing.assert_allclose(loop.normal, [0.0, -np.sin(0.3), np.cos(0.3)], atol=1e-15)
+    plant = ArmPlant(params, SurfaceSchedule.constant(SurfaceParams(k_e=0.0)))
+    assert plant.contact[1] == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(plant.ee_position, loop.x_0, atol=1e-12)
+    push = OuterLoop(FRICTIONLESS, NO_HOLD)
+    push.push(10.0)
+    tau = push.update(np.asarray(FRICTIONLESS.contact_pose), np.zeros(6)) - push.g
+    assert np.min(np.abs(tau)) > 0.25  # every joint carries part of a 10 N push
+
+
 def test_mass_errors_scale_the_gravity_estimate():
     """Link masses scaled by 1.2 in the loop's own model: g_hat is 1.2 g (rotor tokens aside)."""
     q = np.asarray(FRICTIONLESS.contact_pose)

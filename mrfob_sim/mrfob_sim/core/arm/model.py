@@ -105,5 +105,9 @@ def load_arm_model(params: ArmParams | None = None,
     plate = m.geom('surface_plate').id
     m.geom_pos[plate] = point
     m.geom_quat[plate] = quat
+    # The compiler marked both frames as the world's (no offset rotation in the file), and
+    # the kinematics would then ignore the quaternions just written.
+    m.site_sameframe[idx.surface] = int(mujoco.mjtSameFrame.mjSAMEFRAME_NONE)
+    m.geom_sameframe[plate] = int(mujoco.mjtSameFrame.mjSAMEFRAME_NONE)
     mujoco.mj_setConst(m, d)
     return m, idx
