@@ -37,6 +37,7 @@ setup(
             'tune = mrfob_tools.tuning.cli:main',
             'close_loop = mrfob_tools.tuning.close_loop:main',
             'bringup = mrfob_tools.bringup:main',
+            'arm_experiment = mrfob_tools.arm.cli:main',
         ],
     },
 )

@@ -158,12 +158,13 @@ def _chain(params: ArmParams):
 
 
 def plot_pose(params: ArmParams, force: float, path: Path | str) -> Path:
-    """Draw the arm at the contact pose pushing with ``force`` [N]: 3-D view and side view."""
+    """Draw the arm at the contact pose pushing with ``force`` [N]: 3-D, side and front views."""
     points, joint_axes, (p_s, R_s) = _chain(params)
     n = R_s[:, 2]
-    fig = plt.figure(figsize=(10.0, 4.6))
-    ax3 = fig.add_subplot(1, 2, 1, projection='3d')
-    side = fig.add_subplot(1, 2, 2)
+    fig = plt.figure(figsize=(13.0, 4.6))
+    ax3 = fig.add_subplot(1, 3, 1, projection='3d')
+    side = fig.add_subplot(1, 3, 2)
+    front = fig.add_subplot(1, 3, 3)
     u, v = np.meshgrid(np.linspace(-0.15, 0.15, 2), np.linspace(-0.15, 0.15, 2))
     plane = p_s[:, None, None] + R_s[:, 0, None, None] * u + R_s[:, 1, None, None] * v
     ax3.plot_surface(plane[0], plane[1], plane[2], color='tan', alpha=0.35)
@@ -177,30 +178,31 @@ def plot_pose(params: ArmParams, force: float, path: Path | str) -> Path:
     ax3.text(*(tip + force * scale * n), f'F = {force:g} N', color='red', fontsize=7)
     ax3.set_xlabel('x [m]', fontsize=7)
     ax3.set_ylabel('y [m]', fontsize=7)
-    ax3.set_zlabel('z [m]', fontsize=7)
     ax3.set_box_aspect((np.ptp(points[:, 0]) + 0.3, np.ptp(points[:, 1]) + 0.3,
                         np.ptp(points[:, 2]) + 0.1))
     ax3.tick_params(labelsize=6)
     ax3.view_init(elev=22, azim=-60)
-    ax3.set_title('contact pose (joint axes coloured)', fontsize=8)
-    # Side view: x-z plane.
-    side.plot(points[:, 0], points[:, 2], '-o', color='0.3', lw=3, ms=4)
-    for k, p in enumerate(points[1:7]):
-        side.annotate(ARM_JOINTS[k], (p[0], p[2]), fontsize=6, xytext=(4, 4),
-                      textcoords='offset points')
+    ax3.set_title('contact pose, z up [m] (joint axes coloured)', fontsize=8)
+    # Side view (x-z) and front view (y-z, along x: the surface's tilt is in this plane).
     corners = np.array([p_s + a * R_s[:, 0] + b * R_s[:, 1]
                         for a, b in ((-0.15, -0.15), (0.15, -0.15), (0.15, 0.15), (-0.15, 0.15))])
-    side.fill(corners[:, 0], corners[:, 2], color='tan', alpha=0.5, label='surface')
-    side.annotate('', xy=(tip[0], tip[2]),
-                  xytext=(tip[0] + force * scale * n[0], tip[2] + force * scale * n[2]),
-                  arrowprops={'arrowstyle': '->', 'color': 'red', 'lw': 1.5})
-    side.set_aspect('equal')
-    side.set_xlabel('x [m]', fontsize=7)
-    side.set_ylabel('z [m]', fontsize=7)
     tilt = np.degrees(params.surface_tilt)
-    side.set_title(f'side view; surface tilted {tilt:g} deg about x (normal out of this '
-                   'plane by that angle)', fontsize=7)
-    _style(side)
+    for ax, (i, j), name in ((side, (0, 2), 'side view (x-z)'),
+                             (front, (1, 2), f'front view (y-z): surface tilted {tilt:g} deg, '
+                                             'F along its normal')):
+        ax.fill(corners[:, i], corners[:, j], color='tan', alpha=0.5)
+        ax.plot(points[:, i], points[:, j], '-o', color='0.3', lw=3, ms=4)
+        for k, p in enumerate(points[1:7]):
+            ax.annotate(ARM_JOINTS[k], (p[i], p[j]), fontsize=6, xytext=(4, 4),
+                        textcoords='offset points')
+        ax.annotate('', xy=(tip[i], tip[j]),
+                    xytext=(tip[i] + force * scale * n[i], tip[j] + force * scale * n[j]),
+                    arrowprops={'arrowstyle': '->', 'color': 'red', 'lw': 1.5})
+        ax.set_aspect('equal')
+        ax.set_xlabel('xyz'[i] + ' [m]', fontsize=7)
+        ax.set_ylabel('z [m]', fontsize=7)
+        ax.set_title(name, fontsize=7)
+        _style(ax)
     fig.tight_layout()
     return _save(fig, path)
 

@@ -5,8 +5,9 @@ its sine; static force error, the mean over the window's steps of |F_d - mean F|
 last 20 % of each step (:func:`mrfob_tools.metrics.steady_state_error`); overshoot, the mean
 over the steps of F_d of at least 1 N (the run's first from contact at 0 N included) of
 :func:`mrfob_tools.metrics.overshoot` [%]; the energy that went into the
-surface during the window. Per joint over the whole run: RMSE of tau_ref - tau_s and the
-static torque error (as the force's, on tau_ref - tau_s).
+surface during the window. Per joint: RMSE of tau_ref - tau_s over the whole run and over
+the sines alone (friction's share, without the steps' transients), and the static torque
+error (as the force's, on tau_ref - tau_s).
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ class ArmMetrics:
     finite: bool  # the run stayed finite (stable enough to finish)
     windows: tuple[WindowMetrics, ...]
     rmse_tau: np.ndarray  # [N m] per joint, whole run
+    rmse_tau_sine: np.ndarray  # [N m] per joint, over the sines (no step transients)
     static_tau: np.ndarray  # [N m] per joint, mean |static error| over every step
     E_env: float  # [J], whole run
     min_eps_frc: np.ndarray  # [J] per joint, min over t of E_frc - E_MR-FOB
@@ -66,12 +68,14 @@ def arm_metrics(protocol: ArmProtocol, run: ArmRun) -> ArmMetrics:
     """Return the metrics of ``run`` under ``protocol`` (NaN where the run did not get)."""
     windows = []
     static_tau = []
+    sines = np.zeros(run.t.shape, dtype=bool)
     steps = {s: (a, b) for s, a, b in protocol.step_windows()}
     for surface, t0, t1 in protocol.windows():
         w = m.window(run.t, t0, t1)
         a, b = steps[surface]
         s = m.window(run.t, a, b)
         sine = w & ~s
+        sines |= sine
         t, ref, y = run.t[s], run.f_d[s], run.F[s]
         sse = m.steady_state_error(t, ref, y, STEADY_FRACTION)
         ovs = _overshoot(t, ref, y)
@@ -91,5 +95,6 @@ def arm_metrics(protocol: ArmProtocol, run: ArmRun) -> ArmMetrics:
     e = run.tau_ref - run.tau_s
     return ArmMetrics(
         run.label, run.finite, tuple(windows), np.sqrt(np.mean(e * e, axis=0)),
+        np.sqrt(np.mean(e[sines] ** 2, axis=0)),
         np.mean(static_tau, axis=0), float(run.E_env[-1] - run.E_env[0]),
         np.min(run.eps_frc, axis=0))
