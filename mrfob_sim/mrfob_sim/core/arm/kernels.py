@@ -44,7 +44,7 @@ from mrfob_sim.core.arm.native import (
     F_VELOCITY,
 )
 
-__all__ = ['advance', 'contact_force', 'evaluate', 'N_EXTRA']
+__all__ = ['N_EXTRA', 'N_OUT', 'advance', 'contact_force', 'evaluate', 'tick']
 
 # Layout of the extra RK4 state ``w`` next to qpos/qvel: per joint z, E_frc, E_port, then
 # E_env. Its length is 3 n + 1 for n joints.
@@ -143,15 +143,19 @@ def advance(fns, m_ptr, d_ptr, qpos, qvel, qfrc_applied, qfrc_passive, ctrl, act
             w[i] = w0[i] + b * (kw[0, i] + 2.0 * kw[1, i] + 2.0 * kw[2, i] + kw[3, i])
 
 
+# Rows of the output array of :func:`evaluate` and :func:`tick` (one column per joint).
+O_THETA, O_THETA_DOT, O_Q, O_Q_DOT, O_TAU_S, O_TAU_FRC = range(6)
+N_OUT = 6
+
+
 @njit(cache=True)
-def evaluate(fns, m_ptr, d_ptr, qpos, qvel, qfrc_passive, ctrl, act_length, act_velocity, rot, lnk,
-             tau_m, codes, frp, surface, w, theta, theta_dot, q, q_dot, tau_s, tau_frc,
-             contact):
+def evaluate(fns, m_ptr, d_ptr, qpos, qvel, qfrc_passive, ctrl, act_length, act_velocity, rot,
+             lnk, tau_m, codes, frp, surface, w, out, contact):
     """Fill the outputs at the current state: MuJoCo's position and velocity stages only.
 
-    theta, theta_dot, q, q_dot, tau_s (MuJoCo's spring torque on each link), tau_frc (the
-    friction at this state for the held tau_m) per joint; ``contact`` = [F [N], delta [m],
-    delta_dot [m/s]].
+    ``out`` rows (``O_*``): theta, theta_dot, q, q_dot, tau_s (MuJoCo's spring torque on each
+    link), tau_frc (the friction at this state for the held tau_m), one column per joint;
+    ``contact`` = [F [N], delta [m], delta_dot [m/s]].
     """
     call_model_data(fns[F_POSITION], m_ptr, d_ptr)
     call_model_data(fns[F_VELOCITY], m_ptr, d_ptr)
@@ -164,9 +168,32 @@ def evaluate(fns, m_ptr, d_ptr, qpos, qvel, qfrc_passive, ctrl, act_length, act_
     contact[2] = delta_dot
     for j in range(rot.shape[0]):
         r = rot[j]
-        theta[j] = qpos[r]
-        theta_dot[j] = qvel[r]
-        q[j] = qpos[lnk[j]]
-        q_dot[j] = qvel[lnk[j]]
-        tau_s[j] = qfrc_passive[lnk[j]]
-        tau_frc[j] = friction_torque(codes[j], frp[j], qvel[r], w[j], tau_m[j] - tau_s[j])
+        tau_s = qfrc_passive[lnk[j]]
+        out[O_THETA, j] = qpos[r]
+        out[O_THETA_DOT, j] = qvel[r]
+        out[O_Q, j] = qpos[lnk[j]]
+        out[O_Q_DOT, j] = qvel[lnk[j]]
+        out[O_TAU_S, j] = tau_s
+        out[O_TAU_FRC, j] = friction_torque(codes[j], frp[j], qvel[r], w[j], tau_m[j] - tau_s)
+
+
+@njit(cache=True)
+def tick(fns, m_ptr, d_ptr, qpos, qvel, qfrc_applied, qfrc_passive, ctrl, act_length,
+         act_velocity, qacc_smooth, rot, lnk, tau_cmd, tau_max, applied, codes, frp, surface,
+         w, h, n_steps, scratch, out, contact):
+    """One call per controller tick: clamp, advance, evaluate.
+
+    applied = clip(tau_cmd, -tau_max, tau_max) [N m]; :func:`advance` by n_steps RK4 steps
+    of h [s] with it held; :func:`evaluate` into ``out`` and ``contact``. One call instead
+    of three: numba's dispatch costs about 3 us per call of this many arguments.
+    """
+    for j in range(rot.shape[0]):
+        t = tau_cmd[j]
+        m = tau_max[j]
+        applied[j] = m if t > m else (-m if t < -m else t)
+    if n_steps > 0:
+        advance(fns, m_ptr, d_ptr, qpos, qvel, qfrc_applied, qfrc_passive, ctrl, act_length,
+                act_velocity, qacc_smooth, rot, lnk, applied, codes, frp, surface, w, h,
+                n_steps, scratch)
+    evaluate(fns, m_ptr, d_ptr, qpos, qvel, qfrc_passive, ctrl, act_length, act_velocity, rot,
+             lnk, applied, codes, frp, surface, w, out, contact)

@@ -24,6 +24,8 @@ along the normal (``surface_shift``); the gap ``contact[1]`` is measured to the 
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -76,26 +78,27 @@ class ArmPlant:
         self._applied = np.zeros(n)
         # Input, written in place by the caller.
         self.tau_m = np.zeros(n)
-        # Outputs (overwritten in place).
-        self.theta = np.zeros(n)
-        self.theta_dot = np.zeros(n)
-        self.q = np.zeros(n)
-        self.q_dot = np.zeros(n)
-        self.tau_s = np.zeros(n)
-        self.tau_frc = np.zeros(n)
+        # Outputs (overwritten in place): rows of one array, filled by the kernel.
+        self._out = np.zeros((kernels.N_OUT, n))
+        self.theta = self._out[kernels.O_THETA]
+        self.theta_dot = self._out[kernels.O_THETA_DOT]
+        self.q = self._out[kernels.O_Q]
+        self.q_dot = self._out[kernels.O_Q_DOT]
+        self.tau_s = self._out[kernels.O_TAU_S]
+        self.tau_frc = self._out[kernels.O_TAU_FRC]
         self.contact = np.zeros(3)  # F [N], delta [m], delta_dot [m/s]
         # The kernels' arguments, built once: views of MjData's arrays and the plant's own.
         d = self.data
         views = (FUNCTIONS, address(self.model), address(d), d.qpos, d.qvel)
-        self._advance_args = (
+        self._tick_args = (
             *views, d.qfrc_applied, d.qfrc_passive, d.ctrl, d.actuator_length,
-            d.actuator_velocity, d.qacc_smooth, self._rot, self._lnk, self._applied,
-            self._codes, self._frp, self._surface, self._w, self.h)
+            d.actuator_velocity, d.qacc_smooth, self._rot, self._lnk, self.tau_m,
+            self._tau_max, self._applied, self._codes, self._frp, self._surface, self._w,
+            self.h)
         self._evaluate_args = (
             *views, d.qfrc_passive, d.ctrl, d.actuator_length, d.actuator_velocity, self._rot,
             self._lnk, self._applied, self._codes, self._frp, self._surface, self._w,
-            self.theta, self.theta_dot, self.q, self.q_dot, self.tau_s, self.tau_frc,
-            self.contact)
+            self._out, self.contact)
         self.reset()
 
     # -- state --------------------------------------------------------------------------------
@@ -175,18 +178,17 @@ class ArmPlant:
             times.append(self.t)
             kept.append(params)
         self.surface = SurfaceSchedule(tuple(times), tuple(kept))
-        self._i_surface = -1
-        self._select_surface()
+        self._select_surface(force=True)
         self._evaluate()
 
-    def _select_surface(self) -> None:
+    def _select_surface(self, force: bool = False) -> None:
         # A switch within a small fraction of a step counts as reached (as the one-joint plant).
         i = self.surface.index_at(self.t + 1e-6 * self.h)
-        if i == self._i_surface:
+        if i == self._i_surface and not force:
             return
         p = self.surface.params[i]
         s = self._surface
-        if self._i_surface < 0:
+        if self._i_surface < 0:  # reset: the plane where the file and parameters put it
             s[2] = 0.0
         else:
             # The new surface takes over the spring force of the old one where the tool is: a
@@ -197,17 +199,18 @@ class ArmPlant:
                 s[2] += delta * (1.0 - s[0] / p.k_e)
         s[0], s[1] = p.k_e, p.d_e
         self._i_surface = i
+        # The step count at which the next switch is due (checked by advance).
+        later = self.surface.times[i + 1:]
+        self._next_switch = (math.ceil(later[0] / self.h - 1e-6) if later else math.inf)
 
     # -- stepping -----------------------------------------------------------------------------
     def advance(self, n_steps: int) -> None:
         """Apply :attr:`tau_m` (clamped to +-tau_max) for ``n_steps`` RK4 steps of h."""
-        np.clip(self.tau_m, -self._tau_max, self._tau_max, out=self._applied)
-        self._select_surface()
-        if n_steps > 0:
-            kernels.advance(*self._advance_args, int(n_steps), self._scratch)
-            self._steps += int(n_steps)
-            self.data.time = self._steps * self.h  # counted in steps: no rounding drift
-        self._evaluate()
+        if self._steps >= self._next_switch:
+            self._select_surface()
+        kernels.tick(*self._tick_args, n_steps, self._scratch, self._out, self.contact)
+        self._steps += n_steps
+        self.data.time = self._steps * self.h  # counted in steps: no rounding drift
 
     def _evaluate(self) -> None:
         kernels.evaluate(*self._evaluate_args)
