@@ -25,6 +25,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 import os
 from pathlib import Path
+import resource
 import shutil
 import sys
 import time
@@ -108,13 +109,16 @@ def main(argv=None) -> int:
         figures.plot_passivity(g_protocol, shown, out / 'guard.png')
         names.append('guard.png')
     elapsed = time.perf_counter() - start
+    cpu = sum(getattr(resource.getrusage(who), f) for who in (resource.RUSAGE_SELF,
+              resource.RUSAGE_CHILDREN) for f in ('ru_utime', 'ru_stime'))
     command = 'ros2 run mrfob_tools arm_experiment ' + ' '.join(
         sys.argv[1:] if argv is None else argv)
     (out / 'report.md').write_text(markdown(protocol, metrics, model_error, args.mass_error,
-                                            rows, names, elapsed, command.strip()))
+                                            rows, names, elapsed, cpu, command.strip()))
     (out / 'metrics.json').write_text(to_json(as_json(metrics, model_error, rows)) + '\n')
     print((out / 'report.md').read_text())
-    print(f'arm_experiment: report in {out / "report.md"} ({elapsed:.0f} s)', file=sys.stderr)
+    print(f'arm_experiment: report in {out / "report.md"} ({elapsed:.0f} s, {cpu:.0f} s of CPU '
+          'time)', file=sys.stderr)
     return 0
 
 

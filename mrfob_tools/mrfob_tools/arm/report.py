@@ -47,11 +47,11 @@ def mrfob_against_pd(metrics: Sequence[ArmMetrics]) -> list[dict]:
 
 def markdown(protocol: ArmProtocol, metrics: Sequence[ArmMetrics],
              model_error: Sequence[ArmMetrics], mass_factor: float, guard: Sequence[GuardRow],
-             figures: Sequence[str], elapsed: float, command: str) -> str:
+             figures: Sequence[str], elapsed: float, cpu: float, command: str) -> str:
     """Return the report as Markdown."""
     lines = ['# Six-joint SEA arm under an MR-FOB per joint (offline)', '',
-             f'Command: `{command}`; {elapsed:.0f} s on this machine. Model, protocol and how '
-             'to read the numbers: docs/arm.md.', '']
+             f'Command: `{command}`; {elapsed:.0f} s of wall time, {cpu:.0f} s of CPU time '
+             '(all processes). Model, protocol and how to read the numbers: docs/arm.md.', '']
     s_soft, s_stiff = protocol.surface('soft'), protocol.surface('stiff')
     lines += [f'Protocol per surface window ({protocol.window:g} s): F_d steps '
               f'{", ".join(f"{f:g}" for f in protocol.step_levels)} N '
@@ -108,17 +108,26 @@ def markdown(protocol: ArmProtocol, metrics: Sequence[ArmMetrics],
             continue
         worse = [ARM_JOINTS[j] for j in range(len(ARM_JOINTS))
                  if not a.rmse_tau[j] < pd.rmse_tau[j]]
+        worse_static = [ARM_JOINTS[j] for j in range(len(ARM_JOINTS))
+                        if not a.static_tau[j] < pd.static_tau[j]]
         static = all(w.static_F < p.static_F for w, p in zip(a.windows, pd.windows,
                                                               strict=True))
+
+        def joints(names):
+            return 'every joint' if not names else 'every joint but ' + ', '.join(names)
+
         lines.append(f'- {a.label}: static end-effector force error '
                      f'{"below" if static else "NOT below"} PD\'s on every surface; '
-                     f"whole-run joint-torque RMSE below PD's on "
-                     f'{"every joint" if not worse else "every joint but " + ", ".join(worse)}.')
+                     f"joint-torque RMSE below PD's on {joints(worse)} (whole run), static "
+                     f"joint-torque error below PD's on {joints(worse_static)}.")
     lines += ['', 'Where the whole-run RMSE is not lower, it is the steps: a 6 N step of F_d is '
               'a step of tau_ref of up to 2.3 N m, and the first 0.1 s of each step (the PD '
               'and the arm, identical for every compensation) dominate the RMSE; over the '
-              'sines, without steps, friction is what is left, and the static errors show it '
-              'alone.', '']
+              "sines, without steps, friction is what is left. PD's static torque error is "
+              'wherever stiction stopped the rotor (up to f_s / (1 + P) = 0.07 N m, small on a '
+              "joint by chance); MR-FOB's is a few mN m on every joint, the slow, lightly "
+              'damped motion of the pose hold not yet settled over the last 20 % of a step.',
+              '']
     # -- model error ------------------------------------------------------------------------
     if model_error:
         lines += ['## Outer loop with a model error', '',
