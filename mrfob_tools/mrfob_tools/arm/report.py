@@ -100,7 +100,7 @@ def markdown(protocol: ArmProtocol, metrics: Sequence[ArmMetrics],
         for what, a, b in (('RMSE, whole run', 'rmse', 'rmse_pd'),
                            ('RMSE, sines', 'rmse_sine', 'rmse_sine_pd'),
                            ('static error', 'static', 'static_pd')):
-            rows.append([label, what, *(_n(c[a] / c[b], '.2f') for c in mine)])
+            rows.append([label, what, *(_n(c[a] / c[b], '.2g') for c in mine)])
     lines += _table(head, rows) + ['']
     pd = next(a for a in metrics if a.label == 'PD')
     for a in metrics:
@@ -121,8 +121,8 @@ def markdown(protocol: ArmProtocol, metrics: Sequence[ArmMetrics],
                      f"joint-torque RMSE below PD's on {joints(worse)} (whole run), static "
                      f"joint-torque error below PD's on {joints(worse_static)}.")
     lines += ['', 'Where the whole-run RMSE is not lower, it is the steps: a 6 N step of F_d is '
-              'a step of tau_ref of up to 2.3 N m, and the first 0.1 s of each step (the PD '
-              'and the arm, identical for every compensation) dominate the RMSE; over the '
+              "a step of tau_ref of up to 2.3 N m, and the steps' transients (the PD and the "
+              'arm, alike for every compensation) dominate the RMSE; over the '
               "sines, without steps, friction is what is left. PD's static torque error is "
               'wherever stiction stopped the rotor (up to f_s / (1 + P) = 0.07 N m, small on a '
               "joint by chance); MR-FOB's is a few mN m on every joint, the slow, lightly "
@@ -151,7 +151,7 @@ def markdown(protocol: ArmProtocol, metrics: Sequence[ArmMetrics],
                   "joint than its friction dissipated), the largest |F_d - F| over the run's "
                   "last 2 s, the RMSE of that joint's torque, the energy into the surface.", '']
         head = ['run', 'friction', 'J_r/J_m', 'guard', 'PD-closed', 'sampled', 'tracks',
-                'max |F_d - F| [N]', 'joint RMSE [N m]', 'min eps_frc joint [J]',
+                'max abs(F_d - F) [N]', 'joint RMSE [N m]', 'min eps_frc joint [J]',
                 'min eps_frc others [J]', 'E_env [mJ]']
         rows = [[g.label, g.friction, _n(g.ratio), 'accepts' if g.accepted else 'rejects',
                  'passive' if g.pd_closed_passive else 'not', 'passive' if g.sampled_passive
