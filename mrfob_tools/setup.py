@@ -38,6 +38,7 @@ setup(
             'close_loop = mrfob_tools.tuning.close_loop:main',
             'bringup = mrfob_tools.bringup:main',
             'compose = mrfob_tools.compose:entry',
+            'arm_experiment = mrfob_tools.arm.cli:main',
         ],
     },
 )
