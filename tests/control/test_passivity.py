@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -184,14 +185,26 @@ def test_guard_accepts_and_rejects_with_reason():
     assert check_mrfob_parameters(J_M, K, 0.126, 0.0, WQ, f_m=9.0).passive  # > 8.80
 
 
-def test_guard_rule_continuous_decides_and_sampled_only_warns():
-    """guard: continuous verdict decides; a failing sampled check (J_r omega_q T > 2 J_m) warns."""
+def test_guard_rule_unstable_refuses_continuous_decides_sampled_warns():
+    """guard: an unstable sampled loop is refused first; continuous decides; sampled only warns.
+
+    J_r omega_q T > 2 J_m, where the sampled environment port stops being passive, is where
+    the sampled loop diverges (the same pole): such a set is refused, not warned about.
+    """
     T, fast = 5e-4, 2 * math.pi * 1000  # 0.154 * 6283 * 5e-4 = 0.48 > 2 J_m = 0.28
-    warned = guard(J_M, K, 0.154, 0.0, fast, sample_period=T)
-    assert warned.passive and warned.continuous == check_mrfob_parameters(J_M, K, 0.154, 0.0, fast)
-    assert warned.sampled == check_mrfob_parameters(J_M, K, 0.154, 0.0, fast, sample_period=T,
-                                                    cases=sampled_guard_cases())
-    assert not warned.sampled.passive
+    unstable = guard(J_M, K, 0.154, 0.0, fast, sample_period=T)
+    assert unstable.passive and unstable.continuous == check_mrfob_parameters(J_M, K, 0.154, 0.0,
+                                                                              fast)
+    assert unstable.sampled == check_mrfob_parameters(J_M, K, 0.154, 0.0, fast, sample_period=T,
+                                                      cases=sampled_guard_cases())
+    assert not unstable.sampled.passive and not unstable.stable
+    assert unstable.warning == '' and unstable.reason == unstable.stability.reason
+    assert unstable.reason.startswith('sampled loop unstable at 2000 Hz, no delay: pole at z = ')
+    stable = guard(J_M, K, 0.154, 0.0, WQ, sample_period=T)
+    assert stable.stable and stable.sampled.passive and stable.warning == ''
+    # The rule when the sampled-data check alone fails (a stable loop): accepted, warned.
+    warned = dataclasses.replace(stable, sampled=unstable.sampled)
+    assert warned.passive and warned.stable
     assert warned.warning.startswith('passive in continuous time, but not at 2000 Hz sampled-data')
     assert warned.reason == warned.warning
     rejected = guard(J_M, K, 0.126, 0.0, WQ, sample_period=T)

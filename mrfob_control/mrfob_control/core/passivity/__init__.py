@@ -82,9 +82,14 @@ API (all SI units), one module per section of the derivation:
   sign test;
 - :mod:`.verdicts`: :func:`check_port` returns a :class:`PortVerdict`, :func:`jr_margin` the
   smallest J_r that keeps a port passive, :func:`is_passive` the decision alone;
+- :mod:`.stability`: :func:`loop_stability`, the stability of the sampled loop the controller
+  runs (:class:`LoopTiming`: period, delay, observer torque, velocity source) with the spring
+  end free and the environment locked, the closed-form bound :func:`free_end_bound` and the
+  exact stable omega_q range :func:`stable_omega_q`;
 - :mod:`.guard`: :func:`check_mrfob_parameters`, the small fast entry point of the runtime
-  guard, :func:`sampled_guard_cases`, and :func:`guard`, the guard's rule (continuous time
-  decides, sampled data warns) as one :class:`GuardVerdict`.
+  guard, :func:`sampled_guard_cases`, and :func:`guard`, the guard's rule (an unstable sampled
+  loop is refused, continuous time decides passivity, sampled data warns) as one
+  :class:`GuardVerdict`.
 """
 
 from __future__ import annotations
@@ -92,6 +97,16 @@ from __future__ import annotations
 from .guard import check_mrfob_parameters, guard, GuardVerdict, Report, sampled_guard_cases
 from .net_friction import check_net_friction, net_friction_tf, NetFrictionVerdict
 from .port import port_model, PortModel, Positivity, positivity
+from .stability import (
+    free_end_bound,
+    free_end_omega_q,
+    loop_poles,
+    loop_stability,
+    LoopStability,
+    LoopTiming,
+    OBSERVER_TORQUES,
+    stable_omega_q,
+)
 from .statespace import observer_discrete_ss
 from .terminations import (
     Case,
@@ -113,6 +128,7 @@ from .terminations import (
 from .verdicts import check_port, is_passive, jr_margin, JrMargin, PortVerdict
 
 __all__ = [
+    'OBSERVER_TORQUES',
     'PORTS',
     'Case',
     'ControlOpen',
@@ -125,6 +141,8 @@ __all__ = [
     'FrictionViscous',
     'GuardVerdict',
     'JrMargin',
+    'LoopStability',
+    'LoopTiming',
     'NetFrictionVerdict',
     'PDClosed',
     'PortModel',
@@ -137,13 +155,18 @@ __all__ = [
     'check_mrfob_parameters',
     'check_net_friction',
     'check_port',
+    'free_end_bound',
+    'free_end_omega_q',
     'guard',
     'is_passive',
     'jr_margin',
+    'loop_poles',
+    'loop_stability',
     'net_friction_tf',
     'observer_discrete_ss',
     'port_model',
     'positivity',
     'sampled_guard_cases',
+    'stable_omega_q',
     'standard_cases',
 ]

@@ -1,10 +1,11 @@
 """Runtime guard: accept or reject an MR-FOB parameter set in a few milliseconds.
 
 :func:`check_mrfob_parameters` checks chosen ports and cases. :func:`guard` is the rule of the
-controller's parameter guard, used by ``analyze`` and ``stack`` (and written for the node): the
-continuous-time check of the environment and control ports (Lemmas 1, 3 and 4) decides, and
-the sampled-data check at the controller period, of :func:`sampled_guard_cases` only, can only
-warn.
+controller's parameter guard, used by the node, ``analyze``, ``stack`` and the offline runner:
+a sampled loop that is unstable at the controller's timing is refused
+(:mod:`.stability`); the continuous-time check of the environment and control ports
+(Lemmas 1, 3 and 4) decides passivity, and the sampled-data check at the controller period, of
+:func:`sampled_guard_cases` only, can only warn.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 from mrfob_control.core.validation import require_nonnegative
 
 from .port import port_model
+from .stability import loop_stability, LoopStability, LoopTiming
 from .terminations import (
     Case,
     ControlOpen,
@@ -120,38 +122,47 @@ def check_mrfob_parameters(J_m: float, k: float, J_r: float, f_r: float, omega_q
 
 @dataclass(frozen=True)
 class GuardVerdict:
-    """Verdict of :func:`guard`: ``continuous`` decides, ``sampled`` can only warn.
+    """Verdict of :func:`guard`: ``stability`` refuses, ``continuous`` decides, ``sampled`` warns.
 
-    The paper's guarantee is continuous-time, so a set whose sampled-data check fails at the
-    controller period is accepted with :attr:`warning`.
+    An unstable sampled loop is refused whatever else holds (no override: it diverges). The
+    paper's passivity guarantee is continuous-time, so a stable set whose sampled-data check
+    fails at the controller period is accepted with :attr:`warning`.
     """
 
     continuous: Report  # environment and control ports, continuous time
     sampled: Report | None  # sampled_guard_cases() at sample_period; None without a period
     sample_period: float | None = None  # controller period T [s]
+    stability: LoopStability | None = None  # the sampled loop; None without a period
+
+    @property
+    def stable(self) -> bool:
+        """Whether the sampled loop is stable (True when no period was given to judge it)."""
+        return self.stability is None or self.stability.stable
 
     @property
     def passive(self) -> bool:
-        """Whether the set is accepted: the continuous-time verdict."""
+        """Whether the set passes the passivity rule: the continuous-time verdict."""
         return self.continuous.passive
 
     @property
     def warning(self) -> str:
-        """The sampled-data failure of a set passive in continuous time, else ''."""
-        if not self.passive or self.sampled is None or self.sampled.passive:
+        """The sampled-data failure of a stable set passive in continuous time, else ''."""
+        if not (self.passive and self.stable) or self.sampled is None or self.sampled.passive:
             return ''
         return (f'passive in continuous time, but not at {1 / self.sample_period:g} Hz '
                 f'sampled-data: {self.sampled.reason}')
 
     @property
     def reason(self) -> str:
-        """Why the set is rejected; for an accepted one the warning, or the summary."""
+        """Why the set is rejected (instability first); for an accepted one the warning."""
+        if not self.stable:
+            return self.stability.reason
         return self.warning or self.continuous.reason
 
 
 def guard(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
           sample_period: float | None = None, pd: PDClosed | None = None, f_m: float = 0.0,
-          margin: bool = False) -> GuardVerdict:
+          margin: bool = False, timing: LoopTiming | None = None) -> GuardVerdict:
     """Apply the runtime-guard rule to an MR-FOB parameter set (units as :class:`SystemParams`).
 
     Parameters
@@ -159,20 +170,32 @@ def guard(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
     J_m, k : nominal actuator inertia [kg m^2] and series stiffness [N m/rad].
     J_r, f_r, omega_q : MR-FOB reference inertia [kg m^2], viscous friction [N m s/rad] and
         Q(s) cut-off [rad/s] (not Hz).
-    sample_period : controller period T [s]; None skips the sampled-data check.
-    pd : PD gains of the PD-closed environment case (default Table I).
+    sample_period : controller period T [s]; None skips the sampled-data checks (unless
+        ``timing`` gives it).
+    pd : PD gains of the PD-closed environment case and of the loop (default Table I).
     f_m : viscous friction the plant is known to have (Lemma 4) [N m s/rad]; 0, the worst
         case, is what the controller assumes.
     margin : also compute each case's J_r margin (slower).
+    timing : how the controller closes the loop (delay, observer torque, velocity source);
+        default: ``LoopTiming(sample_period)``, no delay (lockstep, the offline runner).
 
     Returns
     -------
     GuardVerdict; invalid numbers raise ValueError naming the value and the rule.
     """
+    if timing is not None:
+        if sample_period is not None and sample_period != timing.period:
+            msg = f'sample_period = {sample_period} s differs from timing.period = ' \
+                  f'{timing.period} s'
+            raise ValueError(msg)
+        sample_period = timing.period
     continuous = check_mrfob_parameters(J_m, k, J_r, f_r, omega_q, pd=pd, f_m=f_m,
                                         margin=margin)
-    sampled = None
+    sampled = stability = None
     if sample_period is not None:
         sampled = check_mrfob_parameters(J_m, k, J_r, f_r, omega_q, sample_period=sample_period,
                                          cases=sampled_guard_cases(), margin=margin)
-    return GuardVerdict(continuous, sampled, sample_period)
+        stability = loop_stability(SystemParams(J_m=J_m, k=k, J_r=J_r, f_r=f_r, omega_q=omega_q),
+                                   PDClosed() if pd is None else pd,
+                                   timing or LoopTiming(sample_period), f_m=f_m)
+    return GuardVerdict(continuous, sampled, sample_period, stability)
