@@ -53,8 +53,10 @@ def main() -> int:
                 plant = dataclasses.replace(scenario.plant, controller_period=dt, delay=True,
                                             coupling='split_extrapolate')
                 s = gain_scale(dt, args.interval)
-                full = simulate(plant, spec.params, scenario.reference)
-                scaled = simulate(plant, spec.params.with_gains_scaled(s), scenario.reference)
+                # The study runs the unstable ones too (the offline runner refuses them).
+                full = simulate(plant, spec.params, scenario.reference, allow_unstable=True)
+                scaled = simulate(plant, spec.params.with_gains_scaled(s), scenario.reference,
+                                  allow_unstable=True)
                 print(f'| {spec.label} | {dt * 1e3:g} | {1 / dt:g} | {_cell(full, plant.t)} | '
                       f'{_cell(scaled, plant.t)} ({s:.3g}) |')
     return 0

@@ -23,7 +23,9 @@ values are rejected with the rule they break, and an MR-FOB setting that breaks 
 passivity conditions at the environment and control ports (Lemmas 1, 3, 4, checked by
 :func:`mrfob_control.core.passivity.guard` for that joint's nominal ``J_m`` and ``k`` and
 its PD) is rejected with the violated condition, unless ``allow_non_passive`` is true (then
-accepted with a warning). A change refused for one joint changes nothing.
+accepted with a warning). A setting whose sampled loop is unstable at this node's rate and
+timing (:func:`mrfob_control.core.passivity.loop_stability`) is rejected always, naming the
+pole and the bound, at start-up too. A change refused for one joint changes nothing.
 
 Timing (``timing``, :mod:`mrfob_control.ros.timing`):
 
@@ -61,7 +63,7 @@ from mrfob_control.core.compensation import (
     gain_scale,
 )
 from mrfob_control.core.joints import JointControllers
-from mrfob_control.core.passivity import guard, GuardVerdict, PDClosed
+from mrfob_control.core.passivity import guard, GuardVerdict, LoopTiming, PDClosed
 from mrfob_control.interfaces import make_io
 from mrfob_control.ros.diagnostics import Diagnostics, ERROR, OK, RateMeter, Status, WARN
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
@@ -85,9 +87,11 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 
 _JOINT = Schema('joint', CONTROLLER_JOINT)
-# Per-joint parameters that make up ControllerParams (all live), and what the guard judges.
+# Per-joint parameters that make up ControllerParams (all live), and what the guard judges
+# (the sampled loop's stability depends on the PD and the velocity source too).
 _CORE = tuple(p.name for p in _JOINT.feeding())
-_GUARDED = ('mode', 'J_r', 'f_r', 'omega_q', 'allow_non_passive')
+_GUARDED = ('mode', 'J_r', 'f_r', 'omega_q', 'P', 'D', 'omega_d', 'velocity', 'omega_v',
+            'allow_non_passive')
 _MIN_DT = 1e-6  # [s] two ticks closer than this (a burst of states) count as this far apart
 _WARN_EVERY = 1.0  # [s] per joint, at most one warning about its input
 # [s] how long a long tick interval keeps the gains scaled (a decaying peak, see _elapsed):
@@ -178,14 +182,17 @@ class ControllerNode(LifecycleNode):
                          at_start: bool = False, prefix: str | None = None) -> str | None:
         """Return a rejection reason, or None (warn when allowed or only sampled-data fails).
 
-        With several joints the reason starts with ``prefix`` (the parameters being set) or
-        the joint's name.
+        An unstable sampled loop is refused even with allow_non_passive (it diverges). With
+        several joints the reason starts with ``prefix`` (the parameters being set) or the
+        joint's name.
         """
         verdict = self._verdicts[joint] = self._verdict(joint, params)
         if verdict is None:
             return None
         if prefix is None:
             prefix = f'{joint}: ' if len(self.joints) > 1 else ''
+        if not verdict.stable:
+            return prefix + verdict.stability.reason
         if not verdict.passive:
             text = f'{prefix}passivity: {verdict.reason}'
             if not allow:
@@ -202,14 +209,25 @@ class ControllerNode(LifecycleNode):
         """Return the passivity guard's verdict of a joint's MR-FOB setting (None: no MR-FOB).
 
         The one rule of :func:`~mrfob_control.core.passivity.guard` (``analyze`` and the
-        ``passivity`` command apply it too), with this joint's nominal J_m, k and its PD.
+        ``passivity`` command apply it too), with this joint's nominal J_m, k and its PD. The
+        loop is judged as this node closes it (docs/passivity.md, "Stability of the sampled
+        loop"): lockstep without delay; real time with one tick of delay, the observer
+        integrating the torque the actuator reports it applied (interface mrfob) or its own
+        command (joint_state); in real time also at gain_scale_interval, the longest tick
+        interval run at full gains (a warning only).
         """
         if params.compensation != 'mrfob':
             return None
+        realtime = self.timing == 'realtime'
+        timing = LoopTiming(self.period, delay=1 if realtime else 0,
+                            observer_torque='applied' if realtime and self.interface == 'mrfob'
+                            else 'command', velocity=params.velocity,
+                            omega_v=params.velocity_params.omega_v)
         return guard(self.get_parameter(self._name(joint, 'J_m')).value,
                      self.get_parameter(self._name(joint, 'k')).value, params.J_r, params.f_r,
-                     params.omega_q, sample_period=self.period,
-                     pd=PDClosed(P=params.pd.P, D=params.pd.D, omega_d=params.pd.omega_d))
+                     params.omega_q, timing=timing,
+                     pd=PDClosed(P=params.pd.P, D=params.pd.D, omega_d=params.pd.omega_d),
+                     hold_period=self.gain_scale_interval if realtime else None)
 
     def _validate(self, parameters) -> SetParametersResult:
         why = reason(self.schema, parameters)

@@ -9,7 +9,10 @@ Usage::
 By default prints the verdict the controller's passivity guard gives the setting
 (:func:`mrfob_control.core.passivity.guard`, the rule ``ros2 param set`` and ``analyze`` use):
 the environment and control ports in continuous time decide; with ``--rate_hz`` the
-sampled-data case at that rate is added and can only warn. ``--port P`` (repeatable, or
+sampled-data case at that rate is added and can only warn, and the stability of the sampled
+loop is judged as the controller closes it in lockstep (no delay) and in real time (one tick,
+interface mrfob and joint_state), with the exact stable omega_q range: a setting unstable
+there is refused. ``--port P`` (repeatable, or
 ``all``) studies the chosen ports instead: every termination, continuous and sampled-data
 (``--delay``: one sample of computation delay), the friction-port rows and the net friction
 map theta' -> tau_frc - tau_frc_hat (docs/passivity.md). Each row: verdict, min Re[Z(jw)], the
@@ -29,6 +32,7 @@ import sys
 from mrfob_control.core.passivity import (
     PORTS,
     EnvironmentImpedance,
+    LoopTiming,
     PDClosed,
     Report,
     Sampling,
@@ -36,7 +40,9 @@ from mrfob_control.core.passivity import (
     check_net_friction,
     check_port,
     guard,
+    loop_stability,
     port_model,
+    stable_omega_q,
     standard_cases,
 )
 from mrfob_tools.cli import CommandParser, report_error
@@ -209,11 +215,38 @@ def _run_check(argv: list[str]) -> int:
     return 1 if bad else 0
 
 
+# How the controller closes the loop (ControllerNode._verdict): label, delay, observer torque.
+LOOPS = (('lockstep, offline', 0, 'command'), ('real time, interface mrfob', 1, 'applied'),
+         ('real time, interface joint_state', 1, 'command'))
+
+
+def _stability_lines(s: dict, period: float) -> list[str]:
+    """Return one line per loop of LOOPS: its verdict and the exact stable omega_q range.
+
+    Without friction (f_m = 0), as the controller judges it.
+    """
+    lines = []
+    for label, delay, torque in LOOPS:
+        timing = LoopTiming(period, delay, torque)
+        verdict = loop_stability(s['params'], s['pd'], timing)
+        rng = stable_omega_q(s['params'], s['pd'], timing)
+        if rng is None:
+            exact = 'no omega_q is stable'
+        elif rng[0] == 0.0:
+            exact = f'stable for omega_q < {rng[1]:.6g} rad/s' if rng[1] < math.inf else \
+                'stable for every omega_q'
+        else:
+            exact = f'stable for omega_q in ({rng[0]:.6g}, {rng[1]:.6g}) rad/s'
+        lines.append(f'  {label}: {verdict.reason} [exact: {exact}]')
+        lines[-1] = ('REFUSED ' if not verdict.stable else '') + lines[-1]
+    return lines
+
+
 def _guard_verdict(s: dict, margin: bool) -> int:
     """Print the controller's own verdict (:func:`guard`, what ``ros2 param set`` is judged by)."""
     if s['sampling'] is not None and s['sampling'].delay:
         raise UsageError('--delay belongs to the study of the ports (give --port ...): the '
-                         "controller's guard has no computation delay")
+                         "controller's guard judges the loop with and without delay by itself")
     p = s['params']
     period = None if s['sampling'] is None else s['sampling'].period
     verdict = guard(p.J_m, p.k, p.J_r, p.f_r, p.omega_q, sample_period=period, pd=s['pd'],
@@ -224,10 +257,20 @@ def _guard_verdict(s: dict, margin: bool) -> int:
           ' time decide (Lemmas 1, 3, 4); the sampled-data case at the controller rate only '
           "warns (the paper's guarantee is continuous-time). The friction-port rows (eqs. 12, "
           '13, 16, which do not follow from the model) and the net friction map: --port all.')
-    if verdict.passive:
+    unstable = []
+    if period is not None:
+        print('\nstability of the sampled loop, spring end free and environment locked, no '
+              'friction (a setting unstable in the timing the controller runs is refused):')
+        lines = _stability_lines(s, period)
+        print('\n'.join(ln.removeprefix('REFUSED ') for ln in lines))
+        unstable = [LOOPS[i][0] for i, ln in enumerate(lines) if ln.startswith('REFUSED ')]
+    if verdict.passive and not unstable:
         print('result: PASSIVE: the controller accepts this setting'
               + (f'\nwarning: {verdict.warning}' if verdict.warning else ''))
         return 0
+    if verdict.passive:
+        print(f'result: UNSTABLE: the controller refuses this setting in {"; ".join(unstable)}')
+        return 1
     print(f'result: NOT PASSIVE: the controller refuses this setting: {verdict.continuous.reason}')
     return 1
 

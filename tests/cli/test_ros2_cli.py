@@ -11,7 +11,7 @@ import signal
 import pytest
 import yaml
 
-from .conftest import PROBE_PACKAGE, start_ros2, stop
+from .conftest import PROBE_PACKAGE, running_node, start_ros2, stop
 from .helpers import NODE_TIMEOUT, REFERENCE_PACKAGE, run_beside, run_ros2, wait_until
 
 
@@ -74,6 +74,22 @@ def test_integer_string_is_taken_as_the_double(ros2_exe, cli_env, reference_node
     assert result.stderr == (
         "Setting parameter failed: Wrong parameter type, expected 'Type.DOUBLE' "
         "got 'Type.STRING'\n")
+
+
+def test_unstable_omega_q_is_refused_with_the_pole_and_the_bound(ros2_exe, cli_env):
+    """`ros2 param set /controller omega_q 1000000.0` at 2 kHz (issue 28): refused in one line.
+
+    The reason names the loop's pole and the bound; omega_q keeps its value.
+    """
+    for _ in running_node(ros2_exe, cli_env, 'controller', 'controller', 'omega_q'):
+        result = _param(ros2_exe, cli_env, 'set', '/controller', 'omega_q', '1000000.0')
+        assert (result.returncode, result.stdout) == (0, '')
+        assert result.stderr.startswith('Setting parameter failed: sampled loop unstable at '
+                                        '2000 Hz, one-tick delay, observer on the applied torque: '
+                                        'pole at z = ')
+        assert 'omega_q < ~3284 rad/s' in result.stderr and result.stderr.count('\n') == 1
+        result = _param(ros2_exe, cli_env, 'get', '/controller', 'omega_q')
+        assert result.stdout == 'Double value is: 125.66370614359172\n'
 
 
 def test_set_of_an_undeclared_name_names_it(ros2_exe, cli_env, reference_node):

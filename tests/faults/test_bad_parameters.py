@@ -46,6 +46,8 @@ NOT_IN_SCHEMA = {'use_sim_time'}
 SPECIAL = {
     'controller': [('J_r', 0.1, 'Lemma 1'),  # J_r < J_m = 0.14 breaks passivity
                    ('J_r', 0.139, 'Lemma 1'),
+                   ('omega_q', 1e6, 'pole at z'),  # its sampled loop diverges (200 Hz here)
+                   ('D', 50.0, 'pole at z'),
                    ('mode', 'pid', 'not one of'), ('mode', 'MRFOB', 'not one of'),
                    ('velocity', 'guess', 'velocity')],
     'environment': [('damping', 'critical', 'not one of')],

@@ -78,6 +78,22 @@ def test_a_wrong_start_up_value_stops_the_node_in_one_line(arg, line):
     assert _own_lines(out) == [line], out
 
 
+@pytest.mark.parametrize('how', ['-p', 'params-file'])
+def test_an_unstable_start_up_setting_stops_the_node_in_one_line(how, tmp_path):
+    """omega_q = 1e6 rad/s at 2 kHz (-p or a params file): exit 2, one line, pole and bound."""
+    if how == '-p':
+        args = ['-p', 'omega_q:=1000000.0']
+    else:
+        path = tmp_path / 'unstable.yaml'
+        path.write_text('controller:\n  ros__parameters:\n    omega_q: 1000000.0\n')
+        args = ['--params-file', str(path)]
+    out, rc = _run_until(['mrfob_control', 'controller', '--ros-args', *args], 'ready:')
+    lines = _own_lines(out)
+    assert rc == 2 and len(lines) == 1, out
+    assert lines[0].startswith('error: sampled loop unstable at 2000 Hz, one-tick delay'), out
+    assert 'pole at z = ' in lines[0] and 'omega_q < ~3284 rad/s' in lines[0], out
+
+
 def test_unknown_names_warn_with_the_closest_name_but_shared_keys_do_not(tmp_path):
     """A misspelt -p and params-file key warn once each; a /** key for other nodes is quiet."""
     params = tmp_path / 'params.yaml'

@@ -138,3 +138,21 @@ def test_bad_setup_is_rejected():
         PlantSetup(ActuatorParams(), None, ENV7, 1.0, 2.5e-4)
     with pytest.raises(ValueError):
         simulate(_plant(duration=0.01), CTRL, np.zeros(3))
+
+
+def test_an_unstable_sampled_loop_is_refused_unless_asked_for():
+    """omega_q above the bound: simulate and simulate_batch refuse it (the node's rule)."""
+    fast = dataclasses.replace(CTRL, omega_q=4000.0)  # > 3637 rad/s at 2 kHz, no delay
+    plant = _plant(duration=0.2)
+    with pytest.raises(ValueError, match=r'fast: sampled loop unstable at 2000 Hz, no delay: '
+                                         r'pole at z = .*omega_q < ~3636 rad/s'):
+        simulate(plant, fast, SQUARE, label='fast')
+    with pytest.raises(ValueError, match='controller set 1: sampled loop unstable'):
+        simulate_batch(plant, [CTRL, fast], SQUARE)
+    run = simulate(plant, fast, SQUARE, allow_unstable=True)
+    assert np.max(np.abs(run.tau_frc_hat)) > 1e3  # it does diverge
+    # With the one-sample delay the bound is J_r omega_q T < J_m: 2000 rad/s is already out.
+    slow = dataclasses.replace(CTRL, omega_q=2000.0)
+    simulate(plant, slow, SQUARE)
+    with pytest.raises(ValueError, match='one-tick delay, observer on the command torque'):
+        simulate(dataclasses.replace(plant, delay=True), slow, SQUARE)

@@ -44,6 +44,22 @@ def test_default_is_the_controllers_guard(capsys):
     assert '(Lemma 1, eq. 3)' in out
 
 
+def test_guard_with_rate_judges_the_sampled_loop(capsys):
+    """--rate_hz 2000: one stability line per timing; omega_q 1e6 rad/s is refused, exit 1."""
+    code, out, _ = run(capsys, [*BASE, '--J_r', '0.154', '--omega_q', '125.66', '--rate_hz',
+                                '2000', '--no-margin'])
+    assert code == 0 and 'result: PASSIVE: the controller accepts this setting' in out
+    assert '  lockstep, offline: sampled loop stable at 2000 Hz, no delay' in out
+    assert '[exact: stable for omega_q < 3636.33 rad/s]' in out
+    assert '[exact: stable for omega_q < 3284.46 rad/s]' in out  # real time, mrfob
+    code, out, _ = run(capsys, [*BASE, '--J_r', '0.154', '--omega_q', '1e6', '--rate_hz',
+                                '2000', '--no-margin'])
+    assert code == 1 and 'pole at z = -549' in out
+    assert out.rstrip().endswith('result: UNSTABLE: the controller refuses this setting in '
+                                 'lockstep, offline; real time, interface mrfob; real time, '
+                                 'interface joint_state')
+
+
 def test_all_ports_exit_one_because_friction_port_locked(capsys):
     """--port all: the locked friction port is not passive for any J_r, so exit 1."""
     code, out, _ = run(capsys, [*BASE, '--J_r', '0.154', '--no-margin', '--port', 'all'])

@@ -4,17 +4,22 @@
 sampled at the controller ticks; :func:`simulate_batch` runs many parameter sets in parallel
 and returns only summaries. Both call the jitted kernels of :mod:`.kernels`, which in turn call
 the same step functions the one-step Python objects (and the ROS nodes) use.
+
+Both refuse, as the controller node does, an MR-FOB set whose sampled loop is unstable at the
+run's timing (:func:`check_loop`, ValueError with the pole and the bound), unless
+``allow_unstable``: a study of instability (``benchmarks/sampled_rate.py``) asks for it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
 
 from mrfob_control.core.compensation import N_CTRL_STATE, ControllerParams
+from mrfob_control.core.passivity import loop_stability, LoopStability, LoopTiming, SystemParams
 from mrfob_control.core.reference import ReferenceProfile, evaluate
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.environment import EnvironmentSchedule
@@ -24,7 +29,7 @@ from mrfob_control.core.validation import require_positive
 from mrfob_tools.offline.kernels import FIELDS, N_FIELDS, SUMMARY, closed_loop, \
     closed_loop_batch
 
-__all__ = ['OfflineResult', 'PlantSetup', 'simulate', 'simulate_batch']
+__all__ = ['OfflineResult', 'PlantSetup', 'check_loop', 'simulate', 'simulate_batch']
 
 
 @dataclass(frozen=True)
@@ -110,13 +115,42 @@ def _plant_arrays(plant: PlantSetup):
             n_substeps(plant.controller_period, plant.h), coupling_code(plant.coupling))
 
 
+def check_loop(plant: PlantSetup, controller: ControllerParams) -> LoopStability | None:
+    """Return the stability of the sampled loop this run closes (None: not an MR-FOB).
+
+    The rule of the controller node (:func:`mrfob_control.core.passivity.loop_stability`,
+    spring end free and environment locked, no friction) with the run's own J_m and k, period,
+    delay (the observer integrates its own command here) and velocity source.
+    """
+    if controller.compensation != 'mrfob':
+        return None
+    velocity = 'given' if plant.velocity_given and controller.velocity == 'given' \
+        else 'estimated'
+    timing = LoopTiming(plant.controller_period, delay=1 if plant.delay else 0,
+                        velocity=velocity, omega_v=controller.velocity_params.omega_v)
+    a = plant.actuator
+    return loop_stability(SystemParams(J_m=a.J_m, k=a.k, J_r=controller.J_r, f_r=controller.f_r,
+                                       omega_q=controller.omega_q), controller.pd, timing)
+
+
+def _refuse_unstable(plant: PlantSetup, controller: ControllerParams, where: str = '') -> None:
+    verdict = check_loop(plant, controller)
+    if verdict is not None and not verdict.stable:
+        msg = f'{where}{verdict.reason} (allow_unstable=True runs it anyway)'
+        raise ValueError(msg)
+
+
 def simulate(plant: PlantSetup, controller: ControllerParams, reference,
-             label: str = '', x0: np.ndarray | None = None) -> OfflineResult:
+             label: str = '', x0: np.ndarray | None = None, *,
+             allow_unstable: bool = False) -> OfflineResult:
     """Run one closed loop from rest (or ``x0``) and return the recorded time series.
 
     ``reference`` is a ReferenceProfile (evaluated at the ticks) or an array of tau_ref [N m]
-    per tick (length ``plant.n_ticks``).
+    per tick (length ``plant.n_ticks``). An MR-FOB set whose sampled loop is unstable
+    (:func:`check_loop`) raises ValueError unless ``allow_unstable``.
     """
+    if not allow_unstable:
+        _refuse_unstable(plant, controller, f'{label}: ' if label else '')
     t = plant.t
     tau_ref = _reference_at_ticks(reference, t)
     act_p, fr_code, fr_p, env_t, env_p, n_sub, coupling = _plant_arrays(plant)
@@ -131,16 +165,23 @@ def simulate(plant: PlantSetup, controller: ControllerParams, reference,
 
 def simulate_batch(plant: PlantSetup, controllers: Sequence[ControllerParams], reference,
                    actuators: Sequence[ActuatorParams] | None = None,
-                   frictions: Sequence[object] | None = None) -> dict[str, np.ndarray]:
+                   frictions: Sequence[object] | None = None, *,
+                   allow_unstable: bool = False) -> dict[str, np.ndarray]:
     """Run one loop per parameter set in parallel; return summary arrays by name (SUMMARY).
 
     ``actuators``/``frictions`` optionally vary the plant per set (same friction model kind);
-    otherwise ``plant``'s values are used for all sets.
+    otherwise ``plant``'s values are used for all sets. A set whose sampled loop is unstable
+    raises ValueError naming its index, unless ``allow_unstable``.
     """
     n = len(controllers)
     if n == 0:
         msg = 'simulate_batch needs at least one controller parameter set'
         raise ValueError(msg)
+    if not allow_unstable:
+        for i, c in enumerate(controllers):
+            a = plant.actuator if actuators is None or i >= len(actuators) else actuators[i]
+            _refuse_unstable(replace(plant, actuator=a), c,
+                             f'controller set {i}: ')
     t = plant.t
     tau_ref = _reference_at_ticks(reference, t)
     act_p, fr_code, fr_p, env_t, env_p, n_sub, coupling = _plant_arrays(plant)

@@ -11,7 +11,7 @@ a sampled loop that is unstable at the controller's timing is refused
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from mrfob_control.core.validation import require_nonnegative
 
@@ -133,6 +133,7 @@ class GuardVerdict:
     sampled: Report | None  # sampled_guard_cases() at sample_period; None without a period
     sample_period: float | None = None  # controller period T [s]
     stability: LoopStability | None = None  # the sampled loop; None without a period
+    starved: LoopStability | None = None  # the loop at hold_period (see guard); None: not asked
 
     @property
     def stable(self) -> bool:
@@ -146,11 +147,19 @@ class GuardVerdict:
 
     @property
     def warning(self) -> str:
-        """The sampled-data failure of a stable set passive in continuous time, else ''."""
-        if not (self.passive and self.stable) or self.sampled is None or self.sampled.passive:
+        """What an accepted set risks: sampled-data passivity lost, a starved loop unstable."""
+        if not (self.passive and self.stable):
             return ''
-        return (f'passive in continuous time, but not at {1 / self.sample_period:g} Hz '
-                f'sampled-data: {self.sampled.reason}')
+        parts = []
+        if self.sampled is not None and not self.sampled.passive:
+            parts.append(f'passive in continuous time, but not at {1 / self.sample_period:g} Hz '
+                         f'sampled-data: {self.sampled.reason}')
+        if self.starved is not None and not self.starved.stable:
+            hold = self.starved.timing.period
+            parts.append(f'stable at {1 / self.sample_period:g} Hz, but not when ticks come '
+                         f'{hold * 1e3:g} ms apart (the gains are scaled only beyond '
+                         f'gain_scale_interval): {self.starved.reason}')
+        return '; '.join(parts)
 
     @property
     def reason(self) -> str:
@@ -162,7 +171,8 @@ class GuardVerdict:
 
 def guard(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
           sample_period: float | None = None, pd: PDClosed | None = None, f_m: float = 0.0,
-          margin: bool = False, timing: LoopTiming | None = None) -> GuardVerdict:
+          margin: bool = False, timing: LoopTiming | None = None,
+          hold_period: float | None = None) -> GuardVerdict:
     """Apply the runtime-guard rule to an MR-FOB parameter set (units as :class:`SystemParams`).
 
     Parameters
@@ -178,6 +188,9 @@ def guard(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
     margin : also compute each case's J_r margin (slower).
     timing : how the controller closes the loop (delay, observer torque, velocity source);
         default: ``LoopTiming(sample_period)``, no delay (lockstep, the offline runner).
+    hold_period : the longest tick interval the controller runs at full gains [s] (real time:
+        gain_scale_interval); a stable set whose loop at that period, without delay, is
+        unstable is accepted with a warning (docs/passivity.md, "A starved loop").
 
     Returns
     -------
@@ -195,7 +208,14 @@ def guard(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
     if sample_period is not None:
         sampled = check_mrfob_parameters(J_m, k, J_r, f_r, omega_q, sample_period=sample_period,
                                          cases=sampled_guard_cases(), margin=margin)
-        stability = loop_stability(SystemParams(J_m=J_m, k=k, J_r=J_r, f_r=f_r, omega_q=omega_q),
-                                   PDClosed() if pd is None else pd,
-                                   timing or LoopTiming(sample_period), f_m=f_m)
+        params = SystemParams(J_m=J_m, k=k, J_r=J_r, f_r=f_r, omega_q=omega_q)
+        pd = PDClosed() if pd is None else pd
+        timing = timing or LoopTiming(sample_period)
+        stability = loop_stability(params, pd, timing, f_m=f_m)
+        if stability.stable and hold_period is not None and hold_period > sample_period:
+            # No delay: the command of a late tick is as fresh as any (the latency does not grow
+            # with the interval), and a loop unstable even so surely is.
+            starved = loop_stability(params, pd, replace(timing, period=hold_period, delay=0),
+                                     f_m=f_m)
+            return GuardVerdict(continuous, sampled, sample_period, stability, starved)
     return GuardVerdict(continuous, sampled, sample_period, stability)
