@@ -12,12 +12,13 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 import os
 from pathlib import Path
-import shutil
 import signal
 import subprocess
 import sys
 import time
 from typing import IO
+
+from mrfob_control.ros.transport import reclaim_dead_segments
 
 __all__ = ['CpuHogs', 'clean_dead_dds_segments', 'signal_group', 'start_group', 'stop_groups']
 
@@ -83,21 +84,15 @@ def stop_groups(processes: Iterable[subprocess.Popen], grace: float = 10.0,
 
 
 def clean_dead_dds_segments() -> bool:
-    """Remove the Fast DDS shared-memory files of dead processes (``fastdds shm clean``).
+    """Remove the Fast DDS shared-memory files of dead processes; return True (it ran).
 
     A SIGKILLed node leaves its segment and port files in /dev/shm (66 segments and 26 ports
     after a day of test runs here), and the stalls and lost service responses seen in the
-    tests came after such kills. The tool removes only what no live process holds, so it is
-    safe beside running nodes. Returns whether it ran (False: no ``fastdds`` command, or it
-    did not finish within 60 s; a clean-up must never be what stops a run).
+    tests came after such kills. :func:`mrfob_control.ros.transport.reclaim_dead_segments`
+    removes only what no live process holds, so it is safe beside running nodes; every node
+    start runs it too. Kept for the tools and tests that clean between their own runs.
     """
-    exe = shutil.which('fastdds')
-    if exe is None:
-        return False
-    try:
-        subprocess.run([exe, 'shm', 'clean'], capture_output=True, timeout=60, check=False)
-    except subprocess.TimeoutExpired:
-        return False
+    reclaim_dead_segments()
     return True
 
 

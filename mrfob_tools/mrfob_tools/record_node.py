@@ -262,8 +262,13 @@ def _parser() -> CommandParser:
 def main(args=None) -> int:
     """Record until SIGINT/SIGTERM (or --duration); print the counters; return exit status."""
     from mrfob_control.ros.runner import stop_signals
+    from mrfob_control.ros.transport import choose_transport, reclaim_dead_segments
     from rclpy.utilities import remove_ros_args
 
+    # The nodes' transport and clean-up (mrfob_control.ros.entry): without it the recorder
+    # alone kept Fast DDS's shared memory, and left its segment in /dev/shm when killed.
+    choose_transport()
+    reclaim_dead_segments()
     argv = sys.argv if args is None else args
     parser = _parser()
     opts = parser.parse_args(remove_ros_args(argv)[1:])

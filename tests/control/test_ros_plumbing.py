@@ -1,13 +1,14 @@
-"""Node plumbing in mrfob_control.ros: the default DDS transport and the arrival-gap meter."""
+"""Node plumbing in mrfob_control.ros: DDS transport, dead processes' shared memory, gap meter."""
 
 from __future__ import annotations
 
+import fcntl
 import os
 from pathlib import Path
 import shutil
 import time
 
-from mrfob_control.ros.transport import choose_transport
+from mrfob_control.ros.transport import choose_transport, reclaim_dead_segments
 from mrfob_tools.processes import start_group, stop_groups
 import pytest
 
@@ -27,6 +28,36 @@ def test_udp_only_unless_the_user_configured_fast_dds():
     assert choose_transport(env).startswith('shared memory and UDP (ROS_AUTOMATIC_DISCOVERY')
     env = {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}
     assert choose_transport(env) is None and env == {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}
+
+
+def test_reclaim_removes_the_files_of_dead_processes_only(tmp_path):
+    """Unheld settled locks go with their segment or port; held or fresh ones and others stay."""
+    def make(*names, age=10.0):
+        for n in names:
+            (tmp_path / n).write_bytes(b'')
+            os.utime(tmp_path / n, (time.time() - age, time.time() - age))
+
+    dead, live, fresh = 'fastrtps_0123456789abcdef', 'fastrtps_fedcba9876543210', \
+        'fastrtps_00000000000000aa'
+    make(dead, f'{dead}_el', live, f'{live}_el')
+    make(fresh, f'{fresh}_el', age=0.0)  # being created: Fast DDS locks it right after
+    make('fastrtps_port7411', 'fastrtps_port7411_el', 'sem.fastrtps_port7411_mutex')
+    make('fastrtps_port7413', 'fastrtps_port7413_el', 'fastrtps_port7413_sl',
+         'sem.fastrtps_port7413_mutex')
+    others = ['sem.mp-abc', 'lttng-ust-wait-6', 'fastrtps_port9999', 'fastrtps_shm_x_el']
+    make(*others)
+    held = [os.open(tmp_path / n, os.O_RDONLY) for n in (f'{live}_el', 'fastrtps_port7413_sl')]
+    try:
+        for fd in held:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a live participant holds it
+        assert reclaim_dead_segments(tmp_path) == 5
+    finally:
+        for fd in held:
+            os.close(fd)
+    assert sorted(os.listdir(tmp_path)) == sorted(
+        [live, f'{live}_el', fresh, f'{fresh}_el', 'fastrtps_port7413', 'fastrtps_port7413_el',
+         'fastrtps_port7413_sl', 'sem.fastrtps_port7413_mutex', *others])
+    assert reclaim_dead_segments(tmp_path / 'missing') == 0
 
 
 def _shm_segments_of(pid: int) -> set[str]:

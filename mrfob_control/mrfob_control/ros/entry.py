@@ -5,7 +5,8 @@ SIGINT or SIGTERM in that time would print a KeyboardInterrupt traceback from de
 import. The entry point installs its own handlers first, with nothing but the standard library
 imported, and only then imports the node; :func:`mrfob_control.ros.runner.run_node` takes over
 the signals once the node is built. It also sets the DDS transport the nodes use unless the
-user chose one (:mod:`mrfob_control.ros.transport`).
+user chose one, and reclaims the shared memory that killed processes left
+(:mod:`mrfob_control.ros.transport`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import importlib
 import os
 import signal
 
-from mrfob_control.ros.transport import choose_transport
+from mrfob_control.ros.transport import choose_transport, reclaim_dead_segments
 
 __all__ = ['controller', 'launch', 'reference']
 
@@ -34,6 +35,7 @@ def launch(module: str) -> None:
     for var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
         os.environ.setdefault(var, '1')
     choose_transport()  # before rclpy creates the participant (mrfob_control.ros.transport)
+    reclaim_dead_segments()  # what killed processes left in /dev/shm (same module)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _exit)
     importlib.import_module(module).main()
