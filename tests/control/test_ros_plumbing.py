@@ -82,8 +82,12 @@ def _children(pid: int) -> list[int]:
 
 @pytest.mark.ros
 @pytest.mark.parametrize(('user', 'shm'), [(None, False), ('DEFAULT', True)])
-def test_a_ros2_run_node_maps_no_shared_memory_by_default(tmp_path, user, shm):
-    """`ros2 run` reference: no SHM segment by default; Fast DDS's DEFAULT if the user asks."""
+@pytest.mark.parametrize(('run', 'needle'), [
+    (['mrfob_control', 'reference'], 'ready:'),
+    (['mrfob_tools', 'record', '-o', 'BAG'], 'recording to'),  # took Fast DDS's default before
+])
+def test_a_ros2_run_node_maps_no_shared_memory_by_default(tmp_path, user, shm, run, needle):
+    """A node or the recorder: no SHM segment by default; Fast DDS's DEFAULT if the user asks."""
     ros2 = shutil.which('ros2')
     if ros2 is None:
         pytest.fail('no `ros2` on PATH (run through scripts/in_env)', pytrace=False)
@@ -93,14 +97,15 @@ def test_a_ros2_run_node_maps_no_shared_memory_by_default(tmp_path, user, shm):
     env['PYTHONUNBUFFERED'] = '1'
     # The default range: under LOCALHOST (tests/conftest.py) rmw_fastrtps maps SHM itself.
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
-    log = tmp_path / 'reference.log'
-    p = start_group([ros2, 'run', 'mrfob_control', 'reference', '--ros-args', '-r',
+    log = tmp_path / 'node.log'
+    args = [str(tmp_path / 'bag') if a == 'BAG' else a for a in run]
+    p = start_group([ros2, 'run', *args, '--ros-args', '-r',
                      f'__node:=transport_probe_{user or "default"}'], log=log, env=env)
     try:
         end = time.monotonic() + 60.0
-        while 'ready:' not in log.read_text() and time.monotonic() < end:
+        while needle not in log.read_text() and time.monotonic() < end:
             time.sleep(0.1)
-        assert 'ready:' in log.read_text(), log.read_text()
+        assert needle in log.read_text(), log.read_text()
         assert bool(_shm_segments_of(p.pid)) == shm
     finally:
         stop_groups([p], grace=10.0)
