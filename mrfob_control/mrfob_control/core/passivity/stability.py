@@ -301,7 +301,13 @@ class LoopStability:
 
 
 def _format(c: complex) -> str:
-    return f'{c.real:.6g}' if abs(c.imag) <= 1e-12 * max(abs(c), 1.0) else f'{c:.6g}'
+    """Return a pole as '-549' or '0.5 + 23.44j' (parts at rounding level as 0)."""
+    tol = 1e-9 * max(abs(c), 1.0)
+    re = 0.0 if abs(c.real) <= tol else c.real
+    im = 0.0 if abs(c.imag) <= tol else c.imag
+    if im == 0.0:
+        return f'{re:.6g}'
+    return f'{re:.6g} {"+" if im > 0 else "-"} {abs(im):.6g}j'
 
 
 def loop_stability(params: SystemParams, pd: PDParams | PDClosed, timing: LoopTiming, *,
