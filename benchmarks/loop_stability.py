@@ -47,12 +47,12 @@ from mrfob_tools.offline.runner import PlantSetup, simulate
 J_M, K, T = 0.14, 58.0, 5e-4
 J_R, F_R, OMEGA_Q = 0.154, 0.26, 2 * math.pi * 20
 PD = PDParams(P=5.0, D=0.1)
-TIMINGS = (('lockstep, offline', LoopTiming(T)),
-           ('real time, mrfob (1 tick, applied)', LoopTiming(T, 1, 'applied')),
-           ('real time, joint_state (1 tick, command)', LoopTiming(T, 1, 'command')),
+TIMINGS = (('no delay (refuses)', LoopTiming(T)),
+           ('1 tick, applied (warns: real time, mrfob)', LoopTiming(T, 1, 'applied')),
+           ('1 tick, command (warns: real time, joint_state)', LoopTiming(T, 1, 'command')),
            ('2 ticks, applied', LoopTiming(T, 2, 'applied')),
            ('2 ticks, command', LoopTiming(T, 2, 'command')),
-           ('lockstep, velocity estimated', LoopTiming(T, velocity='estimated')))
+           ('no delay, velocity estimated', LoopTiming(T, velocity='estimated')))
 
 
 def _params(omega_q: float, f_r: float = F_R) -> SystemParams:

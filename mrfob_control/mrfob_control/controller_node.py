@@ -23,9 +23,11 @@ values are rejected with the rule they break, and an MR-FOB setting that breaks 
 passivity conditions at the environment and control ports (Lemmas 1, 3, 4, checked by
 :func:`mrfob_control.core.passivity.guard` for that joint's nominal ``J_m`` and ``k`` and
 its PD) is rejected with the violated condition, unless ``allow_non_passive`` is true (then
-accepted with a warning). A setting whose sampled loop is unstable at this node's rate and
-timing (:func:`mrfob_control.core.passivity.loop_stability`) is rejected always, naming the
-pole and the bound, at start-up too. A change refused for one joint changes nothing.
+accepted with a warning). A setting whose sampled loop is unstable at this node's rate
+(:func:`mrfob_control.core.passivity.loop_stability`) is rejected always, naming the pole and
+the bound, at start-up too; one that is unstable only with a tick of delay or ticks
+gain_scale_interval apart is accepted with a warning. A change refused for one joint changes
+nothing.
 
 Timing (``timing``, :mod:`mrfob_control.ros.timing`):
 
@@ -47,6 +49,7 @@ Timing (``timing``, :mod:`mrfob_control.ros.timing`):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -100,6 +103,9 @@ _WARN_EVERY = 1.0  # [s] per joint, at most one warning about its input
 # will be held; the recent longest one does.
 _GAP_MEMORY = 0.1
 _WARN_SCALED_EVERY = 10.0  # [s] at most one line about scaled gains
+# [s] in-band loop latency, median at 2 kHz on the development machine (docs/realtime.md,
+# 0.5-1.5 ms): a period at most this long really has a tick of delay, a longer one less.
+_LOOP_LATENCY = 1e-3
 
 
 class ControllerNode(LifecycleNode):
@@ -209,25 +215,31 @@ class ControllerNode(LifecycleNode):
         """Return the passivity guard's verdict of a joint's MR-FOB setting (None: no MR-FOB).
 
         The one rule of :func:`~mrfob_control.core.passivity.guard` (``analyze`` and the
-        ``passivity`` command apply it too), with this joint's nominal J_m, k and its PD. The
-        loop is judged as this node closes it (docs/passivity.md, "Stability of the sampled
-        loop"): lockstep without delay; real time with one tick of delay, the observer
-        integrating the torque the actuator reports it applied (interface mrfob) or its own
-        command (joint_state); in real time also at gain_scale_interval, the longest tick
-        interval run at full gains (a warning only).
+        ``passivity`` command apply it too), with this joint's nominal J_m, k and its PD
+        (docs/passivity.md, "Stability of the sampled loop"): a loop unstable at this rate
+        without delay is refused. In real time two risks warn: one tick of delay (when the
+        period is below the measured loop latency), the observer integrating the torque the
+        actuator reports (interface mrfob) or its own command (joint_state); and ticks
+        gain_scale_interval apart, the longest interval run at full gains.
         """
         if params.compensation != 'mrfob':
             return None
-        realtime = self.timing == 'realtime'
-        timing = LoopTiming(self.period, delay=1 if realtime else 0,
-                            observer_torque='applied' if realtime and self.interface == 'mrfob'
-                            else 'command', velocity=params.velocity,
-                            omega_v=params.velocity_params.omega_v)
+        loop = LoopTiming(self.period, velocity=params.velocity,
+                          omega_v=params.velocity_params.omega_v)
+        risks = []
+        if self.timing == 'realtime':
+            if self.period <= _LOOP_LATENCY:
+                torque = 'applied' if self.interface == 'mrfob' else 'command'
+                risks.append(('with one tick of delay',
+                              dataclasses.replace(loop, delay=1, observer_torque=torque)))
+            if self.gain_scale_interval > self.period:
+                risks.append((f'when ticks come {self.gain_scale_interval * 1e3:g} ms apart (the '
+                              'gains are scaled only beyond gain_scale_interval)',
+                              dataclasses.replace(loop, period=self.gain_scale_interval)))
         return guard(self.get_parameter(self._name(joint, 'J_m')).value,
                      self.get_parameter(self._name(joint, 'k')).value, params.J_r, params.f_r,
-                     params.omega_q, timing=timing,
-                     pd=PDClosed(P=params.pd.P, D=params.pd.D, omega_d=params.pd.omega_d),
-                     hold_period=self.gain_scale_interval if realtime else None)
+                     params.omega_q, timing=loop, risks=risks,
+                     pd=PDClosed(P=params.pd.P, D=params.pd.D, omega_d=params.pd.omega_d))
 
     def _validate(self, parameters) -> SetParametersResult:
         why = reason(self.schema, parameters)

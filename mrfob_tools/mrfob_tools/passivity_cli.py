@@ -10,9 +10,9 @@ By default prints the verdict the controller's passivity guard gives the setting
 (:func:`mrfob_control.core.passivity.guard`, the rule ``ros2 param set`` and ``analyze`` use):
 the environment and control ports in continuous time decide; with ``--rate_hz`` the
 sampled-data case at that rate is added and can only warn, and the stability of the sampled
-loop is judged as the controller closes it in lockstep (no delay) and in real time (one tick,
-interface mrfob and joint_state), with the exact stable omega_q range: a setting unstable
-there is refused. ``--port P`` (repeatable, or
+loop is judged with the exact stable omega_q range: without delay (a setting unstable there is
+refused) and with the one tick of delay of a real-time loop (interface mrfob and joint_state;
+these warn). ``--port P`` (repeatable, or
 ``all``) studies the chosen ports instead: every termination, continuous and sampled-data
 (``--delay``: one sample of computation delay), the friction-port rows and the net friction
 map theta' -> tau_frc - tau_frc_hat (docs/passivity.md). Each row: verdict, min Re[Z(jw)], the
@@ -215,18 +215,21 @@ def _run_check(argv: list[str]) -> int:
     return 1 if bad else 0
 
 
-# How the controller closes the loop (ControllerNode._verdict): label, delay, observer torque.
-LOOPS = (('lockstep, offline', 0, 'command'), ('real time, interface mrfob', 1, 'applied'),
-         ('real time, interface joint_state', 1, 'command'))
+# The loops the controller judges (ControllerNode._verdict): label, delay, observer torque,
+# and whether an unstable one refuses the setting (else it warns).
+LOOPS = (('no delay: refused if unstable (lockstep, offline, real time)', 0, 'command', True),
+         ('one tick, applied torque: warns (real time, interface mrfob)', 1, 'applied', False),
+         ('one tick, own command: warns (real time, interface joint_state)', 1, 'command',
+          False))
 
 
-def _stability_lines(s: dict, period: float) -> list[str]:
-    """Return one line per loop of LOOPS: its verdict and the exact stable omega_q range.
+def _stability_lines(s: dict, period: float) -> tuple[list[str], bool]:
+    """Return one line per loop of LOOPS (verdict, exact stable omega_q range), and refused.
 
     Without friction (f_m = 0), as the controller judges it.
     """
-    lines = []
-    for label, delay, torque in LOOPS:
+    lines, refused = [], False
+    for label, delay, torque, refuses in LOOPS:
         timing = LoopTiming(period, delay, torque)
         verdict = loop_stability(s['params'], s['pd'], timing)
         rng = stable_omega_q(s['params'], s['pd'], timing)
@@ -238,8 +241,8 @@ def _stability_lines(s: dict, period: float) -> list[str]:
         else:
             exact = f'stable for omega_q in ({rng[0]:.6g}, {rng[1]:.6g}) rad/s'
         lines.append(f'  {label}: {verdict.reason} [exact: {exact}]')
-        lines[-1] = ('REFUSED ' if not verdict.stable else '') + lines[-1]
-    return lines
+        refused |= refuses and not verdict.stable
+    return lines, refused
 
 
 def _guard_verdict(s: dict, margin: bool) -> int:
@@ -257,19 +260,18 @@ def _guard_verdict(s: dict, margin: bool) -> int:
           ' time decide (Lemmas 1, 3, 4); the sampled-data case at the controller rate only '
           "warns (the paper's guarantee is continuous-time). The friction-port rows (eqs. 12, "
           '13, 16, which do not follow from the model) and the net friction map: --port all.')
-    unstable = []
+    refused = False
     if period is not None:
         print('\nstability of the sampled loop, spring end free and environment locked, no '
-              'friction (a setting unstable in the timing the controller runs is refused):')
-        lines = _stability_lines(s, period)
-        print('\n'.join(ln.removeprefix('REFUSED ') for ln in lines))
-        unstable = [LOOPS[i][0] for i, ln in enumerate(lines) if ln.startswith('REFUSED ')]
-    if verdict.passive and not unstable:
+              'friction:')
+        lines, refused = _stability_lines(s, period)
+        print('\n'.join(lines))
+    if verdict.passive and not refused:
         print('result: PASSIVE: the controller accepts this setting'
               + (f'\nwarning: {verdict.warning}' if verdict.warning else ''))
         return 0
     if verdict.passive:
-        print(f'result: UNSTABLE: the controller refuses this setting in {"; ".join(unstable)}')
+        print(f'result: UNSTABLE: the controller refuses this setting: {verdict.reason}')
         return 1
     print(f'result: NOT PASSIVE: the controller refuses this setting: {verdict.continuous.reason}')
     return 1

@@ -84,10 +84,11 @@ def test_unstable_omega_q_is_refused_with_the_pole_and_the_bound(ros2_exe, cli_e
     for _ in running_node(ros2_exe, cli_env, 'controller', 'controller', 'omega_q'):
         result = _param(ros2_exe, cli_env, 'set', '/controller', 'omega_q', '1000000.0')
         assert (result.returncode, result.stdout) == (0, '')
-        assert result.stderr.startswith('Setting parameter failed: sampled loop unstable at '
-                                        '2000 Hz, one-tick delay, observer on the applied torque: '
-                                        'pole at z = ')
-        assert 'omega_q < ~3284 rad/s' in result.stderr and result.stderr.count('\n') == 1
+        assert result.stderr == (
+            'Setting parameter failed: sampled loop unstable at 2000 Hz, no delay: pole at z = '
+            '-549 (|z| = 549 > 1) with the spring end free (tau_e = 0); the loop needs J_r '
+            'omega_q T < 2 J_m: 77 >= 0.28 kg m^2, i.e. omega_q < ~3636 rad/s at J_r = 0.154 '
+            'kg m^2\n')
         result = _param(ros2_exe, cli_env, 'get', '/controller', 'omega_q')
         assert result.stdout == 'Double value is: 125.66370614359172\n'
 

@@ -90,8 +90,9 @@ def test_an_unstable_start_up_setting_stops_the_node_in_one_line(how, tmp_path):
     out, rc = _run_until(['mrfob_control', 'controller', '--ros-args', *args], 'ready:')
     lines = _own_lines(out)
     assert rc == 2 and len(lines) == 1, out
-    assert lines[0].startswith('error: sampled loop unstable at 2000 Hz, one-tick delay'), out
-    assert 'pole at z = ' in lines[0] and 'omega_q < ~3284 rad/s' in lines[0], out
+    assert lines[0].startswith('error: sampled loop unstable at 2000 Hz, no delay: pole at z = '
+                               '-549 (|z| = 549 > 1)'), out
+    assert 'omega_q < ~3636 rad/s' in lines[0], out
 
 
 def test_unknown_names_warn_with_the_closest_name_but_shared_keys_do_not(tmp_path):

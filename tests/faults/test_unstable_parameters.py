@@ -1,9 +1,10 @@
 """A setting whose sampled loop diverges is refused: live, at start-up, in either timing.
 
 The bound is the one core.passivity.stability derives (tests/control/test_loop_stability.py);
-here the node must apply it as it closes the loop: real time (rate 2 kHz, one tick of delay,
-the observer on the applied torque) refuses omega_q above ~3284 rad/s at J_r = 0.154 kg m^2,
-lockstep (no delay) above ~3636 rad/s; allow_non_passive does not override it.
+here the node must apply it: at 2 kHz omega_q above ~3636 rad/s (J_r = 0.154 kg m^2) is
+refused, even with allow_non_passive; in real time a set stable without delay but not with a
+tick of delay (~3284 rad/s, the observer on the applied torque) or with ticks
+gain_scale_interval apart (~909 rad/s) is accepted with a warning.
 """
 
 from __future__ import annotations
@@ -23,37 +24,40 @@ def _set(node, **values):
     return node.set_parameters_atomically([Parameter(n, value=v) for n, v in values.items()])
 
 
-def test_realtime_refuses_omega_q_1e6_naming_the_pole_and_the_bound(ros):
+def test_omega_q_1e6_is_refused_naming_the_pole_and_the_bound(ros):
     """The issue's ros2 param set omega_q 1000000.0 at 2 kHz: refused, nothing changes."""
     node = _controller(ros)
     before = list(node.core.params)
     result = _set(node, omega_q=1e6)
     assert not result.successful
-    assert result.reason.startswith('sampled loop unstable at 2000 Hz, one-tick delay, observer '
-                                    'on the applied torque: pole at z = ')
-    assert 'omega_q < ~3284 rad/s at J_r = 0.154 kg m^2' in result.reason
+    assert result.reason == (
+        'sampled loop unstable at 2000 Hz, no delay: pole at z = -549 (|z| = 549 > 1) with the '
+        'spring end free (tau_e = 0); the loop needs J_r omega_q T < 2 J_m: 77 >= 0.28 kg m^2, '
+        'i.e. omega_q < ~3636 rad/s at J_r = 0.154 kg m^2')
     assert list(node.core.params) == before and node.get_parameter('omega_q').value != 1e6
-    assert _set(node, omega_q=3280.0).successful  # just inside the bound (3284.46)
-    # Accepted, but a starved loop (ticks gain_scale_interval = 2 ms apart, still at full
-    # gains) would diverge: said in the warning (and /diagnostics).
-    assert 'not when ticks come 2 ms apart' in node._verdicts['joint1'].warning
-    assert _set(node, omega_q=125.66).successful
-    assert node._verdicts['joint1'].warning == ''
-    assert not _set(node, omega_q=3290.0).successful
+    assert not _set(node, omega_q=3640.0).successful  # just outside the bound (3637.04)
+    assert _set(node, omega_q=3630.0).successful  # just inside
     # Not a passivity matter: allow_non_passive does not let it through.
     assert _set(node, allow_non_passive=True).successful
     assert not _set(node, omega_q=1e6).successful
 
 
-def test_lockstep_judges_the_loop_without_delay(ros):
-    """Lockstep has no delay: 3600 rad/s is stable there (refused in real time), 3700 is not."""
-    node = _controller(ros, Parameter('timing', value='lockstep'))
-    assert _set(node, omega_q=3600.0).successful
-    result = _set(node, omega_q=3700.0)
-    assert not result.successful and 'at 2000 Hz, no delay' in result.reason
-    assert 'J_r omega_q T < 2 J_m' in result.reason
-    live = _controller(ros)
-    assert not _set(live, omega_q=3600.0).successful
+def test_real_time_risks_warn_and_lockstep_has_none(ros):
+    """Real time: a tick of delay and 2 ms ticks are risks named in the warning; lockstep: none."""
+    node = _controller(ros)
+    assert _set(node, omega_q=3400.0).successful
+    warning = node._verdicts['joint1'].warning
+    assert 'but not with one tick of delay: sampled loop unstable at 2000 Hz, one-tick delay, ' \
+           'observer on the applied torque' in warning
+    assert 'but not when ticks come 2 ms apart' in warning
+    assert _set(node, omega_q=1000.0).successful
+    warning = node._verdicts['joint1'].warning
+    assert 'one tick of delay' not in warning and 'ticks come 2 ms apart' in warning
+    assert _set(node, omega_q=125.66).successful
+    assert node._verdicts['joint1'].warning == ''
+    lockstep = _controller(ros, Parameter('timing', value='lockstep'))
+    assert _set(lockstep, omega_q=3400.0).successful
+    assert lockstep._verdicts['joint1'].warning == ''
 
 
 def test_pd_gains_are_judged_with_the_loop(ros):
@@ -66,8 +70,8 @@ def test_pd_gains_are_judged_with_the_loop(ros):
 
 def test_an_unstable_start_up_setting_stops_the_node(ros):
     """-p omega_q:=1e6 at 2 kHz: the node is not built; the error is one line with the pole."""
-    with pytest.raises(ValueError, match='pole at z = ') as info:
+    with pytest.raises(ValueError, match='pole at z = -549 ') as info:
         ControllerNode(context=ros.context,
                        parameter_overrides=[Parameter('rate_hz', value=2000.0),
                                             Parameter('omega_q', value=1e6)])
-    assert '\n' not in str(info.value) and 'omega_q < ~3284 rad/s' in str(info.value)
+    assert '\n' not in str(info.value) and 'omega_q < ~3636 rad/s' in str(info.value)

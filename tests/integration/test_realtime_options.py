@@ -51,9 +51,11 @@ def _connected(ros, node, pub) -> None:
 
 def test_trigger_state_ticks_once_per_state_and_the_timer_only_flags_silence(ros):
     """Each state gives one tick answering it (state_stamp = its stamp); silence: stale ticks."""
+    # omega_q 50 rad/s: the default 125.7 rad/s makes the 50 Hz loop diverge (J_r omega_q T =
+    # 0.39 kg m^2 > 2 J_m), which the controller refuses (20 rad/s leaves the PD unstable).
     controller = ros.add(ControllerNode(context=ros.context, parameter_overrides=[
         Parameter('rate_hz', value=50.0), Parameter('trigger', value='state'),
-        Parameter('stale_periods', value=2)]))
+        Parameter('stale_periods', value=2), Parameter('omega_q', value=50.0)]))
     node, pub, cmds, outs = _feeder(ros)
     _connected(ros, node, pub)
     # Best effort: resend a first state until it is answered (the match may still be settling).

@@ -45,19 +45,22 @@ def test_default_is_the_controllers_guard(capsys):
 
 
 def test_guard_with_rate_judges_the_sampled_loop(capsys):
-    """--rate_hz 2000: one stability line per timing; omega_q 1e6 rad/s is refused, exit 1."""
+    """--rate_hz 2000: a line per loop; 3400 rad/s warns (a tick of delay), 1e6 is refused."""
     code, out, _ = run(capsys, [*BASE, '--J_r', '0.154', '--omega_q', '125.66', '--rate_hz',
                                 '2000', '--no-margin'])
     assert code == 0 and 'result: PASSIVE: the controller accepts this setting' in out
-    assert '  lockstep, offline: sampled loop stable at 2000 Hz, no delay' in out
+    assert '  no delay: refused if unstable (lockstep, offline, real time): sampled loop stable ' \
+           'at 2000 Hz, no delay' in out
     assert '[exact: stable for omega_q < 3636.33 rad/s]' in out
-    assert '[exact: stable for omega_q < 3284.46 rad/s]' in out  # real time, mrfob
+    assert '[exact: stable for omega_q < 3284.46 rad/s]' in out  # one tick, applied torque
+    code, out, _ = run(capsys, [*BASE, '--J_r', '0.154', '--omega_q', '3400', '--rate_hz',
+                                '2000', '--no-margin'])  # unstable only with a tick of delay
+    assert code == 0 and 'sampled loop unstable at 2000 Hz, one-tick delay' in out
     code, out, _ = run(capsys, [*BASE, '--J_r', '0.154', '--omega_q', '1e6', '--rate_hz',
                                 '2000', '--no-margin'])
     assert code == 1 and 'pole at z = -549' in out
-    assert out.rstrip().endswith('result: UNSTABLE: the controller refuses this setting in '
-                                 'lockstep, offline; real time, interface mrfob; real time, '
-                                 'interface joint_state')
+    assert 'result: UNSTABLE: the controller refuses this setting: sampled loop unstable at ' \
+           '2000 Hz, no delay: pole at z = -549' in out
 
 
 def test_all_ports_exit_one_because_friction_port_locked(capsys):

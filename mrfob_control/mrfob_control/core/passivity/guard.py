@@ -11,7 +11,7 @@ a sampled loop that is unstable at the controller's timing is refused
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from mrfob_control.core.validation import require_nonnegative
 
@@ -122,18 +122,19 @@ def check_mrfob_parameters(J_m: float, k: float, J_r: float, f_r: float, omega_q
 
 @dataclass(frozen=True)
 class GuardVerdict:
-    """Verdict of :func:`guard`: ``stability`` refuses, ``continuous`` decides, ``sampled`` warns.
+    """Verdict of :func:`guard`: ``stability`` refuses, ``continuous`` decides, the rest warns.
 
     An unstable sampled loop is refused whatever else holds (no override: it diverges). The
     paper's passivity guarantee is continuous-time, so a stable set whose sampled-data check
-    fails at the controller period is accepted with :attr:`warning`.
+    fails at the controller period is accepted with :attr:`warning`, as is one whose loop is
+    unstable only in one of the ``risks`` (more delay, ticks further apart).
     """
 
     continuous: Report  # environment and control ports, continuous time
     sampled: Report | None  # sampled_guard_cases() at sample_period; None without a period
     sample_period: float | None = None  # controller period T [s]
     stability: LoopStability | None = None  # the sampled loop; None without a period
-    starved: LoopStability | None = None  # the loop at hold_period (see guard); None: not asked
+    risks: tuple[tuple[str, LoopStability], ...] = ()  # (when, the loop then), see guard
 
     @property
     def stable(self) -> bool:
@@ -147,18 +148,15 @@ class GuardVerdict:
 
     @property
     def warning(self) -> str:
-        """What an accepted set risks: sampled-data passivity lost, a starved loop unstable."""
+        """What an accepted set risks: sampled-data passivity lost, a loop unstable in a risk."""
         if not (self.passive and self.stable):
             return ''
         parts = []
         if self.sampled is not None and not self.sampled.passive:
             parts.append(f'passive in continuous time, but not at {1 / self.sample_period:g} Hz '
                          f'sampled-data: {self.sampled.reason}')
-        if self.starved is not None and not self.starved.stable:
-            hold = self.starved.timing.period
-            parts.append(f'stable at {1 / self.sample_period:g} Hz, but not when ticks come '
-                         f'{hold * 1e3:g} ms apart (the gains are scaled only beyond '
-                         f'gain_scale_interval): {self.starved.reason}')
+        parts += [f'stable at {self.stability.timing.describe()}, but not {when}: {loop.reason}'
+                  for when, loop in self.risks if not loop.stable]
         return '; '.join(parts)
 
     @property
@@ -172,7 +170,7 @@ class GuardVerdict:
 def guard(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
           sample_period: float | None = None, pd: PDClosed | None = None, f_m: float = 0.0,
           margin: bool = False, timing: LoopTiming | None = None,
-          hold_period: float | None = None) -> GuardVerdict:
+          risks: Sequence[tuple[str, LoopTiming]] = ()) -> GuardVerdict:
     """Apply the runtime-guard rule to an MR-FOB parameter set (units as :class:`SystemParams`).
 
     Parameters
@@ -186,11 +184,11 @@ def guard(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
     f_m : viscous friction the plant is known to have (Lemma 4) [N m s/rad]; 0, the worst
         case, is what the controller assumes.
     margin : also compute each case's J_r margin (slower).
-    timing : how the controller closes the loop (delay, observer torque, velocity source);
-        default: ``LoopTiming(sample_period)``, no delay (lockstep, the offline runner).
-    hold_period : the longest tick interval the controller runs at full gains [s] (real time:
-        gain_scale_interval); a stable set whose loop at that period, without delay, is
-        unstable is accepted with a warning (docs/passivity.md, "A starved loop").
+    timing : the loop whose instability refuses the set (period, delay, observer torque,
+        velocity source); default ``LoopTiming(sample_period)``, no delay.
+    risks : (when, timing) of loops the set may also run in, e.g. ('with a one-tick delay',
+        ...) or ticks further apart; a stable set unstable in one is accepted with a warning
+        naming ``when`` (checked only when the set is stable; 0.3 ms per termination each).
 
     Returns
     -------
@@ -205,17 +203,13 @@ def guard(J_m: float, k: float, J_r: float, f_r: float, omega_q: float, *,
     continuous = check_mrfob_parameters(J_m, k, J_r, f_r, omega_q, pd=pd, f_m=f_m,
                                         margin=margin)
     sampled = stability = None
+    found: tuple[tuple[str, LoopStability], ...] = ()
     if sample_period is not None:
         sampled = check_mrfob_parameters(J_m, k, J_r, f_r, omega_q, sample_period=sample_period,
                                          cases=sampled_guard_cases(), margin=margin)
         params = SystemParams(J_m=J_m, k=k, J_r=J_r, f_r=f_r, omega_q=omega_q)
         pd = PDClosed() if pd is None else pd
-        timing = timing or LoopTiming(sample_period)
-        stability = loop_stability(params, pd, timing, f_m=f_m)
-        if stability.stable and hold_period is not None and hold_period > sample_period:
-            # No delay: the command of a late tick is as fresh as any (the latency does not grow
-            # with the interval), and a loop unstable even so surely is.
-            starved = loop_stability(params, pd, replace(timing, period=hold_period, delay=0),
-                                     f_m=f_m)
-            return GuardVerdict(continuous, sampled, sample_period, stability, starved)
-    return GuardVerdict(continuous, sampled, sample_period, stability)
+        stability = loop_stability(params, pd, timing or LoopTiming(sample_period), f_m=f_m)
+        if stability.stable:
+            found = tuple((when, loop_stability(params, pd, t, f_m=f_m)) for when, t in risks)
+    return GuardVerdict(continuous, sampled, sample_period, stability, found)

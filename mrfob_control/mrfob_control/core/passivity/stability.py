@@ -19,9 +19,10 @@ with a = exp(-omega_q T), a_d = exp(-omega_d T), a_v = exp(-omega_v T) (the core
 ``compensation.controller_step``). tau_o is the torque the observer integrates: its own command
 tau_c[k] (``observer_torque = 'command'``: lockstep, the offline runner, the joint_state
 interface) or the torque the actuator reports it applied over the interval, tau_app[k]
-(``'applied'``: the real-time mrfob interface). d = 0 is lockstep and the offline runner; in
-real time the command of the state stamped kT comes back 0.5-1.5 ms later at 2 kHz
-(docs/realtime.md), and d = 1 is the model the controller is judged with there.
+(``'applied'``: the real-time mrfob interface). d = 0 is lockstep (and the offline runner
+without its delay option); in real time the command of the state stamped kT comes back
+0.5-1.5 ms later at 2 kHz (docs/realtime.md), one to three ticks. The bound only falls with
+d, so the controller refuses what is unstable at d = 0 and warns about d = 1.
 
 Terminations: the loop is judged with the spring end free (tau_e = 0: an environment of no
 impedance) and with the environment locked (q_dot = 0: infinite impedance). Both are passive
