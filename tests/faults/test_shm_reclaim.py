@@ -103,7 +103,7 @@ def test_kill_and_restart_cycles_leave_no_more_shm_files_than_one(tmp_path):
 
     Counted while the next node runs (its start is the reclaim): its own files plus what the
     killed ones left that no live process holds. An orderly stop (SIGINT) leaves none of its
-    files at all.
+    segment's files.
     """
     dead: set[str] = set()  # what the killed nodes owned
     counts = []  # per cycle: the running node's own files + what the killed ones left
@@ -131,4 +131,6 @@ def test_kill_and_restart_cycles_leave_no_more_shm_files_than_one(tmp_path):
           f'{counts[1:]} (first node alone: {counts[0]}); after an orderly stop: {len(left)}')
     assert counts[0] > 0  # the nodes did map shared memory: the test counts something
     assert max(counts[1:]) <= counts[1] and counts[CYCLES] <= counts[1]
-    assert not left
+    # Its segment goes; a port file may stay while another participant of the domain (a test
+    # of this session) still writes to it: Fast DDS reuses it by number.
+    assert not {n for n in left if not _stem(n).startswith('fastrtps_port')}

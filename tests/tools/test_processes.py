@@ -126,10 +126,12 @@ def test_dead_dds_segments_are_cleaned_and_live_ones_kept():
             assert len(mine[-1]) == 1
         procs[0].kill()
         procs[0].wait()
+        time.sleep(0.6)  # a lock younger than 0.5 s is left alone (a participant being made)
         assert clean_dead_dds_segments()
         assert not mine[0] & _segments() and mine[1] <= _segments()
         procs[1].kill()
         procs[1].wait()
+        time.sleep(0.6)
         clean_dead_dds_segments()
         assert not mine[1] & _segments()
     finally:
