@@ -23,7 +23,11 @@ values are rejected with the rule they break, and an MR-FOB setting that breaks 
 passivity conditions at the environment and control ports (Lemmas 1, 3, 4, checked by
 :func:`mrfob_control.core.passivity.guard` for that joint's nominal ``J_m`` and ``k`` and
 its PD) is rejected with the violated condition, unless ``allow_non_passive`` is true (then
-accepted with a warning). A change refused for one joint changes nothing.
+accepted with a warning). A setting whose sampled loop is unstable at this node's rate
+(:func:`mrfob_control.core.passivity.loop_stability`) is rejected always, naming the pole and
+the bound, at start-up too; one that is unstable only with a tick of delay or ticks
+gain_scale_interval apart is accepted with a warning. A change refused for one joint changes
+nothing.
 
 Timing (``timing``): the real-time and the lockstep drivers of
 :mod:`mrfob_control.control_timing` (a tick on wall time, or once a step's inputs are in). In
@@ -35,6 +39,7 @@ controller's parameter events then carry simulation time, as its states do.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -42,7 +47,7 @@ from mrfob_control.control_timing import LockstepControl, RealtimeControl
 from mrfob_control.controller_io import ControllerOutputs
 from mrfob_control.core.compensation import ControllerParams, I_TAU_REF, I_THETA_DOT, I_VALID
 from mrfob_control.core.joints import JointControllers
-from mrfob_control.core.passivity import guard, GuardVerdict, PDClosed
+from mrfob_control.core.passivity import guard, GuardVerdict, LoopTiming, PDClosed
 from mrfob_control.interfaces import make_io
 from mrfob_control.ros.diagnostics import Diagnostics, ERROR, OK, RateMeter, Status, WARN
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
@@ -58,10 +63,15 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 
 _JOINT = Schema('joint', CONTROLLER_JOINT)
-# Per-joint parameters that make up ControllerParams (all live), and what the guard judges.
+# Per-joint parameters that make up ControllerParams (all live), and what the guard judges
+# (the sampled loop's stability depends on the PD and the velocity source too).
 _CORE = tuple(p.name for p in _JOINT.feeding())
-_GUARDED = ('mode', 'J_r', 'f_r', 'omega_q', 'allow_non_passive')
+_GUARDED = ('mode', 'J_r', 'f_r', 'omega_q', 'P', 'D', 'omega_d', 'velocity', 'omega_v',
+            'allow_non_passive')
 _WARN_EVERY = 1.0  # [s] per joint, at most one warning about its input
+# [s] in-band loop latency, median at 2 kHz on the development machine (docs/realtime.md,
+# 0.5-1.5 ms): a period at most this long really has a tick of delay, a longer one less.
+_LOOP_LATENCY = 1e-3
 
 
 class ControllerNode(LifecycleNode):
@@ -145,14 +155,17 @@ class ControllerNode(LifecycleNode):
                          at_start: bool = False, prefix: str | None = None) -> str | None:
         """Return a rejection reason, or None (warn when allowed or only sampled-data fails).
 
-        With several joints the reason starts with ``prefix`` (the parameters being set) or
-        the joint's name.
+        An unstable sampled loop is refused even with allow_non_passive (it diverges). With
+        several joints the reason starts with ``prefix`` (the parameters being set) or the
+        joint's name.
         """
         verdict = self._verdicts[joint] = self._verdict(joint, params)
         if verdict is None:
             return None
         if prefix is None:
             prefix = f'{joint}: ' if len(self.joints) > 1 else ''
+        if not verdict.stable:
+            return prefix + verdict.stability.reason
         if not verdict.passive:
             text = f'{prefix}passivity: {verdict.reason}'
             if not allow:
@@ -169,13 +182,30 @@ class ControllerNode(LifecycleNode):
         """Return the passivity guard's verdict of a joint's MR-FOB setting (None: no MR-FOB).
 
         The one rule of :func:`~mrfob_control.core.passivity.guard` (``analyze`` and the
-        ``passivity`` command apply it too), with this joint's nominal J_m, k and its PD.
+        ``passivity`` command apply it too), with this joint's nominal J_m, k and its PD
+        (docs/passivity.md, "Stability of the sampled loop"): a loop unstable at this rate
+        without delay is refused. In real time two risks warn: one tick of delay (when the
+        period is below the measured loop latency), the observer integrating the torque the
+        actuator reports (interface mrfob) or its own command (joint_state); and ticks
+        gain_scale_interval apart, the longest interval run at full gains.
         """
         if params.compensation != 'mrfob':
             return None
+        loop = LoopTiming(self.period, velocity=params.velocity,
+                          omega_v=params.velocity_params.omega_v)
+        risks = []
+        if self.timing == 'realtime':
+            if self.period <= _LOOP_LATENCY:
+                torque = 'applied' if self.interface == 'mrfob' else 'command'
+                risks.append(('with one tick of delay',
+                              dataclasses.replace(loop, delay=1, observer_torque=torque)))
+            if self.gain_scale_interval > self.period:
+                risks.append((f'when ticks come {self.gain_scale_interval * 1e3:g} ms apart (the '
+                              'gains are scaled only beyond gain_scale_interval)',
+                              dataclasses.replace(loop, period=self.gain_scale_interval)))
         return guard(self.get_parameter(self._name(joint, 'J_m')).value,
                      self.get_parameter(self._name(joint, 'k')).value, params.J_r, params.f_r,
-                     params.omega_q, sample_period=self.period,
+                     params.omega_q, timing=loop, risks=risks,
                      pd=PDClosed(P=params.pd.P, D=params.pd.D, omega_d=params.pd.omega_d))
 
     def _validate(self, parameters) -> SetParametersResult:

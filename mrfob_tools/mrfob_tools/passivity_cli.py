@@ -9,7 +9,10 @@ Usage::
 By default prints the verdict the controller's passivity guard gives the setting
 (:func:`mrfob_control.core.passivity.guard`, the rule ``ros2 param set`` and ``analyze`` use):
 the environment and control ports in continuous time decide; with ``--rate_hz`` the
-sampled-data case at that rate is added and can only warn. ``--port P`` (repeatable, or
+sampled-data case at that rate is added and can only warn, and the stability of the sampled
+loop is judged with the exact stable omega_q range: without delay (a setting unstable there is
+refused) and with the one tick of delay of a real-time loop (interface mrfob and joint_state;
+these warn). ``--port P`` (repeatable, or
 ``all``) studies the chosen ports instead: every termination, continuous and sampled-data
 (``--delay``: one sample of computation delay), the friction-port rows and the net friction
 map theta' -> tau_frc - tau_frc_hat (docs/passivity.md). Each row: verdict, min Re[Z(jw)], the
@@ -29,6 +32,7 @@ import sys
 from mrfob_control.core.passivity import (
     PORTS,
     EnvironmentImpedance,
+    LoopTiming,
     PDClosed,
     Report,
     Sampling,
@@ -36,7 +40,9 @@ from mrfob_control.core.passivity import (
     check_net_friction,
     check_port,
     guard,
+    loop_stability,
     port_model,
+    stable_omega_q,
     standard_cases,
 )
 from mrfob_tools.cli import CommandParser, report_error
@@ -209,11 +215,41 @@ def _run_check(argv: list[str]) -> int:
     return 1 if bad else 0
 
 
+# The loops the controller judges (ControllerNode._verdict): label, delay, observer torque,
+# and whether an unstable one refuses the setting (else it warns).
+LOOPS = (('no delay: refused if unstable (lockstep, offline, real time)', 0, 'command', True),
+         ('one tick, applied torque: warns (real time, interface mrfob)', 1, 'applied', False),
+         ('one tick, own command: warns (real time, interface joint_state)', 1, 'command',
+          False))
+
+
+def _stability_lines(s: dict, period: float) -> tuple[list[str], bool]:
+    """Return one line per loop of LOOPS (verdict, exact stable omega_q range), and refused.
+
+    Without friction (f_m = 0), as the controller judges it.
+    """
+    lines, refused = [], False
+    for label, delay, torque, refuses in LOOPS:
+        timing = LoopTiming(period, delay, torque)
+        verdict = loop_stability(s['params'], s['pd'], timing)
+        rng = stable_omega_q(s['params'], s['pd'], timing)
+        if rng is None:
+            exact = 'no omega_q is stable'
+        elif rng[0] == 0.0:
+            exact = f'stable for omega_q < {rng[1]:.6g} rad/s' if rng[1] < math.inf else \
+                'stable for every omega_q'
+        else:
+            exact = f'stable for omega_q in ({rng[0]:.6g}, {rng[1]:.6g}) rad/s'
+        lines.append(f'  {label}: {verdict.reason} [exact: {exact}]')
+        refused |= refuses and not verdict.stable
+    return lines, refused
+
+
 def _guard_verdict(s: dict, margin: bool) -> int:
     """Print the controller's own verdict (:func:`guard`, what ``ros2 param set`` is judged by)."""
     if s['sampling'] is not None and s['sampling'].delay:
         raise UsageError('--delay belongs to the study of the ports (give --port ...): the '
-                         "controller's guard has no computation delay")
+                         "controller's guard judges the loop with and without delay by itself")
     p = s['params']
     period = None if s['sampling'] is None else s['sampling'].period
     verdict = guard(p.J_m, p.k, p.J_r, p.f_r, p.omega_q, sample_period=period, pd=s['pd'],
@@ -224,10 +260,19 @@ def _guard_verdict(s: dict, margin: bool) -> int:
           ' time decide (Lemmas 1, 3, 4); the sampled-data case at the controller rate only '
           "warns (the paper's guarantee is continuous-time). The friction-port rows (eqs. 12, "
           '13, 16, which do not follow from the model) and the net friction map: --port all.')
-    if verdict.passive:
+    refused = False
+    if period is not None:
+        print('\nstability of the sampled loop, spring end free and environment locked, no '
+              'friction:')
+        lines, refused = _stability_lines(s, period)
+        print('\n'.join(lines))
+    if verdict.passive and not refused:
         print('result: PASSIVE: the controller accepts this setting'
               + (f'\nwarning: {verdict.warning}' if verdict.warning else ''))
         return 0
+    if verdict.passive:
+        print(f'result: UNSTABLE: the controller refuses this setting: {verdict.reason}')
+        return 1
     print(f'result: NOT PASSIVE: the controller refuses this setting: {verdict.continuous.reason}')
     return 1
 

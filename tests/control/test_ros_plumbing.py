@@ -1,13 +1,14 @@
-"""Node plumbing in mrfob_control.ros: the default DDS transport and the arrival-gap meter."""
+"""Node plumbing in mrfob_control.ros: DDS transport, dead processes' shared memory, gap meter."""
 
 from __future__ import annotations
 
+import fcntl
 import os
 from pathlib import Path
 import shutil
 import time
 
-from mrfob_control.ros.transport import choose_transport
+from mrfob_control.ros.transport import choose_transport, reclaim_dead_segments
 from mrfob_tools.processes import start_group, stop_groups
 import pytest
 
@@ -27,6 +28,36 @@ def test_udp_only_unless_the_user_configured_fast_dds():
     assert choose_transport(env).startswith('shared memory and UDP (ROS_AUTOMATIC_DISCOVERY')
     env = {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}
     assert choose_transport(env) is None and env == {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}
+
+
+def test_reclaim_removes_the_files_of_dead_processes_only(tmp_path):
+    """Unheld settled locks go with their segment or port; held or fresh ones and others stay."""
+    def make(*names, age=10.0):
+        for n in names:
+            (tmp_path / n).write_bytes(b'')
+            os.utime(tmp_path / n, (time.time() - age, time.time() - age))
+
+    dead, live, fresh = 'fastrtps_0123456789abcdef', 'fastrtps_fedcba9876543210', \
+        'fastrtps_00000000000000aa'
+    make(dead, f'{dead}_el', live, f'{live}_el')
+    make(fresh, f'{fresh}_el', age=0.0)  # being created: Fast DDS locks it right after
+    make('fastrtps_port7411', 'fastrtps_port7411_el', 'sem.fastrtps_port7411_mutex')
+    make('fastrtps_port7413', 'fastrtps_port7413_el', 'fastrtps_port7413_sl',
+         'sem.fastrtps_port7413_mutex')
+    others = ['sem.mp-abc', 'lttng-ust-wait-6', 'fastrtps_port9999', 'fastrtps_shm_x_el']
+    make(*others)
+    held = [os.open(tmp_path / n, os.O_RDONLY) for n in (f'{live}_el', 'fastrtps_port7413_sl')]
+    try:
+        for fd in held:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a live participant holds it
+        assert reclaim_dead_segments(tmp_path) == 5
+    finally:
+        for fd in held:
+            os.close(fd)
+    assert sorted(os.listdir(tmp_path)) == sorted(
+        [live, f'{live}_el', fresh, f'{fresh}_el', 'fastrtps_port7413', 'fastrtps_port7413_el',
+         'fastrtps_port7413_sl', 'sem.fastrtps_port7413_mutex', *others])
+    assert reclaim_dead_segments(tmp_path / 'missing') == 0
 
 
 def _shm_segments_of(pid: int) -> set[str]:
@@ -51,8 +82,12 @@ def _children(pid: int) -> list[int]:
 
 @pytest.mark.ros
 @pytest.mark.parametrize(('user', 'shm'), [(None, False), ('DEFAULT', True)])
-def test_a_ros2_run_node_maps_no_shared_memory_by_default(tmp_path, user, shm):
-    """`ros2 run` reference: no SHM segment by default; Fast DDS's DEFAULT if the user asks."""
+@pytest.mark.parametrize(('run', 'needle'), [
+    (['mrfob_control', 'reference'], 'ready:'),
+    (['mrfob_tools', 'record', '-o', 'BAG'], 'recording to'),  # took Fast DDS's default before
+])
+def test_a_ros2_run_node_maps_no_shared_memory_by_default(tmp_path, user, shm, run, needle):
+    """A node or the recorder: no SHM segment by default; Fast DDS's DEFAULT if the user asks."""
     ros2 = shutil.which('ros2')
     if ros2 is None:
         pytest.fail('no `ros2` on PATH (run through scripts/in_env)', pytrace=False)
@@ -62,14 +97,15 @@ def test_a_ros2_run_node_maps_no_shared_memory_by_default(tmp_path, user, shm):
     env['PYTHONUNBUFFERED'] = '1'
     # The default range: under LOCALHOST (tests/conftest.py) rmw_fastrtps maps SHM itself.
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
-    log = tmp_path / 'reference.log'
-    p = start_group([ros2, 'run', 'mrfob_control', 'reference', '--ros-args', '-r',
+    log = tmp_path / 'node.log'
+    args = [str(tmp_path / 'bag') if a == 'BAG' else a for a in run]
+    p = start_group([ros2, 'run', *args, '--ros-args', '-r',
                      f'__node:=transport_probe_{user or "default"}'], log=log, env=env)
     try:
         end = time.monotonic() + 60.0
-        while 'ready:' not in log.read_text() and time.monotonic() < end:
+        while needle not in log.read_text() and time.monotonic() < end:
             time.sleep(0.1)
-        assert 'ready:' in log.read_text(), log.read_text()
+        assert needle in log.read_text(), log.read_text()
         assert bool(_shm_segments_of(p.pid)) == shm
     finally:
         stop_groups([p], grace=10.0)
