@@ -104,6 +104,22 @@ else
   stamp_set build "$build_hash"
 fi
 
+STEP='numba cache'
+# numba's on-disk cache (cache=True) is invalidated by the file of the function it compiled,
+# not by the files of the jitted functions it calls: after a change of such a callee (a new
+# argument of pd_step, say) a caller whose own file did not change would run its stale
+# machine code. So the cache goes whenever any package source changed.
+src_hash="$(cd "$ROOT" && find "${PACKAGES[@]}" -type f -name '*.py' -print0 | sort -z \
+            | xargs -0 cat | sha256sum | cut -d' ' -f1)"
+if stamp_ok numba "$src_hash"; then
+  log 'numba cache: up to date'
+else
+  (cd "$ROOT" && find "${PACKAGES[@]}" -path '*/__pycache__/*' \( -name '*.nbi' -o -name '*.nbc' \) \
+     -delete)
+  log 'numba cache: cleared (sources changed; the kernels compile again on first use)'
+  stamp_set numba "$src_hash"
+fi
+
 STEP='ros2 command'
 # Never shadow a real ros2cli: install the stand-in only where no other `ros2` is on PATH.
 other_ros2="$(PATH="${PATH#"$VENV/bin:"}" command -v ros2 || true)"
