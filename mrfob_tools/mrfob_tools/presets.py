@@ -52,6 +52,11 @@ JOINT_PRESETS = {
                    'joint1 as the validation preset (Fig. 7, MR-FOB f_r = f_m), joint2 the '
                    'same actuator and environment with the MR-FOB f_r = 0; JointState on '
                    '/joint_states, effort commands on /effort_controller/commands'),
+    'six_joints': ((('fig7', 3),) * 6, tuple(f'joint{i}' for i in range(1, 7)),
+                   'six series-elastic joints in the ros2_control profile (joint_state), each '
+                   'as the validation preset (Fig. 7, MR-FOB f_r = f_m) with its own actuator '
+                   'and environment: the real-time load of a six-joint arm with one JointState '
+                   'in and one effort command out per period'),
 }
 # Set per run (command line), not by a preset.
 _PER_RUN = {'timing', 'duration', 'tau_max', 'use_sim_time'}
