@@ -20,7 +20,8 @@ from typing import IO
 
 from mrfob_control.ros.transport import reclaim_dead_segments
 
-__all__ = ['CpuHogs', 'clean_dead_dds_segments', 'signal_group', 'start_group', 'stop_groups']
+__all__ = ['CpuHogs', 'clean_dead_dds_segments', 'process_tree', 'rss_mb', 'signal_group',
+           'start_group', 'stop_groups', 'tree_cpu_seconds']
 
 
 def start_group(cmd: Sequence[str], *, log: Path | str | IO | None = None,
@@ -94,6 +95,54 @@ def clean_dead_dds_segments() -> bool:
     """
     reclaim_dead_segments()
     return True
+
+
+def _stat(pid: int) -> list[str] | None:
+    try:
+        with open(f'/proc/{pid}/stat', 'rb') as f:
+            return f.read().rsplit(b')', 1)[1].decode().split()
+    except (OSError, IndexError):
+        return None
+
+
+def process_tree(root: int) -> list[int]:
+    """Return ``root`` and every live descendant process of it (from /proc)."""
+    parent = {}
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            fields = _stat(int(entry))
+            if fields is not None:
+                parent[int(entry)] = int(fields[1])
+    out, frontier = [root], {root}
+    while frontier:
+        kids = {p for p, pp in parent.items() if pp in frontier and p not in out}
+        out += sorted(kids)
+        frontier = kids
+    return out
+
+
+def tree_cpu_seconds(pids: Iterable[int]) -> float:
+    """User + system CPU time [s] the processes used so far (gone ones count 0)."""
+    tick = os.sysconf('SC_CLK_TCK')
+    total = 0
+    for pid in pids:
+        fields = _stat(pid)
+        if fields is not None:
+            total += int(fields[11]) + int(fields[12])
+    return total / tick
+
+
+def rss_mb(pids: Iterable[int]) -> float:
+    """Resident set size summed over the processes [MB] (gone ones count 0)."""
+    total = 0
+    for pid in pids:
+        try:
+            with open(f'/proc/{pid}/status') as f:
+                total += next((int(line.split()[1]) for line in f
+                               if line.startswith('VmRSS:')), 0)
+        except OSError:
+            pass
+    return total / 1024.0
 
 
 _HOG = 'import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n'
