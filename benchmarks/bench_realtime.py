@@ -138,7 +138,7 @@ def _measure(cmd: list[str], seconds: float, log: Path, env: dict) -> dict:
         proc.wait(timeout=seconds + 90)
     finally:
         stop_groups([proc], grace=20.0)
-    return {'cores': (c1 - c0) / (w1 - w0), 'rss_mb': rss, 'processes': len(pids)}
+    return {'cores': (c1 - c0) / (w1 - w0), 'rss_mb': rss, 'n_processes': len(pids)}
 
 
 def run_bringup(preset: str, processes: str, seconds: float, workdir: Path, env: dict) -> dict:
