@@ -7,6 +7,7 @@ import dataclasses
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from mrfob_tools.analyze import load_run
+from mrfob_tools.bag import decode_messages, is_fixed_layout, open_bag, read_raw
 from mrfob_tools.experiment import run_experiment
 from mrfob_tools.offline.runner import simulate
 from mrfob_tools.offline.scenario import load_scenario
@@ -63,8 +64,8 @@ def test_report_table_matches_offline_rmse(experiment):
     assert (report.parent / 'comparison.png').stat().st_size > 10_000
 
 
-def test_bag_opens_with_anyreader_and_mcap_without_registration(experiment):
-    """The bag decodes with AnyReader and with the mcap reader, from its own schemas."""
+def test_bag_opens_with_anyreader_without_registration(experiment):
+    """The bag decodes with rosbags' AnyReader from its own stored definitions."""
     out, _ = experiment
     bag = sorted((out / 'bags').iterdir())[2]
     with AnyReader([bag]) as reader:
@@ -73,17 +74,65 @@ def test_bag_opens_with_anyreader_and_mcap_without_registration(experiment):
         first = next(reader.messages(connections=conns))
         msg = reader.deserialize(first[2], conns[0].msgtype)
         assert msg.mode == 'mrfob'
-    mcap_file = next(bag.glob('*.mcap'))
-    with mcap_file.open('rb') as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        summary = reader.get_summary()
-        assert summary is not None and summary.chunk_indexes
-        decoded = 0
-        for _, channel, _, msg in reader.iter_decoded_messages(topics=['/controller_state']):
-            assert channel.topic == '/controller_state'
-            assert msg.mode == 'mrfob' and msg.j_r == 0.154
-            decoded += 1
-        assert decoded == round(DURATION * 2000) + 1
+
+
+def _field(msg, path: str):
+    for name in path.split('.'):
+        msg = getattr(msg, name)
+    return msg
+
+
+def test_every_message_decodes_with_the_independent_mcap_ros2_reader(experiment):
+    """mcap_ros2 decodes every message of every topic from the file's schemas; values agree.
+
+    mcap-ros2-support parses the ros2msg schemas stored in the file and decodes CDR with code
+    of its own (neither rosbags nor this project's reader): its counts per topic equal
+    open_bag's, and every numeric field of the fixed-layout topics (the mrfob messages
+    included) equals the project's bulk decoder's, message by message.
+    """
+    out, _ = experiment
+    bag_dir = sorted((out / 'bags').iterdir())[2]
+    decoded: dict[str, list] = {}
+    schemas = set()
+    for path in sorted(bag_dir.glob('*.mcap')):
+        with path.open('rb') as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            summary = reader.get_summary()
+            assert summary is not None and summary.chunk_indexes, path.name
+            for schema, channel, _, msg in reader.iter_decoded_messages(log_time_order=False):
+                assert schema.encoding == 'ros2msg' and channel.message_encoding == 'cdr'
+                schemas.add(schema.name)
+                decoded.setdefault(channel.topic, []).append(msg)
+    bag = open_bag(bag_dir)
+    assert {t: len(m) for t, m in decoded.items()} == {t: i.count for t, i in bag.topics.items()}
+    assert {'mrfob_interfaces/msg/ControllerState', 'mrfob_interfaces/msg/ActuatorState',
+            'mrfob_interfaces/msg/SimGroundTruth', 'mrfob_interfaces/msg/EnvironmentState',
+            'rcl_interfaces/msg/ParameterEvent'} <= schemas
+    raw = read_raw(bag)
+    compared = 0
+    for topic, info in bag.topics.items():
+        if not is_fixed_layout(bag.typestore, info.msgtype):
+            assert info.msgtype == 'rcl_interfaces/msg/ParameterEvent', topic
+            for a, b in zip(raw[topic].data, decoded[topic], strict=True):
+                a = bag.deserialize(a, info.msgtype)
+                assert a.node == b.node
+                for k in ('new_parameters', 'changed_parameters'):
+                    assert [(p.name, p.value.type) for p in getattr(a, k)] == \
+                        [(p.name, p.value.type) for p in getattr(b, k)], f'{topic} {k}'
+            compared += 1
+            continue
+        ours = decode_messages(raw[topic].data, info.msgtype, bag.typestore)
+        for name, values in ours.items():
+            if values.dtype.kind in 'biuf':
+                theirs = np.array([_field(m, name) for m in decoded[topic]], dtype=values.dtype)
+                np.testing.assert_array_equal(theirs, values, err_msg=f'{topic} {name}')
+                compared += 1
+    assert compared > 40  # the numeric fields of the five mrfob topics, not a handful
+    ticks = [m.tick for m in decoded['/controller_state']]
+    assert ticks == list(range(ticks[0], ticks[0] + len(ticks)))
+    assert {m.mode for m in decoded['/controller_state']} == {'mrfob'}
+    assert decoded['/controller_state'][0].j_r == 0.154
+    assert len(decoded['/controller_state']) == round(DURATION * 2000) + 1
 
 
 def test_a_failing_run_is_named_with_the_end_of_its_log(tmp_path):

@@ -120,7 +120,7 @@ _KILLED_WRITER = textwrap.dedent("""
     c = w.add_connection('/controller_state', 'mrfob_interfaces/msg/ControllerState')
     for i, d in enumerate(datas):
         w.write(c, 1000 + i, d)
-    pending = len(w._storage.chunk.msgs[c.id])
+    pending = w._storage.chunk_messages
     print(n - pending, flush=True)
     os.kill(os.getpid(), signal.SIGKILL)
 """)

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import datetime
 from pathlib import Path
 
-from ruamel.yaml import YAML, YAMLError
+import yaml
 
 from .errors import BagReadError
 from .reader import open_bag
@@ -104,7 +104,7 @@ def summarize(path: Path | str) -> BagSummary:
 
 def _from_metadata(path: Path, meta: Path) -> BagSummary:
     try:
-        info = YAML(typ='safe').load(meta.read_text('utf8'))['rosbag2_bagfile_information']
+        info = yaml.safe_load(meta.read_text('utf8'))['rosbag2_bagfile_information']
         topics = tuple(
             TopicSummary(
                 name=t['topic_metadata']['name'], msgtype=t['topic_metadata']['type'],
@@ -119,7 +119,7 @@ def _from_metadata(path: Path, meta: Path) -> BagSummary:
             start_ns=int(info['starting_time']['nanoseconds_since_epoch']),
             duration_ns=int(info['duration']['nanoseconds']),
             message_count=int(info['message_count']), topics=topics)
-    except (YAMLError, KeyError, TypeError, ValueError, AttributeError) as exc:
+    except (yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError) as exc:
         msg = f'cannot read {meta}: {type(exc).__name__}: {exc}'.splitlines()[0]
         raise BagReadError(msg) from None
 
@@ -128,7 +128,7 @@ def _qos_list(topic_metadata: dict) -> list[dict]:
     """Offered QoS profiles as dicts (v9: a list; v8 and older: YAML text of the list)."""
     profiles = topic_metadata.get('offered_qos_profiles') or []
     if isinstance(profiles, str):
-        profiles = YAML(typ='safe').load(profiles) or []
+        profiles = yaml.safe_load(profiles) or []
     return [p for p in profiles if isinstance(p, dict)]
 
 

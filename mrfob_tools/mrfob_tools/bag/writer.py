@@ -2,13 +2,14 @@
 
 :class:`BagWriter` writes what a subscription hands over, untouched (no deserialise/serialise
 round trip), into a rosbag2 directory (``metadata.yaml`` + one storage file per split):
-MCAP by default, sqlite3 on request. It uses the storage writers of ``rosbags`` (the MCAP and
-sqlite3 plugins of :class:`rosbags.rosbag2.Writer`) and differs from that class in four ways,
-which is why it is not used as is:
+MCAP by default, sqlite3 on request. MCAP files are written with the public
+:class:`mcap.writer.Writer` of the ``mcap`` package, in the records rosbag2's MCAP plugin
+writes; sqlite3 files with :mod:`sqlite3` in rosbag2's table layout. ``rosbags.rosbag2.Writer``
+is not used because it lacks four things this recorder needs:
 
 - split by duration and/or size: ``<name>_0.mcap``, ``<name>_1.mcap``, ... in one directory,
   all listed in ``metadata.yaml`` (the layout ``ros2 bag record --max-bag-duration`` makes);
-- a chunk size of :data:`CHUNK_SIZE` instead of rosbags' fixed 1 MiB, plus a maximum chunk age
+- a chunk size of :data:`CHUNK_SIZE` instead of a fixed 1 MiB, plus a maximum chunk age
   :data:`CHUNK_AGE`, and the file is flushed to the operating system after every chunk;
 - refusal to overwrite unless ``overwrite=True``, which removes only a directory that looks like
   a bag (``metadata.yaml`` or storage files inside, nothing else);
@@ -34,16 +35,15 @@ recorder). For sqlite3 a SIGKILL loses the messages since the last commit (flush
 
 from __future__ import annotations
 
-from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib.metadata import version as package_version
-from io import BytesIO, StringIO
 from pathlib import Path
 import shutil
 import sqlite3
 import time
 
+from mcap.writer import CompressionType, Writer as McapStreamWriter
 from rosbags.interfaces import (
     Connection,
     ConnectionExtRosbag2,
@@ -51,11 +51,8 @@ from rosbags.interfaces import (
     MessageDefinitionFormat,
     Qos,
 )
-from rosbags.rosbag2.metadata import dump_qos_v9
-from rosbags.rosbag2.storage_mcap import McapWriter, PendingChunk, write_record, write_string
-from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys.store import Typestore
-from ruamel.yaml import YAML
+import yaml
 
 from .errors import BagExistsError, BagWriteError
 from .typestore import mrfob_typestore
@@ -67,68 +64,62 @@ CHUNK_AGE = 0.5  # maximum age of an open MCAP chunk [s]
 STORAGES = ('mcap', 'sqlite3')
 _BAG_VERSION = 9  # rosbag2 metadata version of Jazzy
 _BAG_SUFFIXES = ('.mcap', '.db3', '.db3-journal', '.db3-wal', '.db3-shm')
+_MESSAGE_RECORD = 31  # bytes of an MCAP message record besides its data (opcode, length, ...)
+_LIBRARY = f'mrfob_tools BagWriter (mcap {package_version("mcap")})'
 
 
-def _identity(data: bytes) -> bytes:
-    return data
+class _McapFile:
+    """One MCAP storage file of a bag, written by the ``mcap`` package's :class:`Writer`.
 
-
-class _McapFile(McapWriter):
-    """rosbags' MCAP storage writer with a given file name, chunk size and age, and flushing."""
+    The records are those of rosbag2's MCAP storage plugin: profile ``ros2``, a ``ros2msg``
+    schema per message type, a ``cdr`` channel per topic whose metadata holds the offered QoS
+    profiles (YAML text) and the RIHS01 type hash, a ``rosbag2`` metadata record with the
+    file's metadata at the end. The writer's own size-based chunking is switched off: chunks
+    close here, on size or age, and every closed chunk goes to the operating system at once.
+    """
 
     def __init__(self, path: Path, chunk_size: int, chunk_age: float) -> None:
-        # McapWriter.__init__ names the file after the bag directory; split files need their
-        # own names, so the few lines of its constructor are repeated here.
         self.path = path
-        self.bio = path.open('xb')
-        self.bio.write(b'\x89MCAP\x30\r\n')
-        rec = BytesIO()
-        write_string(rec, 'ros2')
-        write_string(rec, f'rosbags-{package_version("rosbags")}')
-        write_record(self.bio, 0x01, rec)
-        self.schemas = []
-        self.channels = []
-        self.chunks = []
-        self.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
-        self.compression = ''
-        self.compressor = _identity
-        self.message_start_time = 2**63 - 1
-        self.message_end_time = 0
-        self.channel_stats = {}
+        self.stream = path.open('xb')
+        self.writer = McapStreamWriter(self.stream, chunk_size=2**62,
+                                       compression=CompressionType.NONE)
+        self.writer.start(profile='ros2', library=_LIBRARY)
+        self.schemas: dict[str, int] = {}
+        self.channels: dict[int, int] = {}  # connection id -> channel id
         self.chunk_size = chunk_size
         self.chunk_age = chunk_age
+        self.chunk_bytes = 0  # message records in the open chunk [bytes]
+        self.chunk_messages = 0  # messages in the open chunk (what a SIGKILL now loses)
         self.chunk_opened = None  # monotonic time of the first message of the open chunk [s]
 
+    def add_msgtype(self, connection: Connection) -> None:
+        """Store the message definition of ``connection``'s type (one schema per type)."""
+        self.schemas[connection.msgtype] = self.writer.register_schema(
+            connection.msgtype, 'ros2msg', connection.msgdef.data.encode())
+
+    def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
+        """Add the channel of ``connection`` (its type's schema must be stored already)."""
+        self.channels[connection.id] = self.writer.register_channel(
+            connection.topic, 'cdr', self.schemas[connection.msgtype],
+            {'offered_qos_profiles': offered_qos_profiles,
+             'topic_type_hash': connection.digest})
+
     def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
-        """Append one message record to the open chunk; close the chunk when full or old."""
-        chunk = self.chunk
-        if timestamp < self.message_start_time:
-            self.message_start_time = timestamp
-        if timestamp > self.message_end_time:
-            self.message_end_time = timestamp
-        self.channel_stats[connection.id] += 1
-        if timestamp < chunk.message_start_time:
-            chunk.message_start_time = timestamp
-        if timestamp > chunk.message_end_time:
-            chunk.message_end_time = timestamp
-        bio = chunk.bio
-        chunk.msgs[connection.id].append((timestamp, bio.tell()))
-        # Message record: opcode 0x05, length, channel id, sequence, log time, publish time, data.
-        bio.write(b'\x05' + (22 + len(data)).to_bytes(8, 'little')
-                  + connection.id.to_bytes(2, 'little') + b'\0\0\0\0'
-                  + timestamp.to_bytes(8, 'little') * 2)
-        bio.write(data)
+        """Append one message to the open chunk; close the chunk when full or old."""
+        self.writer.add_message(self.channels[connection.id], timestamp, data, timestamp)
+        self.chunk_bytes += _MESSAGE_RECORD + len(data)
+        self.chunk_messages += 1
         now = time.monotonic()
         if self.chunk_opened is None:
             self.chunk_opened = now
-        if bio.tell() >= self.chunk_size or now - self.chunk_opened >= self.chunk_age:
+        if self.chunk_bytes >= self.chunk_size or now - self.chunk_opened >= self.chunk_age:
             self.close_chunk()
 
     def close_chunk(self) -> None:
-        """Write the open chunk and its message indexes, then hand the bytes to the OS."""
-        super().close_chunk()
+        """Write the open chunk and its message indexes and hand the bytes to the OS."""
+        self.writer.flush()
+        self.chunk_bytes = self.chunk_messages = 0
         self.chunk_opened = None
-        self.bio.flush()
 
     def flush(self) -> None:
         """Close the open chunk if it holds messages older than the chunk age."""
@@ -138,23 +129,66 @@ class _McapFile(McapWriter):
 
     def pending_bytes(self) -> int:
         """Return the size of the file plus the open chunk [bytes]."""
-        return self.bio.tell() + self.chunk.bio.tell()
+        return self.stream.tell() + self.chunk_bytes
+
+    def close(self, version: int, metadata: str) -> None:
+        """Write the last chunk, the ``rosbag2`` metadata record and the summary; close."""
+        del version  # the MCAP plugin keeps it in the metadata text only
+        self.writer.flush()  # the last chunk first: the metadata record follows it
+        self.writer.add_metadata('rosbag2', {'serialized_metadata': metadata})
+        self.writer.finish()
+        self.stream.close()
 
 
-class _Sqlite3File(Sqlite3Writer):
-    """rosbags' sqlite3 storage writer with a given file name and commits on flush."""
+# rosbag2's sqlite3 storage layout (schema version 4, the one Jazzy writes and reads).
+_SQLITE_SCHEMA = """
+CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);
+CREATE TABLE metadata(id INTEGER PRIMARY KEY, metadata_version INTEGER NOT NULL,
+                      metadata TEXT NOT NULL);
+CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL,
+                    serialization_format TEXT NOT NULL, offered_qos_profiles TEXT NOT NULL,
+                    type_description_hash TEXT NOT NULL);
+CREATE TABLE message_definitions(id INTEGER PRIMARY KEY, topic_type TEXT NOT NULL,
+                                 encoding TEXT NOT NULL,
+                                 encoded_message_definition TEXT NOT NULL,
+                                 type_description_hash TEXT NOT NULL);
+CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL,
+                      timestamp INTEGER NOT NULL, data BLOB NOT NULL);
+CREATE INDEX timestamp_idx ON messages (timestamp ASC);
+INSERT INTO schema(schema_version, ros_distro) VALUES (4, 'jazzy');
+"""
+
+
+class _Sqlite3File:
+    """One sqlite3 storage file of a bag (rosbag2's layout), committed at every flush.
+
+    Written with :mod:`sqlite3` directly: rosbags' own sqlite3 writer is not public API, and
+    the layout is rosbag2's five tables above.
+    """
 
     def __init__(self, path: Path) -> None:
-        # Sqlite3Writer.__init__ names the file after the bag directory (see _McapFile).
         self.path = path
         self.conn = sqlite3.connect(f'file:{path}', uri=True)
-        self.conn.executescript(self.SQLITE_SCHEMA)
-        self.cursor = self.conn.cursor()
+        self.conn.executescript(_SQLITE_SCHEMA)
         self.bytes = 0
+
+    def add_msgtype(self, connection: Connection) -> None:
+        """Store the message definition of ``connection``'s type."""
+        self.conn.execute(
+            'INSERT INTO message_definitions (topic_type, encoding, encoded_message_definition,'
+            ' type_description_hash) VALUES (?, ?, ?, ?)',
+            (connection.msgtype, 'ros2msg', connection.msgdef.data, connection.digest))
+
+    def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
+        """Add the topic of ``connection``."""
+        self.conn.execute('INSERT INTO topics VALUES (?, ?, ?, ?, ?, ?)', (
+            connection.id, connection.topic, connection.msgtype, 'cdr', offered_qos_profiles,
+            connection.digest))
 
     def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
         """Insert one message row."""
-        super().write(connection, timestamp, data)
+        self.conn.execute('INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)',
+                          (connection.id, timestamp, data))
         self.bytes += len(data) + 24
 
     def flush(self) -> None:
@@ -164,6 +198,13 @@ class _Sqlite3File(Sqlite3Writer):
     def pending_bytes(self) -> int:
         """Return the approximate size of the database [bytes]."""
         return self.bytes
+
+    def close(self, version: int, metadata: str) -> None:
+        """Store the file's metadata, commit and close."""
+        self.conn.execute('INSERT INTO metadata (metadata_version, metadata) VALUES (?, ?)',
+                          (version, metadata))
+        self.conn.commit()
+        self.conn.close()
 
 
 @dataclass
@@ -296,7 +337,7 @@ class BagWriter:
                                      offered_qos_profiles=list(offered_qos_profiles)),
             owner=self)
         # metadata.yaml (v9) holds the profiles as a list; the storage files as YAML text.
-        self._qos_list[conn.id] = dump_qos_v9(list(offered_qos_profiles))
+        self._qos_list[conn.id] = _qos_dicts(offered_qos_profiles)
         self._qos[conn.id] = _yaml_dump(self._qos_list[conn.id]).strip()
         if all(c.msgtype != msgtype for c in self.connections):
             self._storage.add_msgtype(conn)
@@ -395,8 +436,23 @@ class BagWriter:
 
 
 def _yaml_dump(data) -> str:
-    yaml = YAML(typ='safe')
-    yaml.default_flow_style = False
-    stream = StringIO()
-    yaml.dump(data, stream)
-    return stream.getvalue()
+    return yaml.safe_dump(data, default_flow_style=False, sort_keys=False)
+
+
+def _duration(d) -> dict[str, int]:
+    return {'sec': d.sec, 'nsec': d.nsec}
+
+
+def _qos_dicts(profiles: Sequence[Qos]) -> list[dict]:
+    """Offered QoS profiles as rosbag2 metadata v9 writes them (a list of dicts).
+
+    Written here because rosbags keeps its own conversion out of its public API.
+    """
+    return [{'history': q.history.name.lower(), 'depth': q.depth,
+             'reliability': q.reliability.name.lower(),
+             'durability': q.durability.name.lower(),
+             'deadline': _duration(q.deadline), 'lifespan': _duration(q.lifespan),
+             'liveliness': q.liveliness.name.lower(),
+             'liveliness_lease_duration': _duration(q.liveliness_lease_duration),
+             'avoid_ros_namespace_conventions': q.avoid_ros_namespace_conventions}
+            for q in profiles]
