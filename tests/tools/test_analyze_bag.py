@@ -454,3 +454,107 @@ def test_an_unknown_environment_value_is_no_change_point():
                              (t[6], 'environment: k_e 5 -> 100')]
     run.j_r = np.array([0.154] * 3 + [0.2] * 5)
     assert (t[3], 'controller: J_r 0.154 -> 0.2') in _changes(run)
+
+
+def _late_environment_bag(path, t_env: float, t_set: float):
+    """Write 2 s of controller states (J_r 0.154 -> 0.2 at ``t_set``), environment from t_env."""
+    t, _ = _run(4000)
+    t_ns = 1_000_000_000 + np.round(t * 1e9).astype(np.int64)
+    stamps = {'header.stamp.sec': t_ns // 1_000_000_000,
+              'header.stamp.nanosec': t_ns % 1_000_000_000}
+    ctrl = encode_messages('mrfob_interfaces/msg/ControllerState', t.size, {
+        **stamps, 'mode': 'none', 'j_r': np.where(t < t_set, 0.154, 0.2),
+        'tick': np.arange(t.size)})
+    late = t >= t_env
+    env = encode_messages('mrfob_interfaces/msg/EnvironmentState', int(late.sum()), {
+        **{k: v[late] for k, v in stamps.items()}, 'j_e': 1.0, 'd_e': 20.0, 'k_e': 100.0})
+    with BagWriter(path) as w:
+        cs = w.add_connection('/controller_state', 'mrfob_interfaces/msg/ControllerState')
+        es = w.add_connection('/environment_state', 'mrfob_interfaces/msg/EnvironmentState')
+        j = 0
+        for i, stamp in enumerate(t_ns):
+            w.write(cs, int(stamp), ctrl[i])
+            if late[i]:
+                w.write(es, int(stamp), env[j])
+                j += 1
+    return path
+
+
+def test_a_segment_shows_the_environment_that_arrives_during_it(tmp_path):
+    """Environment from 0.3 s, J_r set at 1 s: both segments show J_e 1, d_e 20, k_e 100."""
+    rep = analyze_bag(_late_environment_bag(tmp_path / 'late', 0.3, 1.0), None, progress=False)
+    assert [s.t0 for s in rep.segments] == pytest.approx([0.0, 1.0])
+    for s in rep.segments:
+        assert (s.params['J_e'], s.params['d_e'], s.params['k_e']) == (1.0, 20.0, 100.0)
+    assert rep.segments[1].reason == 'controller: J_r 0.154 -> 0.2'
+    assert '| 0 | 0.000 | 1.000 | none | 0.154 | 0 | 0 | 1 | 20 | 100 |' in rep.markdown()
+
+
+def test_an_environment_first_known_in_a_later_segment_is_listed_there(tmp_path):
+    """Environment from 1.5 s, after the cut at 1 s: segment 1 says where its values begin."""
+    rep = analyze_bag(_late_environment_bag(tmp_path / 'later', 1.5, 1.0), None,
+                      progress=False)
+    s0, s1 = rep.segments
+    assert math.isnan(s0.params['k_e'])
+    assert s1.params['k_e'] == 100.0
+    assert s1.reason == ('controller: J_r 0.154 -> 0.2; environment: first state at 1.500 s: '
+                         'J_e 1, d_e 20, k_e 100')
+
+
+def test_the_whole_run_has_no_min_eps_where_no_segment_has_energies(tmp_path):
+    """Ground truth at every other tick (real time): no segment and no 'all' row energies."""
+    t, one = _run()
+    e_frc = 0.8 * t
+    e_frc[1::2] = np.nan
+    ctrl = {'tau_ref': one, 'tau_e': one, 'tau_err': 0.0 * one, 'mode': 'none',
+            'tau_frc_hat': 0.5 * one, 'theta_dot': 2.0 * one}
+    write_run_bag(tmp_path / 'rt', t, ctrl, ground_truth={'tau_frc': 0.4 * one, 'e_frc': e_frc},
+                  environment={'k_e': np.where(t < 2.0, 100.0, 1000.0)})
+    rep = analyze_bag(tmp_path / 'rt', None, progress=False)
+    assert len(rep.segments) == 2
+    for met in [rep.overall, *(s.metrics for s in rep.segments)]:
+        assert met['ground_truth_ticks'] > 0
+        assert not {'E_frc', 'E_MRFOB', 'min_eps_frc'} & set(met)
+    all_row = next(ln for ln in rep.markdown().splitlines() if ln.startswith('| all |'))
+    assert all_row.split('|')[15:18] == [' - ', ' - ', ' - ']
+
+
+def test_a_value_set_again_is_one_change(tmp_path):
+    """J_r := 0.2 announced four times (a resent request) and P := 5 twice: two changes."""
+    t, _ = _run()
+    ctrl = {'tau_ref': np.zeros_like(t), 'tau_err': np.zeros_like(t), 'mode': 'none',
+            'j_r': np.where(t < 1.0, 0.154, 0.2)}
+    events = [(0.0, '/controller', {'J_r': 0.154}), (1.0, '/controller', {'J_r': 0.2}),
+              (1.5, '/controller', {'J_r': 0.2}), (1.6, '/controller', {'J_r': 0.2}),
+              (1.7, '/controller', {'J_r': 0.2}), (2.5, '/controller', {'P': 5.0}),
+              (3.0, '/controller', {'P': 5.0}), (3.5, '/controller', {'J_r': 0.3})]
+    write_run_bag(tmp_path / 'again', t, ctrl, parameter_events=events)
+    rep = analyze_bag(tmp_path / 'again', None, progress=False)
+    assert [s.reason for s in rep.segments] == [
+        'start of run', 'controller.J_r := 0.2; controller: J_r 0.154 -> 0.2',
+        'controller.P := 5', 'controller.J_r := 0.3']
+    assert [s.t0 for s in rep.segments] == pytest.approx([0.0, 1.0, 2.5, 3.5])
+    assert len(rep.to_dict()['parameter_events']) == len(events)  # all of them, as recorded
+
+
+def test_progress_counts_the_messages_read_and_names_the_topics_skipped(tmp_path, capsys):
+    """100,000 messages of the topics analysed, 3,000 of /tau_ref not needed: both said."""
+    n = 50_000
+    t_ns = 1_000_000_000 + np.arange(n, dtype=np.int64) * 500_000
+    stamps = {'header.stamp.sec': t_ns // 1_000_000_000,
+              'header.stamp.nanosec': t_ns % 1_000_000_000}
+    path = tmp_path / 'big'
+    with BagWriter(path) as w:
+        for topic, msgtype, m, fields in (
+                ('/controller_state', 'ControllerState', n, {'mode': 'none'}),
+                ('/environment_state', 'EnvironmentState', n, {'k_e': 100.0}),
+                ('/tau_ref', 'TorqueReference', 3000, {})):
+            conn = w.add_connection(topic, f'mrfob_interfaces/msg/{msgtype}')
+            datas = encode_messages(conn.msgtype, m, {
+                **fields, **{k: v[:m] for k, v in stamps.items()}})
+            for stamp, data in zip(t_ns[:m], datas, strict=True):
+                w.write(conn, int(stamp), data)
+    analyze_bag(path, None)
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines[-1] == (f'analyze: reading {path}: 100.0 % (100000/100000 messages; '
+                         'not needed: 3000 of /tau_ref)')

@@ -24,8 +24,11 @@ splits the run into segments and reports per segment:
 
 Segments start at environment changes (EnvironmentState j_e, d_e, k_e), at changes of the
 controller parameters in force (ControllerState mode, j_r, f_r, omega_q) and at parameter
-changes on /parameter_events (stamp of the event); change points closer than ``--merge``
-seconds are one boundary (at the latest of them, when the change took effect).
+changes on /parameter_events (stamp of the event; an event that sets the value the parameter
+has already, e.g. a request sent again, is no change); change points closer than ``--merge``
+seconds are one boundary (at the latest of them, when the change took effect). A segment shows
+the environment's first state in it (a real-time recording starts before the first
+EnvironmentState); one first known in a later segment is listed in that segment's reason.
 
 Writes into DIR (default ``<BAG>_analysis``): ``metrics.json``, ``metrics.md``, ``signals.csv``
 (aligned signals at the ticks) and ``fig5.png``, ``fig7.png`` (and ``fig4.png`` with ground

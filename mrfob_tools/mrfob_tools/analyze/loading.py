@@ -84,20 +84,33 @@ def _find_topic(bag, msgtype: str, basename: str) -> str | None:
     return cands[0].name if cands else None
 
 
-def _progress_printer(label: str, stream=None) -> Callable[[int, int], None]:
+def _progress_printer(label: str, stream=None) -> Callable[[int, int, str], None]:
+    """Return ``show(done, total, skipped)``: a progress line at most every 0.5 s on stderr.
+
+    ``total`` counts the messages of the topics read; ``skipped`` says which are not.
+    """
     stream = stream or sys.stderr
     last = [0.0]
 
-    def show(done: int, total: int) -> None:
+    def show(done: int, total: int, skipped: str = '') -> None:
         now = time.monotonic()
         if done < total and now - last[0] < 0.5:
             return
         last[0] = now
         pct = 100.0 * done / total if total else 100.0
-        print(f'analyze: reading {label}: {pct:5.1f} % ({done}/{total} messages)',
+        print(f'analyze: reading {label}: {pct:5.1f} % ({done}/{total} messages{skipped})',
               file=stream, flush=True)
 
     return show
+
+
+def _skipped(bag, wanted: list[str]) -> str:
+    """Say which topics of ``bag`` are not read, and their messages ('' if none)."""
+    rest = sorted(t for t in bag.topics if t not in wanted)
+    if not rest:
+        return ''
+    count = sum(bag.topics[t].count for t in rest)
+    return f'; not needed: {count} of {", ".join(rest)}'
 
 
 def _param_value(v):
@@ -183,8 +196,12 @@ def _at_ticks(ticks: np.ndarray, stamps: np.ndarray, msgs: dict[str, np.ndarray]
 
 
 def load_run(path: Path | str, *, recover: bool = False, label: str | None = None,
-             progress: Callable[[int, int], None] | None = None) -> Run:
+             progress: Callable[[int, int, str], None] | None = None) -> Run:
     """Read a bag and return its signals aligned at the controller ticks.
+
+    ``progress(done, total, skipped)`` is called while reading (bags of 100,000 messages or
+    more): messages read and to read of the topics the analysis needs; ``skipped`` names the
+    others with their message count ('; not needed: N of /a, /b', or '').
 
     Raises
     ------
@@ -209,7 +226,14 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
         bag.topics['/parameter_events'].msgtype == _PE else None
     as_topic = _find_topic(bag, _AS, 'actuator_state')
     wanted = [t for t in (cs_topic, gt_topic, env_topic, pe_topic, as_topic) if t]
-    raw = read_raw(bag, wanted, progress=progress)
+    reading = None
+    if progress is not None:
+        skipped = _skipped(bag, wanted)
+
+        def reading(done: int, total: int) -> None:
+            progress(done, total, skipped)
+
+    raw = read_raw(bag, wanted, progress=reading)
     if not raw[cs_topic].data:
         msg = f'{cs_topic} in {path} holds no messages'
         raise NoDataError(msg)

@@ -13,7 +13,7 @@ from mrfob_tools.cli import format_number
 
 from .loading import ENV_FIELDS, Run
 
-__all__ = ['J_M_DEFAULT', 'K_DEFAULT', 'Segment', 'segment_run']
+__all__ = ['J_M_DEFAULT', 'K_DEFAULT', 'Segment', 'parameter_changes', 'segment_run']
 
 J_M_DEFAULT = 0.14  # Table I actuator inertia J_m [kg m^2]
 K_DEFAULT = 58.0  # Table I series stiffness k [N m/rad]
@@ -64,10 +64,27 @@ def _changes(run: Run) -> list[tuple[float, str]]:
             for before, i in pairs:
                 out.append((float(run.t[i]), f'{who}: {_SYMBOL[name]} {_change(x[before])} -> '
                                              f'{_change(x[i])}'))
-    for t_ev, node, name, value, changed in run.params:
-        if changed and name != 'use_sim_time' and 0.0 < t_ev <= run.t[-1]:
+    for t_ev, node, name, value in parameter_changes(run.params):
+        if name != 'use_sim_time' and 0.0 < t_ev <= run.t[-1]:
             out.append((t_ev, f'{node.lstrip("/")}.{name} := {_change(value)}'))
     return sorted(out)
+
+
+def parameter_changes(events) -> list[tuple[float, str, str, object]]:
+    """Return the (t, node, name, value) of the /parameter_events that change a value.
+
+    ``events`` are :attr:`Run.params` in bag order. An event that sets the value a parameter
+    already has (declared with it, or set to it before: a request sent again) changes
+    nothing and is left out, so one set is one change however often it was announced.
+    """
+    last: dict[tuple[str, str], object] = {}
+    out = []
+    for t_ev, node, name, value, changed in events:
+        key = (node, name)
+        if changed and not (key in last and last[key] == value):
+            out.append((t_ev, node, name, value))
+        last[key] = value
+    return out
 
 
 def _change(v) -> str:
@@ -86,16 +103,42 @@ def _boundaries(run: Run, merge: float) -> list[tuple[float, list[str]]]:
     return [(t_last, reasons) for _, t_last, reasons in groups]
 
 
-def _params_at(run: Run, i: int, t_i: float) -> dict:
+def _first_known(x: np.ndarray, i0: int, i1: int) -> float:
+    """Return the first finite value of ``x[i0:i1]`` (NaN if none)."""
+    known = np.flatnonzero(np.isfinite(x[i0:i1]))
+    return float(x[i0 + known[0]]) if known.size else math.nan
+
+
+def _params_at(run: Run, i: int, i1: int, t_i: float) -> dict:
+    """Return the parameters in force in the segment of ticks [i, i1) starting at t_i [s].
+
+    The environment's are its first state in the segment: one that starts before the first
+    environment state arrives (a real-time recording) holds no other, since a change of them
+    starts a segment.
+    """
     p = {_SYMBOL[k]: (str(getattr(run, k)[i]) if k == 'mode' else float(getattr(run, k)[i]))
          for k in _CONTROLLER_FIELDS}
     if run.has_env:
-        p.update({_SYMBOL[k]: float(getattr(run, k)[i]) for k in ENV_FIELDS})
+        p.update({_SYMBOL[k]: _first_known(getattr(run, k), i, i1) for k in ENV_FIELDS})
     for t_ev, _node, name, value, _ in run.params:
         if t_ev <= t_i + 1e-12 and name in ('P', 'D', 'J_m', 'k') and \
                 isinstance(value, (int, float)):
             p[name] = float(value)
     return p
+
+
+def _environment_appears(run: Run, before: dict, params: dict, i0: int, i1: int) -> str:
+    """Return a reason's part for an environment first known in this segment ('' if none).
+
+    Its first state is no change point (nothing was known before it), so a segment that
+    starts for another reason says where the environment values it shows come from.
+    """
+    if not all(math.isnan(before[_SYMBOL[k]]) and math.isfinite(params[_SYMBOL[k]])
+               for k in ENV_FIELDS):
+        return ''
+    first = i0 + int(np.flatnonzero(np.isfinite(run.k_e[i0:i1]))[0])
+    values = ', '.join(f'{_SYMBOL[k]} {_change(params[_SYMBOL[k]])}' for k in ENV_FIELDS)
+    return f'; environment: first state at {run.t[first]:.3f} s: {values}'
 
 
 def _step_like(r: np.ndarray) -> bool:
@@ -242,15 +285,16 @@ def segment_run(run: Run, merge: float, min_step: float, J_m: float, k: float,
     segs = []
     for s, (i0, i1) in enumerate(zip(idx[:-1], idx[1:], strict=True)):
         first_is_step = i0 == 0 or run.tau_ref[i0] != run.tau_ref[i0 - 1]
-        params = _params_at(run, i0, float(run.t[i0]))
+        params = _params_at(run, i0, i1, float(run.t[i0]))
+        if s and run.has_env:
+            reasons[s] += _environment_appears(run, segs[-1].params, params, i0, i1)
         t1 = float(run.t[i1]) if i1 < run.t.size else float(run.t[-1] + period)
         segs.append(Segment(s, i0, i1, float(run.t[i0]), t1, reasons[s], params,
                             _segment_metrics(run, i0, i1, min_step, first_is_step),
                             _passivity(params, period, J_m, k, cache)))
+    # The whole run under the segments' rules: eps_frc counted from the run's first tick with
+    # ground truth, energies only where ground truth pairs with nearly every tick.
     overall = _segment_metrics(run, 0, run.t.size, min_step, True)
-    if run.has_truth:
-        eps = run.eps_frc[np.isfinite(run.eps_frc)]
-        overall['min_eps_frc'] = m.min_eps(eps)
     if not energy:
         for d in [overall, *(s.metrics for s in segs)]:
             for key in ('E_frc', 'E_MRFOB', 'min_eps_frc'):
