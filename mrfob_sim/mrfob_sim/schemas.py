@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 from mrfob_control.core.friction import FRICTION_MODELS, LuGreFriction, StribeckFriction
-from mrfob_control.core.table_i import PRESETS
+from mrfob_control.core.table_i import COLUMNS
 from mrfob_control.schema import (
     for_joints,
     from_field,
@@ -144,7 +144,7 @@ ACTUATOR_JOINT = (
     spec('friction_model', 'string', 'stribeck', 'friction model of the simulated motor',
          choices=FRICTION_MODELS, read_only=True),
     spec('friction_preset', 'string', 'validation', 'Table I column the friction parameters '
-         'come from', choices=PRESETS, read_only=True),
+         'come from', choices=COLUMNS, read_only=True),
     *(_override(n) for n in FRICTION_OVERRIDES),
     *(_noise(n) for n in NOISE),
 )

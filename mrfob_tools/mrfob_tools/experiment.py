@@ -80,7 +80,7 @@ def _run_main(scenario_name: str, index: int, bag: Path, duration: float | None,
 
     ``progress T`` about once a second (T: simulation time [s]), ``done SUMMARY`` once the
     bag is closed, ``analysed`` once ``analysis`` is written (:func:`analyze_bag` with the
-    scenario as protocol) and the Report pickled to ``report``; the nodes' log goes to stderr.
+    scenario as protocol) and the RunReport pickled to ``report``; the nodes' log goes to stderr.
     """
     from mrfob_tools.analyze import analyze_bag
     from mrfob_tools.offline.scenario import load_scenario

@@ -22,8 +22,9 @@ from collections.abc import Sequence
 from pathlib import Path
 import sys
 import textwrap
+from typing import NamedTuple
 
-__all__ = ['JOINT_PRESETS', 'PRESETS', 'installed_config', 'main', 'render']
+__all__ = ['PRESETS', 'Preset', 'installed_config', 'main', 'preset_parameters', 'render']
 
 
 def installed_config(package: str) -> Path:
@@ -32,26 +33,32 @@ def installed_config(package: str) -> Path:
 
     return Path(get_package_share_directory(package)) / 'config'
 
-# preset name -> (scenario, index of its controller, what it sets up)
+
+class Preset(NamedTuple):
+    """A preset: the scenario run of each joint, the joint names, what it sets up."""
+
+    runs: tuple[tuple[str, int], ...]  # (scenario, index of its controller) per joint
+    joints: tuple[str, ...]  # (): one joint, plain names; else the joint_state profile
+    what: str
+
+
+# The one registry of presets: each writes <name>.yaml for both packages.
 PRESETS = {
-    'simulation': ('fig4b', 0, 'paper Section IV (Figs. 4-5): Table I simulation column, '
-                   'LuGre friction of eq. (18), stiff environment J_e = 1, k_e = 1000 '
-                   '(critically damped), 10 kHz, omega_q = 2 pi 100 rad/s, PD + MR-FOB with '
-                   'J_r = 1.1 J_m, f_r = 0, chirp reference 0 -> 15 Hz at 15 s'),
-    'validation': ('fig7', 3, 'paper Section V / Fig. 7 in simulation: Table I validation '
-                   'column, static friction of eq. (21), soft environment (J_e = 0.001, k_e = '
-                   '5, critically damped) switching to stiff (J_e = 1, k_e = 100, critically '
-                   'damped) at 15 s, 2 kHz, omega_q = 2 pi 20 rad/s, PD + MR-FOB with f_r = '
-                   'f_m, square-wave reference 0.6 + 0.2 sgn(sin(2 pi 0.2 t))'),
-}
-# preset name -> ((scenario, controller index) per joint, joint names, what it sets up): an
-# N-joint stack in the joint_state profile, joint i running the i-th pair.
-JOINT_PRESETS = {
-    'two_joints': ((('fig7', 3), ('fig7', 2)), ('joint1', 'joint2'),
-                   'two series-elastic joints in the ros2_control profile (joint_state): '
-                   'joint1 as the validation preset (Fig. 7, MR-FOB f_r = f_m), joint2 the '
-                   'same actuator and environment with the MR-FOB f_r = 0; JointState on '
-                   '/joint_states, effort commands on /effort_controller/commands'),
+    'simulation': Preset((('fig4b', 0),), (), 'paper Section IV (Figs. 4-5): Table I simulation '
+                         'column, LuGre friction of eq. (18), stiff environment J_e = 1, k_e = '
+                         '1000 (critically damped), 10 kHz, omega_q = 2 pi 100 rad/s, PD + '
+                         'MR-FOB with J_r = 1.1 J_m, f_r = 0, chirp reference 0 -> 15 Hz at 15 s'),
+    'validation': Preset((('fig7', 3),), (), 'paper Section V / Fig. 7 in simulation: Table I '
+                         'validation column, static friction of eq. (21), soft environment (J_e '
+                         '= 0.001, k_e = 5, critically damped) switching to stiff (J_e = 1, k_e '
+                         '= 100, critically damped) at 15 s, 2 kHz, omega_q = 2 pi 20 rad/s, PD '
+                         '+ MR-FOB with f_r = f_m, square-wave reference 0.6 + 0.2 sgn(sin(2 pi '
+                         '0.2 t))'),
+    'two_joints': Preset((('fig7', 3), ('fig7', 2)), ('joint1', 'joint2'),
+                         'two series-elastic joints in the ros2_control profile (joint_state): '
+                         'joint1 as the validation preset (Fig. 7, MR-FOB f_r = f_m), joint2 the '
+                         'same actuator and environment with the MR-FOB f_r = 0; JointState on '
+                         '/joint_states, effort commands on /effort_controller/commands'),
 }
 # Set per run (command line), not by a preset.
 _PER_RUN = {'timing', 'duration', 'tau_max', 'use_sim_time'}
@@ -78,26 +85,39 @@ def _yaml_value(value) -> str:
     return str(value)
 
 
-def _preset_text(name: str, nodes: Sequence[str]) -> str:
+def preset_parameters(name: str) -> dict[str, dict]:
+    """Return the node parameters of preset ``name`` per node (the mapping lockstep runs use).
+
+    Real-time timing; the per-run ones (duration, torque limits ...) are still in: the
+    preset files leave them out.
+    """
     from mrfob_tools.offline.scenario import load_scenario
     from mrfob_tools.stack import joint_node_parameters, node_parameters
 
-    if name in PRESETS:
-        scenario_name, index, what = PRESETS[name]
+    preset = PRESETS[name]
+    runs = []
+    for scenario_name, index in preset.runs:
         sc = load_scenario(scenario_name)
-        values = node_parameters(sc, sc.controllers[index], timing='realtime')
-        joints: Sequence[str] = ('joint1',)
+        runs.append((sc, sc.controllers[index]))
+    if not preset.joints:
+        ((sc, spec),) = runs
+        return node_parameters(sc, spec, timing='realtime')
+    return joint_node_parameters(runs, preset.joints, timing='realtime')
+
+
+def _preset_text(name: str, nodes: Sequence[str]) -> str:
+    preset = PRESETS[name]
+    values = preset_parameters(name)
+    joints = preset.joints or ('joint1',)
+    if not preset.joints:
+        ((scenario_name, index),) = preset.runs
         source = (f'# mrfob_tools/config/scenarios/{scenario_name}.yaml (controller {index}); '
                   'do not edit by hand.')
     else:
-        pairs, joints, what = JOINT_PRESETS[name]
-        runs = []
-        for scenario_name, index in pairs:
-            sc = load_scenario(scenario_name)
-            runs.append((sc, sc.controllers[index]))
-        values = joint_node_parameters(runs, joints, timing='realtime')
         source = ('# ' + ', '.join(f'{j}: {sc}.yaml controller {i}' for j, (sc, i) in
-                                   zip(joints, pairs, strict=True)) + '; do not edit by hand.')
+                                   zip(joints, preset.runs, strict=True))
+                  + '; do not edit by hand.')
+    what = preset.what
     schemas = _schemas(joints)
     lines = [f'# Preset "{name}": written by `ros2 run mrfob_tools presets` from', source]
     lines += textwrap.wrap(what, 92, initial_indent='# ', subsequent_indent='# ')
@@ -146,7 +166,7 @@ def _reference_text() -> str:
 def render() -> dict[str, str]:
     """Return {path relative to the repository root: text} of every generated file."""
     files = {}
-    for name in (*PRESETS, *JOINT_PRESETS):
+    for name in PRESETS:
         for package, nodes in _PACKAGES:
             files[f'{package}/config/{name}.yaml'] = _preset_text(name, nodes)
     files['docs/parameters.md'] = _reference_text()

@@ -13,8 +13,8 @@ import pytest
 import yaml
 
 from mrfob_tools.offline.scenario import load_scenario
-from mrfob_tools.presets import JOINT_PRESETS, main, PRESETS, render
-from mrfob_tools.stack import joint_node_parameters, node_parameters
+from mrfob_tools.presets import main, preset_parameters, PRESETS, render
+from mrfob_tools.stack import node_parameters
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -27,18 +27,30 @@ def test_committed_file_equals_generated(rel):
 
 
 @pytest.mark.parametrize('preset', sorted(PRESETS))
-def test_preset_values_are_the_scenarios(preset):
-    """Parsed back, a preset holds the scenario's node parameters but the per-run ones."""
-    scenario, index, _ = PRESETS[preset]
-    sc = load_scenario(scenario)
-    expected = node_parameters(sc, sc.controllers[index], timing='realtime')
+def test_preset_values_are_their_runs(preset):
+    """Parsed back, a preset holds its runs' node parameters but the per-run ones.
+
+    One joint: plain names; N joints: each joint's run under <joint>.<name>.
+    """
+    expected = preset_parameters(preset)
+    joints = PRESETS[preset].joints
     for package, nodes in (('mrfob_sim', ('actuator', 'environment')),
                            ('mrfob_control', ('controller', 'reference'))):
         data = yaml.safe_load((ROOT / package / 'config' / f'{preset}.yaml').read_text())
         for node in nodes:
             want = {k: v for k, v in expected[node].items()
-                    if k not in {'timing', 'duration', 'tau_max', 'use_sim_time'}}
+                    if k not in {'timing', 'duration', 'use_sim_time'}
+                    and not k.endswith('tau_max')}
             assert data[node]['ros__parameters'] == want, (package, node)
+            if joints:
+                assert data[node]['ros__parameters']['joints'] == list(joints)
+
+
+def test_one_joint_presets_are_the_scenario_runs():
+    """preset_parameters of a one-joint preset is node_parameters of its scenario run."""
+    sc = load_scenario('fig7')
+    assert preset_parameters('validation') == node_parameters(sc, sc.controllers[3],
+                                                              timing='realtime')
 
 
 def test_check_names_a_stale_file(tmp_path, capsys):
@@ -55,23 +67,3 @@ def test_check_names_a_stale_file(tmp_path, capsys):
     assert 'J_r: 0.2' in stale.read_text()
     assert main(['--root', str(tmp_path)]) == 0
     assert main(['--root', str(tmp_path), '--check']) == 0
-
-
-@pytest.mark.parametrize('preset', sorted(JOINT_PRESETS))
-def test_joint_preset_values_are_their_runs(preset):
-    """Parsed back, an N-joint preset holds each joint's run under <joint>.<name>."""
-    pairs, joints, _ = JOINT_PRESETS[preset]
-    runs = []
-    for scenario, index in pairs:
-        sc = load_scenario(scenario)
-        runs.append((sc, sc.controllers[index]))
-    expected = joint_node_parameters(runs, joints, timing='realtime')
-    for package, nodes in (('mrfob_sim', ('actuator', 'environment')),
-                           ('mrfob_control', ('controller', 'reference'))):
-        data = yaml.safe_load((ROOT / package / 'config' / f'{preset}.yaml').read_text())
-        for node in nodes:
-            want = {k: v for k, v in expected[node].items()
-                    if k not in {'timing', 'duration', 'use_sim_time'}
-                    and not k.endswith('tau_max')}
-            assert data[node]['ros__parameters'] == want, (package, node)
-            assert data[node]['ros__parameters']['joints'] == list(joints)

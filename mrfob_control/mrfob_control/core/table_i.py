@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ['J_R_OVER_J_M', 'PRESETS', 'TABLE_I', 'reference_inertia']
+__all__ = ['COLUMNS', 'J_R_OVER_J_M', 'TABLE_I', 'reference_inertia']
 
 TABLE_I: dict[str, dict[str, float]] = {
     'simulation': {
@@ -41,7 +41,8 @@ TABLE_I: dict[str, dict[str, float]] = {
         'omega_q': 2.0 * math.pi * 20.0,  # MR-FOB cut-off [rad/s] (20 Hz)
     },
 }
-PRESETS = tuple(TABLE_I)
+# The columns a friction preset names (node presets: mrfob_tools.presets.PRESETS).
+COLUMNS = tuple(TABLE_I)
 
 J_R_OVER_J_M = 1.1  # J_r / J_m of the paper's runs [-]
 

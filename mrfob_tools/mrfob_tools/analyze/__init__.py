@@ -40,15 +40,16 @@ Exit status: 0; 1 for bad input (not a bag, empty, truncated, no mrfob topics, m
 truth with ``--energy``), with a one-line error on stderr; 2 for bad arguments.
 
 Modules: :mod:`.loading` (:func:`load_run`, :class:`Run`), :mod:`.segments` (:class:`Segment`,
-the change points and the metrics), :mod:`.report` (:func:`analyze_bag`, :func:`compare_bags`
-and their Markdown, CSV, JSON and figures), :mod:`.cli` (the two commands).
+the change points and the metrics), :mod:`.report` (:func:`analyze_bag` and its
+:class:`RunReport`, :func:`compare_bags` and its :class:`CompareReport`, their Markdown, CSV,
+JSON and figures), :mod:`.cli` (the two commands).
 """
 
 from __future__ import annotations
 
 from .cli import compare_main, main
 from .loading import load_run, Run
-from .report import analyze_bag, compare_bags, CompareReport, CSV_COLUMNS, Report
+from .report import analyze_bag, compare_bags, CompareReport, CSV_COLUMNS, RunReport
 from .segments import J_M_DEFAULT, K_DEFAULT, Segment
 
 __all__ = [
@@ -56,8 +57,8 @@ __all__ = [
     'J_M_DEFAULT',
     'K_DEFAULT',
     'CompareReport',
-    'Report',
     'Run',
+    'RunReport',
     'Segment',
     'analyze_bag',
     'compare_bags',

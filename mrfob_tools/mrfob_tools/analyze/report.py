@@ -15,7 +15,7 @@ from mrfob_tools.cli import format_number, to_json
 from .loading import _progress_printer, load_run, Run
 from .segments import J_M_DEFAULT, K_DEFAULT, Segment, segment_run
 
-__all__ = ['CSV_COLUMNS', 'CompareReport', 'Report', 'analyze_bag', 'compare_bags',
+__all__ = ['CSV_COLUMNS', 'CompareReport', 'RunReport', 'analyze_bag', 'compare_bags',
            'compare_reports', 'run_names']
 
 CSV_COLUMNS = ('t', 'segment', 'tau_ref', 'tau_e', 'tau_err', 'u', 'tau_frc_hat', 'tau_m',
@@ -24,7 +24,7 @@ CSV_COLUMNS = ('t', 'segment', 'tau_ref', 'tau_e', 'tau_err', 'u', 'tau_frc_hat'
 
 
 @dataclass
-class Report:
+class RunReport:
     """Result of :func:`analyze_bag`: segments, whole-run metrics, notes and written files."""
 
     bag: Path
@@ -56,9 +56,9 @@ class Report:
 
 @dataclass
 class CompareReport:
-    """Result of :func:`compare_bags`: one :class:`Report` per bag and the comparison table."""
+    """Result of :func:`compare_bags`: one :class:`RunReport` per bag and the comparison table."""
 
-    reports: list[Report]
+    reports: list[RunReport]
     rows: list[dict]
     files: dict[str, Path] = field(default_factory=dict)
 
@@ -129,14 +129,14 @@ READING = (
     'and ticks apart).')
 
 
-def _event_rows(rep: Report) -> list[list[str]]:
+def _event_rows(rep: RunReport) -> list[list[str]]:
     rows = []
     for name, met in [*((str(s.index), s.metrics) for s in rep.segments), ('all', rep.overall)]:
         rows.append([name, *(format_number(met.get(k), 'd') for k in _EVENT_KEYS)])
     return rows
 
 
-def _markdown(rep: Report) -> str:
+def _markdown(rep: RunReport) -> str:
     rows = [_row(str(s.index), s.t0, s.t1, s.params, s.metrics, _verdict(s.passivity))
             for s in rep.segments]
     run = rep.run
@@ -219,7 +219,7 @@ _RUN_FIGURES = {'fig5': ('tracking', r'$\tau_{ref}$, $\tau_e$, $\tau_{err}$ and 
                 'fig4': ('energy', r'energy balance $\epsilon_{frc} = E_{frc} - E_{MR-FOB}$')}
 
 
-def _figures(rep: Report, out: Path, protocol: str | None) -> dict[str, Path]:
+def _figures(rep: RunReport, out: Path, protocol: str | None) -> dict[str, Path]:
     """Draw the run's figures into ``out``; their names and titles: see :func:`analyze_bag`."""
     from mrfob_tools import figures
 
@@ -247,7 +247,7 @@ def analyze_bag(path: Path | str, out_dir: Path | str | None = None, *, recover:
                 energy: bool | None = None, J_m: float = J_M_DEFAULT, k: float = K_DEFAULT,
                 merge: float = 0.02, min_step: float = 0.05, label: str | None = None,
                 figures: bool = True, progress: bool = True,
-                protocol: str | None = None) -> Report:
+                protocol: str | None = None) -> RunReport:
     """Analyse one bag; write metrics.json/.md, signals.csv and figures into ``out_dir``.
 
     Parameters
@@ -267,7 +267,7 @@ def analyze_bag(path: Path | str, out_dir: Path | str | None = None, *, recover:
         with ground truth) and titled with the label. None (a run of its own): named and
         titled after the label, ``<label>_tracking.png`` (tau_ref, tau_e, tau_err, friction),
         ``<label>_changes.png`` (torques with each change point labelled with what changed)
-        and ``<label>_energy.png`` (eps_frc). ``Report.files`` keys are 'fig5', 'fig7', 'fig4'
+        and ``<label>_energy.png`` (eps_frc). ``RunReport.files`` keys are 'fig5', 'fig7', 'fig4'
         (the paper's figure each is drawn like) either way.
     """
     path = Path(path)
@@ -285,13 +285,13 @@ def analyze_bag(path: Path | str, out_dir: Path | str | None = None, *, recover:
             'J_m' in s.params or 'k' in s.params for s in segs):
         notes.append(f'passivity verdicts use J_m = {J_m} kg m^2, k = {k} N m/rad (not in '
                      'the bag)')
-    rep = Report(path, run.label, run, segs, overall, notes)
+    rep = RunReport(path, run.label, run, segs, overall, notes)
     if out_dir is not None:
         _write_outputs(rep, Path(out_dir), figures, protocol)
     return rep
 
 
-def _write_outputs(rep: Report, out: Path, figures: bool, protocol: str | None) -> None:
+def _write_outputs(rep: RunReport, out: Path, figures: bool, protocol: str | None) -> None:
     """Write the outputs into a temporary sibling folder, then move them into ``out``.
 
     Nothing is written half-way: a failure while writing (disk full, a figure error) leaves
@@ -362,7 +362,7 @@ def compare_bags(paths: Sequence[Path | str], out_dir: Path | str | None = None,
                            protocol=kwargs.get('protocol'))
 
 
-def compare_reports(reports: Sequence[Report], out_dir: Path | str | None = None, *,
+def compare_reports(reports: Sequence[RunReport], out_dir: Path | str | None = None, *,
                     figures: bool = True, protocol: str | None = None) -> CompareReport:
     """Put analysed runs side by side: one table, comparison.md/.json and two figures.
 
