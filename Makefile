@@ -11,10 +11,22 @@ lint: setup
 pytest: setup
 	@scripts/in_env python -m pytest
 
-# The README's test command: set-up, lint, the whole suite.
+# The README's test command: set-up, lint, the whole suite. Its parallel part runs on
+# TEST_WORKERS processes (pytest-xdist; a test file stays on one worker, so a module's nodes
+# are built once; each worker claims a ROS domain of its own, tests/conftest.py); then the
+# timing-sensitive real-time tests (marker `serial`) run alone, on a machine the other part
+# no longer loads. Last line: the suite's wall time.
+TEST_WORKERS ?= 2
 test: setup
 	@scripts/in_env ruff check .
-	@scripts/in_env python -m pytest
+	@start=$$(date +%s); status=0; \
+	scripts/in_env python -m pytest -n $(TEST_WORKERS) --dist loadfile -m 'not serial' \
+	  || status=$$?; \
+	scripts/in_env python -m pytest -m serial \
+	  $$(grep -rl --include='test_*.py' 'pytest.mark.serial' tests) || status=$$?; \
+	echo "make test: the suite took $$(( $$(date +%s) - start )) s (parallel part on" \
+	  "$(TEST_WORKERS) workers, then the serial tests)"; \
+	exit $$status
 
 # The README's main command: the paper's Fig. 7 protocol through the ROS nodes (lockstep),
 # one recorded bag per controller, analysed; report in reports/experiment.

@@ -1,40 +1,29 @@
-"""Session-wide test isolation: every test run gets its own ROS 2 domain on localhost only.
+"""Session-wide test isolation: every test process gets its own ROS 2 domain on localhost only.
 
-A free ``ROS_DOMAIN_ID`` is claimed with an exclusive lock file, held for the whole session, so
-two test runs on one machine (two developers, CI beside a session) never see each other's
-nodes; discovery is limited to this host. Child processes (``ros2 run ...``) inherit both.
+A free ``ROS_DOMAIN_ID`` is claimed with an exclusive lock file
+(:func:`mrfob_tools.ros_domains.claim_domain_ids`), held for the whole session, so two test
+runs on one machine (two developers, CI beside a session) and the pytest-xdist workers of one
+run never see each other's nodes; discovery is limited to this host. Child processes
+(``ros2 run ...``) inherit both.
 """
 
 from __future__ import annotations
 
-import fcntl
 import os
-import tempfile
 
 import pytest
 
-# Domain ids 1..100 keep the DDS ports inside the range valid on Linux (0..101).
-_DOMAIN_IDS = range(1, 101)
-_lock_file = None
+from mrfob_tools.ros_domains import claim_domain_ids
 
-
-def _claim_domain_id() -> int:
-    global _lock_file
-    lock_dir = os.path.join(tempfile.gettempdir(), 'mrfob-ros-domains')
-    os.makedirs(lock_dir, exist_ok=True)
-    start = os.getpid() % len(_DOMAIN_IDS)
-    for offset in range(len(_DOMAIN_IDS)):
-        domain_id = _DOMAIN_IDS[(start + offset) % len(_DOMAIN_IDS)]
-        handle = open(os.path.join(lock_dir, f'{domain_id}.lock'), 'w')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.close()
-            continue
-        _lock_file = handle  # kept open: the lock lasts as long as this process
-        return domain_id
-    msg = f'no free ROS_DOMAIN_ID in {_DOMAIN_IDS.start}..{_DOMAIN_IDS.stop - 1}'
-    raise RuntimeError(msg)
+_claim = None  # this process's domain, held for the whole session
+# The longest test files (minutes each on 2 shared cores: simulations, sweeps, node runs) go
+# first, so that under pytest-xdist no worker starts one of them while the other runs out of
+# work; the order of the others is kept.
+_LONG_FIRST = ('tuning/test_close_loop.py', 'tuning/test_tune_cli.py',
+               'identification/test_identification_runs.py', 'tools/test_live_tuning.py',
+               'tools/test_offline.py', 'tools/test_analyze_bag.py',
+               'tools/test_passivity_cli.py', 'integration/test_experiment.py')
+_worker_domains: dict[str, str] = {}  # pytest-xdist controller: worker id -> its domain
 
 
 def pytest_configure(config) -> None:
@@ -45,11 +34,52 @@ def pytest_configure(config) -> None:
         pass
     else:
         clean_dead_dds_segments()  # left by SIGKILLed nodes of earlier runs
-    domain_id = _claim_domain_id()
-    os.environ['ROS_DOMAIN_ID'] = str(domain_id)
+    global _claim
+    # Every pytest-xdist worker is a process of its own and claims its own domain here (the
+    # one it inherits from the controller is skipped: held by the controller).
+    _claim = claim_domain_ids(1)
+    os.environ['ROS_DOMAIN_ID'] = str(_claim.ids[0])
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.pop('ROS_STATIC_PEERS', None)
     os.environ.pop('ROS_LOCALHOST_ONLY', None)  # deprecated in Jazzy; the range above rules
+
+
+def pytest_collection_modifyitems(session, config, items) -> None:
+    """Under pytest-xdist, start the longest files first (see _LONG_FIRST)."""
+    if getattr(config, 'workerinput', None) is None:
+        return
+
+    def rank(item) -> int:
+        path = item.nodeid.split('::', 1)[0].removeprefix('tests/')
+        return _LONG_FIRST.index(path) if path in _LONG_FIRST else len(_LONG_FIRST)
+
+    items.sort(key=rank)  # stable: each file's tests keep their order
+
+
+def pytest_sessionfinish(session) -> None:
+    """Hand the xdist controller this worker's domain; there, fail if two workers shared one."""
+    output = getattr(session.config, 'workeroutput', None)
+    if output is not None:
+        output['ros_domain_id'] = os.environ['ROS_DOMAIN_ID']
+    if len(set(_worker_domains.values())) < len(_worker_domains):
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error) -> None:
+    """On the pytest-xdist controller: note the domain each worker ran in."""
+    domain = getattr(node, 'workeroutput', {}).get('ros_domain_id')
+    if domain is not None:
+        _worker_domains[node.gateway.id] = domain
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
+    """Name each worker's domain (they must differ: runs never see each other's nodes)."""
+    if _worker_domains:
+        terminalreporter.write_line('ROS_DOMAIN_ID per worker: ' + ', '.join(
+            f'{w}={d}' for w, d in sorted(_worker_domains.items())))
+        if len(set(_worker_domains.values())) < len(_worker_domains):
+            terminalreporter.write_line('error: two workers shared a ROS domain', red=True)
 
 
 def pytest_report_header(config) -> str:

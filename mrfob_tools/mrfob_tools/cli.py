@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 import json
 import math
 import numbers
@@ -21,7 +22,8 @@ import sys
 
 import numpy as np
 
-__all__ = ['CommandParser', 'HelpFormatter', 'format_number', 'report_error', 'to_json']
+__all__ = ['CommandParser', 'HelpFormatter', 'attempt', 'format_number', 'report_error',
+           'to_json']
 
 
 class HelpFormatter(argparse.HelpFormatter):
@@ -61,6 +63,23 @@ def report_error(prog: str, message: object, status: int) -> int:
     """Print ``<prog>: error: <message>`` on stderr; return ``status`` for the command to exit."""
     print(f'{prog}: error: {message}', file=sys.stderr)
     return status
+
+
+def attempt(prog: str, work: Callable[[], object], errors: type[Exception] | tuple,
+            status: int, writing: str | None = None) -> tuple[object, int]:
+    """Run ``work()``; return (its result, 0), or (None, ``status``) after a one-line error.
+
+    The errors a command expects (``errors``: bad input) and an OSError (a folder not
+    writable, a disk full: ``writing`` names what was being written) are printed as
+    ``<prog>: error: ...`` without a traceback.
+    """
+    try:
+        return work(), 0
+    except errors as exc:
+        return None, report_error(prog, exc, status)
+    except OSError as exc:
+        what = f'cannot write {writing}: ' if writing else ''
+        return None, report_error(prog, f'{what}{exc.strerror or exc}', status)
 
 
 def format_number(value: object, spec: str = '.4g', *, missing: str | None = '-') -> str:

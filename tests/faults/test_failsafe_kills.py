@@ -22,6 +22,8 @@ from mrfob_sim.schemas import actuator_schema
 from mrfob_tools.failsafe import run_kills
 import pytest
 
+pytestmark = pytest.mark.serial  # zero torque within a real-time bound after a kill
+
 KILLS = 3
 # Measured idle (docs/reliability.md): the bound + 0.7-16 ms. The margin covers a loaded CI
 # machine; a shared-memory stall (~1000 ms) and a raised 1 s timeout stay far outside it.

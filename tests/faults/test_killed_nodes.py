@@ -21,6 +21,8 @@ import pytest
 from fault_helpers import Processes, ros2
 from ros_harness import RosHarness
 
+pytestmark = pytest.mark.serial  # real-time runs whose nodes are killed mid-run
+
 RATE = 500.0  # Hz
 COMMAND_TIMEOUT = 0.05  # s: best effort across processes loses some messages
 ENV_TIMEOUT = 0.1  # s

@@ -21,6 +21,8 @@ import pytest
 from short_scenarios import compressed_fig7
 from rclpy.node import Node
 
+pytestmark = pytest.mark.serial  # its own CPU hogs and real-time figures: alone on the machine
+
 TAU_MAX = 1.0  # N m: low, so that the limit is reached by the square wave's steps
 
 

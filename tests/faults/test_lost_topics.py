@@ -30,6 +30,8 @@ from short_scenarios import compressed_fig7
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+pytestmark = pytest.mark.serial  # wall-clock timeouts and real-time bounds
+
 LOCKSTEP = state_qos('lockstep')
 REALTIME = state_qos('realtime')
 RT_RATE = 500.0  # Hz: realtime tests run four nodes in one process on a shared 2-core machine

@@ -25,6 +25,8 @@ from sensor_msgs.msg import JointState
 from short_scenarios import compressed_fig7
 from std_msgs.msg import Float64MultiArray
 
+pytestmark = pytest.mark.serial  # elapsed-time filters in real time
+
 QOS = state_qos('realtime')
 
 

@@ -16,6 +16,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import LivelinessPolicy
 
+pytestmark = pytest.mark.serial  # DDS liveliness leases in real time
+
 TOPICS = ('tau_m_cmd', 'environment_state')
 
 

@@ -22,6 +22,8 @@ import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+pytestmark = pytest.mark.serial  # real-time timeouts, a starved executor
+
 QOS = state_qos('realtime')
 
 

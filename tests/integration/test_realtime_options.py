@@ -20,6 +20,9 @@ from mrfob_control.ros.timing import ns_from_stamp, stamp_from_ns, state_qos
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+import pytest
+
+pytestmark = pytest.mark.serial  # ticks per state and loop latency in real time
 
 QOS = state_qos('realtime')
 # The probes' own readers: best effort to match the publishers, but a deep history, so that a

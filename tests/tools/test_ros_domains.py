@@ -4,8 +4,20 @@ from __future__ import annotations
 
 import os
 
-from mrfob_tools.ros_domains import claim_domain_ids, DOMAIN_IDS
+from mrfob_tools.ros_domains import claim_domain_ids, DOMAIN_IDS, lock_dir
 import pytest
+
+
+def test_this_process_holds_the_lock_of_its_own_domain():
+    """The session's domain (per xdist worker: its own) is locked by this very process."""
+    import fcntl
+
+    own = int(os.environ['ROS_DOMAIN_ID'])
+    assert own in DOMAIN_IDS
+    with open(lock_dir() / f'{own}.lock', 'w') as other:  # a second open file: conflicts
+        with pytest.raises(BlockingIOError):
+            fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
 
 
 def test_claimed_ids_are_distinct_held_and_given_back():

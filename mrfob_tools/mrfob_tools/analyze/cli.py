@@ -8,7 +8,7 @@ from pathlib import Path
 import sys
 
 from mrfob_tools.bag import BagError
-from mrfob_tools.cli import CommandParser, report_error
+from mrfob_tools.cli import attempt, CommandParser
 
 from .report import analyze_bag, compare_bags
 from .segments import J_M_DEFAULT, K_DEFAULT
@@ -59,12 +59,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     _common(p)
     opts = p.parse_args(sys.argv[1:] if argv is None else list(argv))
     out = Path(opts.out) if opts.out else _default_out(opts.bag, '_analysis')
-    try:
-        rep = analyze_bag(opts.bag, out, **_kwargs(opts))
-    except BagError as exc:
-        return report_error('analyze', exc, 1)
-    except OSError as exc:  # e.g. --out is a file or not writable: one line, no traceback
-        return report_error('analyze', f'cannot write {out}: {exc.strerror or exc}', 1)
+    rep, status = attempt('analyze', lambda: analyze_bag(opts.bag, out, **_kwargs(opts)),
+                          BagError, 1, writing=str(out))
+    if status:
+        return status
     print(rep.markdown())
     print(f'written to {out}')
     return 0
@@ -80,12 +78,11 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
     out = Path(opts.out) if opts.out else _default_out(opts.bags[0], '_compare')
     if opts.labels and len(opts.labels) > len(opts.bags):
         p.error(f'{len(opts.labels)} labels for {len(opts.bags)} bags')
-    try:
-        cmp = compare_bags(opts.bags, out, labels=opts.labels, **_kwargs(opts))
-    except BagError as exc:
-        return report_error('compare', exc, 1)
-    except OSError as exc:  # e.g. --out is a file or not writable: one line, no traceback
-        return report_error('compare', f'cannot write {out}: {exc.strerror or exc}', 1)
+    cmp, status = attempt('compare', lambda: compare_bags(opts.bags, out, labels=opts.labels,
+                                                          **_kwargs(opts)),
+                          BagError, 1, writing=str(out))
+    if status:
+        return status
     print(cmp.markdown())
     print(f'written to {out}')
     return 0

@@ -20,6 +20,7 @@ import math
 from pathlib import Path
 import sys
 
+from mrfob_tools.cli import attempt
 from mrfob_tools.identification.errors import IdentificationError
 from mrfob_tools.identification.selection import MODELS
 from mrfob_tools.identification.signals import DEFAULT_V_MIN, DEFAULT_WINDOW, VELOCITIES
@@ -74,17 +75,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     from mrfob_tools.identification.identify import identify_bags
     from mrfob_tools.identification.output import friction_parameters, write_outputs
 
-    try:
+    def work():
         result = identify_bags(opts.bags, window=opts.window, v_min=opts.v_min,
                                velocity=opts.velocity, models=tuple(opts.models),
                                n_folds=opts.folds, log=log)
         write_outputs(result, out, figures=opts.figures, log=log)
-    except IdentificationError as exc:
-        print(f'identify: error: {exc}', file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f'identify: error: cannot write {out}: {exc.strerror or exc}', file=sys.stderr)
-        return 2
+        return result
+
+    result, status = attempt('identify', work, IdentificationError, 2, writing=str(out))
+    if status:
+        return status
     fit = result.chosen
     print(f'chosen model: {fit.model} (held-out RMSE {result.cv.mean(fit.model):.4g} N m)')
     for name in fit.names:

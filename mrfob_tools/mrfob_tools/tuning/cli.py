@@ -19,6 +19,8 @@ from collections.abc import Sequence
 from pathlib import Path
 import sys
 
+from mrfob_tools.cli import attempt
+
 __all__ = ['main']
 
 
@@ -66,7 +68,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from mrfob_tools.tuning.problem import build_problem, parse_range, SweepGrid, TuneError
     from mrfob_tools.tuning.tune import tune
 
-    try:
+    def work():
         ranges = {}
         for flag, dest, field in (('J_r_ratio', 'J_r', 'J_r'), ('f_r_ratio', 'f_r', 'f_r'),
                                   ('omega_q_hz', 'omega_q', 'omega_q_hz')):
@@ -81,12 +83,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = tune(problem, scheduler=opts.scheduler, chunk=opts.chunk,
                       progress=not opts.quiet, log=log)
         write_outputs(result, opts.out, figure=opts.figure)
-    except TuneError as exc:
-        print(f'tune: error: {exc}', file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f'tune: error: {exc.strerror or exc}', file=sys.stderr)
-        return 2
+        return result
+
+    result, status = attempt('tune', work, TuneError, 2)
+    if status:
+        return status
     chosen = controller_parameters(result)
     print(f'chosen: J_r = {chosen["J_r"]} kg m^2, f_r = {chosen["f_r"]} N m s/rad, '
           f'omega_q = {chosen["omega_q"]} rad/s (margin '
