@@ -27,10 +27,8 @@ from mrfob_control.core.passivity import (
     sampled_guard_cases,
     standard_cases,
 )
+from passivity_cases import CTRL_LOCKED, ENV_OPEN, J_M, K, WQ
 
-J_M, K, WQ = 0.14, 58.0, 2 * math.pi * 100
-ENV_OPEN = Case('environment', control=ControlOpen(), friction=FrictionFree())
-CTRL_LOCKED = Case('control', environment=EnvironmentLocked(), friction=FrictionFree())
 
 
 def verdict(case, J_r, f_r=0.0, omega_q=WQ, **kw):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
@@ -10,24 +9,15 @@ import scipy.signal
 
 from mrfob_control.core.observer import MRFOB, MRFOBParams
 from mrfob_control.core.passivity import (
-    Case,
-    ControlOpen,
-    EnvironmentLocked,
-    FrictionFree,
     Sampling,
-    SpringEndFree,
     SystemParams,
     check_port,
     jr_margin,
     observer_discrete_ss,
     port_model,
 )
+from passivity_cases import CTRL_LOCKED, ENV_OPEN, FRIC_FREE, FRIC_LOCKED, J_M, K, WQ
 
-J_M, K, WQ = 0.14, 58.0, 2 * math.pi * 100
-ENV_OPEN = Case('environment', control=ControlOpen(), friction=FrictionFree())
-CTRL_LOCKED = Case('control', environment=EnvironmentLocked(), friction=FrictionFree())
-FRIC_LOCKED = Case('friction', environment=EnvironmentLocked(), control=ControlOpen())
-FRIC_FREE = Case('friction', environment=SpringEndFree(), control=ControlOpen())
 
 
 def params(J_r=1.1 * J_M, f_r=0.0, omega_q=WQ):
