@@ -42,6 +42,7 @@ from pathlib import Path
 import shutil
 import sqlite3
 import time
+from typing import TYPE_CHECKING
 
 from mcap.writer import CompressionType, Writer as McapStreamWriter
 from rosbags.interfaces import (
@@ -51,11 +52,13 @@ from rosbags.interfaces import (
     MessageDefinitionFormat,
     Qos,
 )
-from rosbags.typesys.store import Typestore
 import yaml
 
 from .errors import BagExistsError, BagWriteError
 from .typestore import mrfob_typestore
+
+if TYPE_CHECKING:  # the class of what rosbags' public get_typestore returns
+    from rosbags.typesys.store import Typestore
 
 __all__ = ['CHUNK_AGE', 'CHUNK_SIZE', 'STORAGES', 'BagWriter', 'FileInfo']
 
