@@ -14,6 +14,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from mrfob_tools.processes import start_group
+from mrfob_tools.ros_domains import claim_domain_ids
 import pytest
 
 from .helpers import REFERENCE_PACKAGE, run_ros2, wait_until
@@ -60,12 +61,25 @@ def probe_prefix(tmp_path_factory) -> Path:
     return prefix
 
 
-@pytest.fixture(scope='session')
-def cli_env(probe_prefix: Path) -> dict[str, str]:
-    """Environment for ``ros2`` subprocesses: isolated DDS domain, probe prefix on the index."""
+@pytest.fixture(scope='module', autouse=True)
+def cli_domain() -> Iterator[int]:
+    """Give each module a ROS domain of its own (``ROS_DOMAIN_ID`` while it runs).
+
+    These tests list the graph (``ros2 node list``, ``lifecycle nodes --count-nodes``): a node
+    that an earlier test file of this process stopped may not have left the discovery data
+    yet, which depends on the order the files ran in (pytest-xdist changes it). The
+    in-process harness (``ros``) and every ``ros2`` subprocess use this domain.
+    """
+    with claim_domain_ids(1) as claim, pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_DOMAIN_ID', str(claim.ids[0]))
+        yield claim.ids[0]
+
+
+@pytest.fixture(scope='module')
+def cli_env(probe_prefix: Path, cli_domain: int) -> dict[str, str]:
+    """Environment for ``ros2`` subprocesses: this module's domain, probe prefix on the index."""
     env = dict(os.environ)
-    # tests/conftest.py of the workspace sets a unique domain for the session; keep it if set.
-    env.setdefault('ROS_DOMAIN_ID', str(60 + os.getpid() % 40))
+    env['ROS_DOMAIN_ID'] = str(cli_domain)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env['AMENT_PREFIX_PATH'] = os.pathsep.join(
         p for p in (str(probe_prefix), env.get('AMENT_PREFIX_PATH', '')) if p)

@@ -241,6 +241,7 @@ def test_play_topics_filter_and_clock(ros, tmp_path, ros2_exe, cli_env):
     assert 1_000_000_000 <= clock_ns[0] and clock_ns[-1] <= 2_600_000_000
 
 
+@pytest.mark.serial  # a real-time rate
 def test_player_loops_at_the_recorded_rate(ros, tmp_path):
     """In-process BagPlayer with loop: a second pass starts; rate 3 plays 1.49 s in ~0.5 s."""
     from mrfob_interfaces.msg import ControllerState

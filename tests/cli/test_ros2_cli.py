@@ -194,6 +194,7 @@ def test_run_forwards_signal_to_child(ros2_exe, cli_env, sig, word, status):
     assert out.endswith(f'[ros2run]: Process exited with failure {status}\n')
 
 
+@pytest.mark.serial  # a 2 kHz node stopped mid-callback
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_signal_mid_callback_stops_a_2khz_node_without_errors(ros2_exe, cli_env, sig):
     """Ctrl-C (the whole process group) on a 2 kHz actuator: exit 0, nothing on stderr.

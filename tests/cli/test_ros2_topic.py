@@ -291,6 +291,7 @@ def _lines_within(process, n: int, timeout: float) -> int:
     return count
 
 
+@pytest.mark.serial  # a 2 kHz topic
 def test_ctrl_c_of_echo_and_hz_on_a_2khz_topic_says_nothing(ros2_exe, cli_env):
     """SIGINT lands inside a callback at 2 kHz: status 2 (ros2cli's), nothing on stderr.
 

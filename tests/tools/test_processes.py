@@ -72,6 +72,7 @@ def test_start_group_sends_output_to_a_log_and_refuses_one_string(tmp_path):
         start_group('sleep 1')
 
 
+@pytest.mark.serial  # a bound on the stop time
 def test_sigint_stops_the_whole_group_at_once():
     """SIGINT reaches parent and grandchild; both gone well inside the grace time."""
     procs = [_start('default') for _ in range(2)]
