@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 import sys
 
@@ -52,6 +52,16 @@ def _default_out(bag: str, suffix: str) -> Path:
     return p.with_name(p.name.removesuffix('.mcap') + suffix)
 
 
+def _run(prog: str, work: Callable[[], object], out: Path) -> int:
+    """Run ``work`` (an analysis into ``out``); print its table and ``out``, or one error line."""
+    result, status = attempt(prog, work, BagError, 1, writing=str(out))
+    if status:
+        return status
+    print(result.markdown())
+    print(f'written to {out}')
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``analyze BAG [--out DIR]``: print the metrics table and the output folder."""
     p = CommandParser(prog='analyze', description='Metrics and figures of one recorded mrfob run.')
@@ -59,13 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     _common(p)
     opts = p.parse_args(sys.argv[1:] if argv is None else list(argv))
     out = Path(opts.out) if opts.out else _default_out(opts.bag, '_analysis')
-    rep, status = attempt('analyze', lambda: analyze_bag(opts.bag, out, **_kwargs(opts)),
-                          BagError, 1, writing=str(out))
-    if status:
-        return status
-    print(rep.markdown())
-    print(f'written to {out}')
-    return 0
+    return _run('analyze', lambda: analyze_bag(opts.bag, out, **_kwargs(opts)), out)
 
 
 def compare_main(argv: Sequence[str] | None = None) -> int:
@@ -78,11 +82,5 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
     out = Path(opts.out) if opts.out else _default_out(opts.bags[0], '_compare')
     if opts.labels and len(opts.labels) > len(opts.bags):
         p.error(f'{len(opts.labels)} labels for {len(opts.bags)} bags')
-    cmp, status = attempt('compare', lambda: compare_bags(opts.bags, out, labels=opts.labels,
-                                                          **_kwargs(opts)),
-                          BagError, 1, writing=str(out))
-    if status:
-        return status
-    print(cmp.markdown())
-    print(f'written to {out}')
-    return 0
+    return _run('compare', lambda: compare_bags(opts.bags, out, labels=opts.labels,
+                                                **_kwargs(opts)), out)
