@@ -13,14 +13,16 @@ pytest: setup
 
 # The README's test command: set-up, lint, the whole suite. Its parallel part runs on
 # TEST_WORKERS processes (pytest-xdist; a test file stays on one worker, so a module's nodes
-# are built once; each worker claims a ROS domain of its own, tests/conftest.py); then the
+# are built once; the longest files first, in tests/conftest.py's order, not xdist's by test
+# count; each worker claims a ROS domain of its own, tests/conftest.py); then the
 # timing-sensitive real-time tests (marker `serial`) run alone, on a machine the other part
 # no longer loads. Last line: the suite's wall time.
 TEST_WORKERS ?= 2
 test: setup
 	@scripts/in_env ruff check .
 	@start=$$(date +%s); status=0; \
-	scripts/in_env python -m pytest -n $(TEST_WORKERS) --dist loadfile -m 'not serial' \
+	scripts/in_env python -m pytest -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder \
+	  -m 'not serial' \
 	  || status=$$?; \
 	scripts/in_env python -m pytest -m serial \
 	  $$(grep -rl --include='test_*.py' 'pytest.mark.serial' tests) || status=$$?; \

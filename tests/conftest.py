@@ -16,13 +16,15 @@ import pytest
 from mrfob_tools.ros_domains import claim_domain_ids
 
 _claim = None  # this process's domain, held for the whole session
-# The longest test files (minutes each on 2 shared cores: simulations, sweeps, node runs) go
-# first, so that under pytest-xdist no worker starts one of them while the other runs out of
-# work; the order of the others is kept.
+# The longest test files, longest first (per-file sums of `pytest --durations=0`: minutes each
+# on 2 shared cores: simulations, sweeps, node runs) start first, so that under pytest-xdist no
+# worker starts one of them while the other runs out of work; the others keep their order.
 _LONG_FIRST = ('tuning/test_close_loop.py', 'tuning/test_tune_cli.py',
                'identification/test_identification_runs.py', 'tools/test_live_tuning.py',
-               'tools/test_offline.py', 'tools/test_analyze_bag.py',
-               'tools/test_passivity_cli.py', 'integration/test_experiment.py')
+               'tools/test_offline.py', 'tools/test_analyze_bag.py', 'cli/test_ros2_topic.py',
+               'cli/test_ros2_cli.py', 'tools/test_passivity_cli.py',
+               'integration/test_experiment.py', 'tools/test_bringup.py',
+               'cli/test_ros2_lifecycle.py', 'integration/test_lockstep.py')
 _worker_domains: dict[str, str] = {}  # pytest-xdist controller: worker id -> its domain
 
 

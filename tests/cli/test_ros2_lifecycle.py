@@ -90,6 +90,7 @@ def test_list_all_prints_the_transition_graph(ros2_exe, cli_env, controller):
     assert _lifecycle(ros2_exe, cli_env, 'list', '/controller', '-a') == (0, _listing(), '')
 
 
+@pytest.mark.serial  # each transition answered within 10 s, also on a busy machine
 def test_configure_activate_deactivate(ros2_exe, cli_env, controller):
     """configure, activate by label and deactivate by id 4, each successful; get follows.
 
