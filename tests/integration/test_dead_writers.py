@@ -23,6 +23,7 @@ import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+pytestmark = pytest.mark.serial  # real time: a writer process, timeouts of milliseconds
 QOS = state_qos('realtime')
 # A controller stand-in: 1 N m at 500 Hz, stamped with the wall clock.
 _WRITER = """

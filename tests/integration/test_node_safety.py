@@ -21,6 +21,8 @@ import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+pytestmark = pytest.mark.serial  # real-time timeouts, a starved executor
+
 QOS = state_qos('realtime')
 
 

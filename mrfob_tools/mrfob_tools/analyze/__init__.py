@@ -24,8 +24,11 @@ splits the run into segments and reports per segment:
 
 Segments start at environment changes (EnvironmentState j_e, d_e, k_e), at changes of the
 controller parameters in force (ControllerState mode, j_r, f_r, omega_q) and at parameter
-changes on /parameter_events (stamp of the event); change points closer than ``--merge``
-seconds are one boundary (at the latest of them, when the change took effect).
+changes on /parameter_events (stamp of the event; an event that sets the value the parameter
+has already, e.g. a request sent again, is no change); change points closer than ``--merge``
+seconds are one boundary (at the latest of them, when the change took effect). A segment shows
+the environment's first state in it (a real-time recording starts before the first
+EnvironmentState); one first known in a later segment is listed in that segment's reason.
 
 Writes into DIR (default ``<BAG>_analysis``): ``metrics.json``, ``metrics.md``, ``signals.csv``
 (aligned signals at the ticks) and ``fig5.png``, ``fig7.png`` (and ``fig4.png`` with ground
@@ -37,15 +40,16 @@ Exit status: 0; 1 for bad input (not a bag, empty, truncated, no mrfob topics, m
 truth with ``--energy``), with a one-line error on stderr; 2 for bad arguments.
 
 Modules: :mod:`.loading` (:func:`load_run`, :class:`Run`), :mod:`.segments` (:class:`Segment`,
-the change points and the metrics), :mod:`.report` (:func:`analyze_bag`, :func:`compare_bags`
-and their Markdown, CSV, JSON and figures), :mod:`.cli` (the two commands).
+the change points and the metrics), :mod:`.report` (:func:`analyze_bag` and its
+:class:`RunReport`, :func:`compare_bags` and its :class:`CompareReport`, their Markdown, CSV,
+JSON and figures), :mod:`.cli` (the two commands).
 """
 
 from __future__ import annotations
 
 from .cli import compare_main, main
 from .loading import load_run, Run
-from .report import analyze_bag, compare_bags, CompareReport, CSV_COLUMNS, Report
+from .report import analyze_bag, compare_bags, CompareReport, CSV_COLUMNS, RunReport
 from .segments import J_M_DEFAULT, K_DEFAULT, Segment
 
 __all__ = [
@@ -53,8 +57,8 @@ __all__ = [
     'J_M_DEFAULT',
     'K_DEFAULT',
     'CompareReport',
-    'Report',
     'Run',
+    'RunReport',
     'Segment',
     'analyze_bag',
     'compare_bags',
