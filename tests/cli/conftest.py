@@ -87,9 +87,9 @@ def cli_env(probe_prefix: Path, cli_domain: int) -> dict[str, str]:
     return env
 
 
-@pytest.fixture(scope='session', autouse=True)
+@pytest.fixture(scope='module', autouse=True)
 def _stop_the_daemon(ros2_exe: str, cli_env: dict[str, str]) -> Iterator[None]:
-    """After the session, stop the graph daemon its ``ros2`` calls started (if they did)."""
+    """After the module, stop the graph daemon of its domain (if its ``ros2`` calls started one)."""
     yield
     run_ros2(ros2_exe, cli_env, 'daemon', 'stop')
 

@@ -137,8 +137,9 @@ def test_every_message_decodes_with_the_independent_mcap_ros2_reader(experiment)
 
     mcap-ros2-support parses the ros2msg schemas stored in the file and decodes CDR with code
     of its own (neither rosbags nor this project's reader): its counts per topic equal
-    open_bag's, and every numeric field of the fixed-layout topics (the mrfob messages
-    included) equals the project's bulk decoder's, message by message.
+    open_bag's, every numeric field of the fixed-layout topics (the mrfob messages included)
+    equals the project's bulk decoder's, and every field of the others (parameter events,
+    diagnostics) equals rosbags', message by message.
     """
     out, _ = experiment
     bag_dir = sorted((out / 'bags').iterdir())[2]
@@ -161,14 +162,9 @@ def test_every_message_decodes_with_the_independent_mcap_ros2_reader(experiment)
     raw = read_raw(bag)
     compared = 0
     for topic, info in bag.topics.items():
-        if not is_fixed_layout(bag.typestore, info.msgtype):
-            assert info.msgtype == 'rcl_interfaces/msg/ParameterEvent', topic
+        if not is_fixed_layout(bag.typestore, info.msgtype):  # ParameterEvent, diagnostics
             for a, b in zip(raw[topic].data, decoded[topic], strict=True):
-                a = bag.deserialize(a, info.msgtype)
-                assert a.node == b.node
-                for k in ('new_parameters', 'changed_parameters'):
-                    assert [(p.name, p.value.type) for p in getattr(a, k)] == \
-                        [(p.name, p.value.type) for p in getattr(b, k)], f'{topic} {k}'
+                _assert_same_message(bag.deserialize(a, info.msgtype), b, topic)
             compared += 1
             continue
         ours = decode_messages(raw[topic].data, info.msgtype, bag.typestore)
@@ -183,6 +179,23 @@ def test_every_message_decodes_with_the_independent_mcap_ros2_reader(experiment)
     assert {m.mode for m in decoded['/controller_state']} == {'mrfob'}
     assert decoded['/controller_state'][0].j_r == 0.154
     assert len(decoded['/controller_state']) == round(DURATION * 2000) + 1
+
+
+def _assert_same_message(ours, theirs, where: str) -> None:
+    """Field by field, recursively: a rosbags message equals an mcap_ros2 one."""
+    if isinstance(ours, (list, tuple, np.ndarray)):
+        assert len(ours) == len(theirs), where
+        for i, (a, b) in enumerate(zip(ours, theirs)):
+            _assert_same_message(a, b, f'{where}[{i}]')
+    elif dataclasses.is_dataclass(ours):
+        for field in dataclasses.fields(ours):
+            if field.name != '__msgtype__' and not field.name.isupper():  # not constants
+                _assert_same_message(getattr(ours, field.name), getattr(theirs, field.name),
+                                     f'{where}.{field.name}')
+    elif isinstance(ours, float):
+        assert ours == theirs or (np.isnan(ours) and np.isnan(theirs)), where  # NaN defaults
+    else:
+        assert ours == theirs, where
 
 
 def test_a_failing_run_is_named_with_the_end_of_its_log(tmp_path):

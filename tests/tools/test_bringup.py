@@ -65,6 +65,7 @@ def _graph_nodes(node) -> set[str]:
     return {name for name, ns in node.get_node_names_and_namespaces() if ns == '/'}
 
 
+@pytest.mark.serial  # a real-time run counted against 2 kHz
 @pytest.mark.parametrize('processes', ['one', 'each'])
 def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros, tmp_path,
                                                                             processes):

@@ -11,7 +11,7 @@ import yaml
 pytest.importorskip('rclpy', reason='the demo runs ROS nodes (run: make test)')
 from mrfob_tools import live_tuning  # noqa: E402
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.serial]  # real-time runs with ros2 param set
 ROOT = Path(__file__).resolve().parents[2]
 
 
