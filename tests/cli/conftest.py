@@ -89,7 +89,7 @@ def cli_env(probe_prefix: Path, cli_domain: int) -> dict[str, str]:
 
 @pytest.fixture(scope='module', autouse=True)
 def _stop_the_daemon(ros2_exe: str, cli_env: dict[str, str]) -> Iterator[None]:
-    """After the module, stop the graph daemon of its domain (if its ``ros2`` calls started one)."""
+    """After the module, stop the graph daemon of its domain (if its calls started one)."""
     yield
     run_ros2(ros2_exe, cli_env, 'daemon', 'stop')
 

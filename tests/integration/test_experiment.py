@@ -185,7 +185,7 @@ def _assert_same_message(ours, theirs, where: str) -> None:
     """Field by field, recursively: a rosbags message equals an mcap_ros2 one."""
     if isinstance(ours, (list, tuple, np.ndarray)):
         assert len(ours) == len(theirs), where
-        for i, (a, b) in enumerate(zip(ours, theirs)):
+        for i, (a, b) in enumerate(zip(ours, theirs, strict=True)):
             _assert_same_message(a, b, f'{where}[{i}]')
     elif dataclasses.is_dataclass(ours):
         for field in dataclasses.fields(ours):
