@@ -298,7 +298,7 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
 
         # batch 16: the context's lock and done() once per ~period of events, not four times
         # (Context.ok was 4 % of a lockstep run under py-spy); the end is seen <= 16 events late.
-        spin_nodes(nodes, until=done, timeout_sec=0.01, context=context, batch=16)
+        spin_nodes(nodes, until=done, timeout_sec=0.01, context=context)
         wall = time.monotonic() - start
         if probe is None:
             return None

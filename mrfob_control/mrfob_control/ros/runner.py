@@ -17,17 +17,15 @@ __all__ = ['run_node', 'spin_nodes', 'stop_signals']
 
 
 def spin_nodes(nodes: Sequence[Node], until: Callable[[], bool] | None = None,
-               timeout_sec: float = 0.05, context=None, batch: int = 4) -> None:
+               timeout_sec: float = 0.05, context=None) -> None:
     """Spin ``nodes`` on one EventsExecutor until ``until()`` is true or the context shuts down.
 
-    The EventsExecutor is the fastest executor rclpy offers (lockstep real-time factor several
-    times that of the SingleThreadedExecutor; ``benchmarks/bench_nodes.py``), and it runs in
-    its own loop, ``spin_until_future_complete``: each of its ``spin_once`` calls costs tens
-    of microseconds even with nothing to do (``benchmarks/bench_realtime.py --section
-    executor``), more than a period's callbacks, while its blocking ``spin()`` does not serve
-    timers or subscriptions in the rclpy 7.1 wheels. ``until`` and the context are looked at
-    every ``timeout_sec`` of steady time by a timer of the first node, which ends the loop;
-    ``batch`` is kept for callers of the earlier loop (unused).
+    The EventsExecutor is rclpy's fastest, and it runs in its own loop,
+    ``spin_until_future_complete``: a ``spin_once`` call costs tens of microseconds even with
+    nothing to do, more than a period's callbacks, while its blocking ``spin()`` does not serve
+    timers or subscriptions in the rclpy 7.1 wheels (docs/pip_install.md). ``until`` and the
+    context are looked at every ``timeout_sec`` of steady time by a timer of the first node,
+    which ends the loop.
     """
     from rclpy.clock import Clock, ClockType
     from rclpy.experimental import EventsExecutor
