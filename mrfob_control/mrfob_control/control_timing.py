@@ -9,9 +9,10 @@ decide when a tick runs and with which elapsed times (``I_DT``, ``I_DT_SAMPLE``,
   (:mod:`mrfob_control.ros.realtime`, ``trigger = timer``), or on each new state with the
   period as watchdog (``trigger = state``). Each tick integrates the time that really elapsed
   since that joint's last update (a missed period is not one period); no state for
-  ``stale_periods`` periods gives zero torque and ``stale_input``; when ticks come more than
-  ``gain_scale_interval`` apart (a decaying peak of the intervals), P, D and omega_q are scaled
-  down as 1/interval, so a starved loop degrades instead of going unstable
+  ``stale_periods`` periods gives zero torque and ``stale_input``; when the commands are held
+  longer than ``gain_scale_interval`` (the time-weighted mean of the recent intervals between
+  ticks), P, D and omega_q are scaled down as 1/hold, so a starved loop degrades instead of
+  going unstable
   (:func:`~mrfob_control.core.compensation.gain_scale`); a state stamped earlier than the
   newest one received (delayed) is dropped.
 - :class:`LockstepControl`: the tick at t_k runs once the state stamped t_k (and, with
@@ -26,6 +27,7 @@ import math
 import time
 
 from mrfob_control.core.compensation import (
+    CommandHold,
     gain_scale,
     I_DT,
     I_DT_SAMPLE,
@@ -40,11 +42,10 @@ from mrfob_control.ros.timing import NewestSample
 __all__ = ['LockstepControl', 'RealtimeControl']
 
 _MIN_DT = 1e-6  # [s] two ticks closer than this (a burst of states) count as this far apart
-# [s] how long a long tick interval keeps the gains scaled (a decaying peak, see elapsed):
-# a starved loop ticks in bursts (a 15 ms gap, then ticks 0.3 ms apart whose commands are
-# held through the next gap), so the interval of one tick does not say how long its command
-# will be held; the recent longest one does.
-_GAP_MEMORY = 0.1
+# [s] memory of the hold measure (CommandHold): one preempted tick (3 ms on this shared
+# machine, several times a second) must not scale the gains; a longest-interval peak with
+# this memory kept them scaled on a quarter of all ticks.
+_HOLD_MEMORY = 0.1
 _WARN_SCALED_EVERY = 10.0  # [s] at most one line about scaled gains
 
 
@@ -57,7 +58,7 @@ class RealtimeControl:
         self.node = node
         self.tau_ref = [0.0] * len(node.joints)
         self._warned_scaled = -math.inf
-        self._scaled_since = [0, 0.0, 1.0]  # scaled ticks, longest gap [s], lowest s
+        self._scaled_since = [0, 0.0, 1.0]  # scaled ticks, longest hold [s], lowest s
         self.reset()
         self._task = every(node, node.period, self.on_timer)
 
@@ -68,7 +69,7 @@ class RealtimeControl:
         self._last_update_ns = [None] * n  # per joint [ns, system time]
         self._last_sample_ns = [None] * n  # per joint [ns, state stamps]
         self._last_tick_ns = None  # [ns, system time] the last tick, any joint valid
-        self._gap_peak = 0.0  # [s] recent longest interval between ticks (elapsed)
+        self._hold = CommandHold(self.node.period, _HOLD_MEMORY)  # for the gain scale
         self._last_state_ns = -1  # stamp of the newest state used [ns]
 
     def stop(self) -> None:
@@ -133,11 +134,12 @@ class RealtimeControl:
         controller was starved, and integrating the whole gap at once put 14 N m into
         tau_frc_hat after 33 ms without a tick (``tests/control/test_elapsed_time.py``).
         The gains are scaled (I_GAIN_CUT, :func:`~mrfob_control.core.compensation.
-        gain_scale`) by the longest recent interval between this node's ticks, valid or not
-        (a peak that decays as exp(-t / _GAP_MEMORY)): how long the actuator held a command
-        because the controller did not run. With trigger = timer a pause of the states is
-        not one: the timer's stale ticks send 0 N m meanwhile (with trigger = state, states
-        further apart than gain_scale_interval are: the command is held that long).
+        gain_scale`) by the hold the loop runs under (:class:`~mrfob_control.core.compensation.
+        CommandHold` of the intervals between this node's ticks, valid or not): how long, on
+        average over the last 0.1 s, the actuator held a command because the controller did
+        not run. With trigger = timer a pause of the states is not a hold: the timer's stale
+        ticks send 0 N m meanwhile (with trigger = state, states further apart than
+        gain_scale_interval are: the command is held that long).
         """
         node = self.node
         sample_ns = self._last_state_ns if self._last_state_ns > 0 else None
@@ -146,13 +148,12 @@ class RealtimeControl:
         held = period if self._last_tick_ns is None else \
             max((now_ns - self._last_tick_ns) * 1e-9, _MIN_DT)
         self._last_tick_ns = now_ns
-        peak = self._gap_peak * math.exp(-held / _GAP_MEMORY)
-        self._gap_peak = peak = held if held > peak else peak
+        hold = self._hold.update(held)
         bound = node.gain_scale_interval
-        s = gain_scale(peak, max(bound, period) if bound > 0.0 else 0.0)
+        s = gain_scale(hold, max(bound, period) if bound > 0.0 else 0.0)
         if s < 1.0 and x[:, I_VALID].any():
             node.counts['scaled'] += 1
-            self._warn_scaled(peak, s)
+            self._warn_scaled(hold, s)
         last, last_sample = self._last_update_ns, self._last_sample_ns
         for i in range(len(last)):
             if x[i, I_VALID]:
@@ -167,11 +168,11 @@ class RealtimeControl:
                 x[i, I_RESUME] = 1.0 if max(x[i, I_DT], x[i, I_DT_SAMPLE]) > gap else 0.0
                 x[i, I_GAIN_CUT] = 1.0 - s
 
-    def _warn_scaled(self, gap: float, s: float) -> None:
+    def _warn_scaled(self, hold: float, s: float) -> None:
         # One line per _WARN_SCALED_EVERY with what happened since the last: under load the
         # scaling goes on for minutes, and a line a second buried the other messages.
         w = self._scaled_since
-        w[0], w[1], w[2] = w[0] + 1, max(w[1], gap), min(w[2], s)
+        w[0], w[1], w[2] = w[0] + 1, max(w[1], hold), min(w[2], s)
         now = time.monotonic()
         if now - self._warned_scaled >= _WARN_SCALED_EVERY:
             first = self._warned_scaled == -math.inf
@@ -180,8 +181,9 @@ class RealtimeControl:
             node.get_logger().warn(
                 f'{w[0]} tick(s) with P, D and omega_q scaled'
                 f'{"" if first else f" in the last {_WARN_SCALED_EVERY:g} s"}, down to '
-                f'{w[2]:.2g} x: ticks up to {w[1] * 1e3:.1f} ms apart ({node.period * 1e3:g} '
-                f'ms nominal, gain_scale_interval {node.gain_scale_interval * 1e3:g} ms; a '
+                f'{w[2]:.2g} x: commands held {w[1] * 1e3:.1f} ms on average (period '
+                f'{node.period * 1e3:g} ms, gain_scale_interval '
+                f'{node.gain_scale_interval * 1e3:g} ms; a '
                 'controller short of CPU, or with trigger = state states that far apart)')
             self._scaled_since = [0, 0.0, 1.0]
 

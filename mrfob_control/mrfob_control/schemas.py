@@ -72,10 +72,10 @@ _CONTROLLER_NODE = (
     # A time, not periods: the sampled loop's stability bound is one (offline, Fig. 7 with a
     # one-sample delay: MR-FOB breaks at 6 ms, PD at 10 ms; docs/realtime.md, "A starved
     # controller"). 2 ms keeps every Fig. 7 controller stable up to 40 ms between ticks.
-    spec('gain_scale_interval', 'double', 0.002, "realtime: when the controller's ticks come "
-         'more than this far apart (the longest interval between ticks, a peak decaying with '
-         'a 0.1 s time constant; never less than one period), P, D and omega_q are scaled by '
-         'gain_scale_interval / interval, so that a loop starved of CPU degrades towards the '
+    spec('gain_scale_interval', 'double', 0.002, 'realtime: when the commands are held longer '
+         "than this (the time-weighted mean of the intervals between the controller's ticks "
+         'over the last 0.1 s; never less than one period), P, D and omega_q are scaled by '
+         'gain_scale_interval / hold, so that a loop starved of CPU degrades towards the '
          'feed-forward instead of going unstable; 0: never scale. With trigger = state and '
          'states further apart than this, the gains stay scaled: raise it or set 0', 's',
          ge=0.0, le=10.0),

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from mrfob_control.core.compensation import (
+    CommandHold,
     ControllerParams,
     ForceController,
     gain_scale,
@@ -46,6 +47,38 @@ def test_gain_scale_is_one_up_to_the_bound_then_falls_as_one_over_dt():
     assert gain_scale(0.004, 0.002) == pytest.approx(0.5, rel=1e-15)
     assert gain_scale(0.04, 0.002) == pytest.approx(0.05, rel=1e-15)
     assert gain_scale(10.0, 0.0) == 1.0  # 0: off
+
+
+def _hold_after(intervals, period=T) -> float:
+    hold = CommandHold(period)
+    for dt in intervals:
+        h = hold.update(dt)
+    return h
+
+
+def test_the_hold_is_the_time_weighted_mean_interval():
+    """sum(dt^2) / sum(dt) over a window far shorter than the memory; T when punctual."""
+    assert _hold_after([T] * 5000) == pytest.approx(T, rel=1e-12)
+    pattern = [0.015, 3e-4, 3e-4, 3e-4] * 400  # starved: bursts after 15 ms gaps
+    assert _hold_after(pattern) == pytest.approx(
+        sum(d * d for d in pattern[:4]) / sum(pattern[:4]), rel=0.02)  # 14.3 ms
+    assert _hold_after([0.03, 0.002, 0.002, 0.002, 0.002, 0.002] * 100, 0.002) == \
+        pytest.approx((0.03 ** 2 + 5 * 0.002 ** 2) / 0.04, rel=0.05)  # 30 ms of every 40
+
+
+def test_one_late_tick_barely_moves_the_hold():
+    """A preempted tick (3, 10 ms) among punctual ones stays below 2 ms; 40 ms does not.
+
+    After a long punctual run the sums are about 0.1 T and 0.1 (memory 0.1 s), so one gap g
+    gives (0.1 T e^(-g/0.1) + g^2) / (0.1 e^(-g/0.1) + g): 0.58, 1.45 and 11.8 ms.
+    """
+    for gap in (0.003, 0.010, 0.040):
+        decay = math.exp(-gap / 0.1)
+        expected = (0.1 * T * decay + gap ** 2) / (0.1 * decay + gap)
+        assert _hold_after([T] * 2000 + [gap]) == pytest.approx(expected, rel=5e-3)
+        assert (gain_scale(expected, 0.002) == 1.0) == (gap < 0.02)
+    after = _hold_after([T] * 2000 + [0.040] + [T] * 2000)  # 1 s later: forgotten
+    assert after == pytest.approx(T, rel=0.01)
 
 
 def test_the_pd_on_one_clock_is_the_textbook_filter_to_the_bit():

@@ -253,12 +253,14 @@ def test_the_state_subscription_queues_the_states_that_are_added_up(ros, trigger
 
 
 def test_a_starved_controller_scales_its_gains_and_recovers(ros):
-    """The executor stalls 40 ms every 0.5 s: the ticks after a stall run at s ~ 0.2.
+    """Starved for good (30 ms of every 40): every tick scaled; after it, full gains again.
 
-    500 Hz, gain_scale_interval 8 ms (4 periods, above the harness's jitter): after a 40 ms
-    stall tau_m = tau_ref + s P (tau_ref - tau_e) is well below its full-gain 2.5 N m, and
-    back at 2.5 before the next stall (the peak decays to 8 ms in 0.1 s ln 5 = 0.16 s); with
-    gain_scale_interval 0 every fresh tick is at 2.5 N m.
+    500 Hz, gain_scale_interval 8 ms (4 periods, above the harness's jitter). The executor
+    stalls 30 ms of every 40 ms: the commands are held about 23 ms on average
+    (CommandHold), s ~ 0.35, so every fresh tick after the first 0.2 s has tau_m = tau_ref +
+    s P (tau_ref - tau_e) well below its full-gain 2.5 N m (a load of the machine only
+    starves it more). With gain_scale_interval 0 the starved loop's ticks are at full gains.
+    (That one late tick does not scale them: tests/control/test_gain_scale.py.)
     """
     controller = ros.add(ControllerNode(context=ros.context, parameter_overrides=[
         Parameter('rate_hz', value=500.0), Parameter('mode', value='none'),
@@ -266,19 +268,22 @@ def test_a_starved_controller_scales_its_gains_and_recovers(ros):
     out = ros.probe('controller_state', ControllerState, QOS)
     node = _driver(ros)
     _feed_at_rest(node)
-    node.create_timer(0.5, lambda: time.sleep(0.04))  # the whole executor stops: starved
 
-    def fresh_tau_m(seconds):
+    def fresh_tau_m(seconds, stall, every):
+        timer = node.create_timer(every, lambda: time.sleep(stall))  # the executor stops
+        ros.spin_for(0.2)
         del out[:]
         ros.spin_for(seconds)
-        return [m.tau_m for _, m in out if not m.stale_input]
+        node.destroy_timer(timer)
+        fresh = [m.tau_m for _, m in out if not m.stale_input]
+        ros.spin_for(0.3)  # the hold measure forgets within its 0.1 s memory
+        return fresh
 
     full = 0.5 + 5.0 * 0.4
-    scaled = fresh_tau_m(2.0)
-    assert min(scaled) < 0.5 + 0.5 * 5.0 * 0.4  # s < 0.5 after a stall
-    assert max(scaled) == pytest.approx(full, abs=1e-6)  # and full gains in between
+    starved = fresh_tau_m(1.0, 0.03, 0.04)
+    assert len(starved) > 10
+    assert max(starved) < 0.5 + 0.5 * 5.0 * 0.4  # s < 0.5 on every tick
     controller.set_parameters([Parameter('gain_scale_interval', value=0.0)])
-    ros.spin_for(0.3)
-    unscaled = fresh_tau_m(1.0)
-    assert len(unscaled) > 100
+    unscaled = fresh_tau_m(1.0, 0.03, 0.04)
+    assert len(unscaled) > 10
     assert all(t == pytest.approx(full, abs=1e-6) for t in unscaled)

@@ -49,6 +49,7 @@ from mrfob_control.core.validation import choice, quantity, validate_fields
 __all__ = [
     'COMPENSATIONS',
     'N_JOINT_INPUTS',
+    'CommandHold',
     'VELOCITY_SOURCES',
     'ControllerParams',
     'ForceController',
@@ -229,6 +230,30 @@ def gain_scale(dt, interval):
     if interval <= 0.0 or dt <= interval:
         return 1.0
     return interval / dt
+
+
+class CommandHold:
+    """How long the commands are held on average: what :func:`gain_scale` is given.
+
+    The time-weighted mean of the recent intervals dt_i between ticks, sum(w dt^2) / sum(w dt)
+    with weights decaying as exp(-t / memory): the mean age of the command the plant sees at
+    a random instant, doubled. A loop's stability depends on the hold it runs under over many
+    samples, not on its longest interval: a starved loop that ticks in bursts (a 15 ms gap,
+    then ticks 0.3 ms apart whose last command is held through the next gap) runs under
+    about the gap, one late tick among punctual ones barely moves it. Starts as if it had
+    ticked every ``period`` for a while.
+    """
+
+    def __init__(self, period: float, memory: float = 0.1) -> None:
+        self.memory = float(memory)
+        self._sums = [self.memory * period * period, self.memory * period]
+
+    def update(self, dt: float) -> float:
+        """Add one interval dt [s] (> 0); return the hold [s]."""
+        sums, decay = self._sums, math.exp(-dt / self.memory)
+        sums[0] = decay * sums[0] + dt * dt
+        sums[1] = decay * sums[1] + dt
+        return sums[0] / sums[1]
 
 
 @njit(cache=True)
