@@ -17,7 +17,8 @@ largest |E(t) - E(0)| over 10 s without friction or input relative to E(0)
 (the springs wound up by 0.2 rad, as tests/sim/test_arm_plant.py; the test's bound is 0.1 %),
 and the largest |tau_s - tau_s,ref| over 2 s of a stick-slip excitation with Table I friction
 against the kernel at h = 2.5e-5 s. The CPU figure also lists what a node's tick adds: the
-six joint controllers (one kernel call) and the outer loop (Python + MuJoCo).
+six joint controllers (one kernel call) and the outer loop (one jitted call, and the same
+written with numpy and MuJoCo's Python bindings, what it cost before).
 """
 
 from __future__ import annotations
@@ -230,9 +231,36 @@ def main() -> None:
         for _ in range(n):
             control.step(T)
         ctl.append((time.process_time() - t) / n * 1e6)
-    ctl, outer = min(ctl), min(outer)
+    python = []
+    for _ in range(args.repeat):
+        t = time.process_time()
+        for _ in range(n):
+            _update_in_python(loop, plant.q, plant.q_dot)
+        python.append((time.process_time() - t) / n * 1e6)
+    ctl, outer, python = min(ctl), min(outer), min(python)
     print(f'{"six joint controllers, JointControllers.step":72s} {ctl:8.1f}')
-    print(f'{"outer loop, OuterLoop.update (Python + MuJoCo)":72s} {outer:8.1f}')
+    print(f'{"outer loop, OuterLoop.update (jitted)":72s} {outer:8.1f}')
+    print(f'{"outer loop, the same in Python (numpy and MuJoCo calls)":72s} {python:8.1f}')
+
+
+def _update_in_python(loop: OuterLoop, q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
+    """OuterLoop.update as numpy and MuJoCo's bindings compute it (the cost a kernel saves)."""
+    m, d, ee, lnk = loop.model, loop.data, loop.index.ee, loop.index.lnk
+    d.qpos[lnk] = q
+    d.qpos[loop.index.rot] = q
+    d.qvel[:] = 0.0
+    mujoco.mj_fwdPosition(m, d)
+    mujoco.mj_fwdVelocity(m, d)
+    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jacSite(m, d, jacp, jacr, ee)
+    Jp, Jr = jacp[:, lnk], jacr[:, lnk]
+    h = loop.hold
+    w = np.zeros(6)
+    w[:3] = loop.F_d + (np.eye(3) - np.outer(loop.normal, loop.normal)) @ (
+        h.K_t * (loop.x_0 - d.site_xpos[ee]) - h.D_t * (Jp @ q_dot))
+    R = d.site_xmat[ee].reshape(3, 3)
+    w[3:] = h.K_r * 0.5 * np.cross(R.T, loop.R_0.T).sum(axis=0) - h.D_r * (Jr @ q_dot)
+    return d.qfrc_bias[lnk] + Jp.T @ w[:3] + Jr.T @ w[3:]
 
 
 if __name__ == '__main__':

@@ -231,3 +231,52 @@ def test_bad_parameters_are_refused_with_their_name():
         SurfaceParams(k_e=-1.0)
     with pytest.raises(ValueError, match='increase strictly'):
         SurfaceSchedule((0.0, 0.0), (SurfaceParams(1.0), SurfaceParams(2.0)))
+
+
+def test_the_drivers_interface_equals_advance_and_applies_pieces_and_cuts():
+    """ArmJoints: a lockstep step is advance() bit for bit; real-time pieces and a cut as given.
+
+    The pieces run against a plant stepped by hand, one RK4 step at a time with the torque of
+    each step; the mean torque is the steps' mean; the truth is the state at the start.
+    """
+    from mrfob_sim.core.arm import ArmJoints
+    from mrfob_control.core.friction import friction_torque
+    from mrfob_sim.core.arm.joints import T_E_FRC, T_TAU_FRC, T_TAU_S, T_Z
+
+    surface = SurfaceSchedule.constant(SurfaceParams(k_e=2000.0, d_e=31.6))
+    by_hand, driven = ArmPlant(surface=surface), ArmPlant(surface=surface)
+    joints = ArmJoints(driven)
+    rng = np.random.default_rng(3)
+    for _ in range(50):  # lockstep: one command held over the period
+        cmd = rng.normal(0.0, 8.0, 6)
+        cmd[0] = 45.0  # beyond tau_max = 30 N m: clamped alike
+        by_hand.tau_m[:] = cmd
+        by_hand.advance(2)
+        joints.step(cmd, 2)
+        assert np.array_equal(driven.q, by_hand.q) and np.array_equal(driven.theta_dot,
+                                                                         by_hand.theta_dot)
+        assert np.array_equal(joints.applied, by_hand.applied)
+    # Real time, 4 steps: command a from step 0, b from step 1, c from step 3; joint 2 cut
+    # after 2 steps, joint 5 after none.
+    a, b, c = (rng.normal(0.0, 5.0, 6) for _ in range(3))
+    starts = np.array([0, 1, 3], dtype=np.int64)
+    taus = np.stack([a, b, c])
+    n_on = np.array([4, 4, 2, 4, 4, 0], dtype=np.int64)
+    per_step = np.stack([a, b, b, c])
+    per_step[2:, 2] = 0.0
+    per_step[:, 5] = 0.0
+    start = (by_hand.tau_s.copy(), by_hand.z.copy(), by_hand.E_frc.copy())
+    theta_dot0 = by_hand.theta_dot.copy()
+    joints.advance(taus, starts, 3, 4, n_on)
+    for torque in per_step:
+        by_hand.tau_m[:] = torque
+        by_hand.advance(1)
+    assert np.array_equal(driven.q, by_hand.q) and np.array_equal(driven.tau_s, by_hand.tau_s)
+    np.testing.assert_allclose(joints.applied, per_step.mean(axis=0), rtol=0, atol=1e-15)
+    assert np.array_equal(joints.truth[T_TAU_S], start[0])
+    assert np.array_equal(joints.truth[T_Z], start[1])
+    assert np.array_equal(joints.truth[T_E_FRC], start[2])
+    frc = [friction_torque(f.code, f.as_array(), theta_dot0[j], start[1][j],
+                           per_step[0, j] - start[0][j])
+           for j, f in enumerate(driven.params.frictions)]
+    np.testing.assert_allclose(joints.truth[T_TAU_FRC], frc, rtol=0, atol=1e-12)

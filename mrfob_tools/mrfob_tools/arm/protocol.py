@@ -19,7 +19,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 import functools
-import math
 
 import numpy as np
 
@@ -27,6 +26,7 @@ from mrfob_control.core.compensation import ControllerParams
 from mrfob_control.core.table_i import J_R_OVER_J_M, TABLE_I
 from mrfob_control.core.validation import quantity, validate_fields
 from mrfob_sim.core.arm import ArmParams, critical_damping, SurfaceParams, SurfaceSchedule
+from mrfob_sim.core.arm.force import PushProfile
 from mrfob_sim.core.arm.outer_loop import HoldGains, NO_HOLD, normal_mass, OuterLoop
 
 __all__ = ['ArmController', 'ArmProtocol', 'default_controllers', 'force_profile',
@@ -59,10 +59,7 @@ class ArmProtocol:
     def __post_init__(self) -> None:
         """Validate numbers and names (ValueError naming the field)."""
         validate_fields(self)
-        if not self.step_levels or any(not (math.isfinite(f) and f >= 0.0)
-                                       for f in self.step_levels):
-            msg = f'step_levels must be finite forces >= 0 N, got {self.step_levels}'
-            raise ValueError(msg)
+        self.push  # noqa: B018 (builds the push profile: ValueError naming a bad step level)
         for s in self.surfaces:
             if s not in ('soft', 'stiff'):
                 msg = f'surfaces entries must be soft or stiff, got {s!r}'
@@ -77,9 +74,15 @@ class ArmProtocol:
         return 1.0 / self.rate_hz
 
     @property
+    def push(self) -> PushProfile:
+        """The force law F_d(t) of the run (the outer loop node takes the same parameters)."""
+        return PushProfile(self.step_levels, self.step_duration, self.sine_offset,
+                           self.sine_amplitude, self.sine_frequency, self.sine_duration)
+
+    @property
     def window(self) -> float:
         """Length of one surface's window [s]."""
-        return len(self.step_levels) * self.step_duration + self.sine_duration
+        return self.push.window
 
     @property
     def duration(self) -> float:
@@ -121,15 +124,10 @@ def _normal_inertia(arm: ArmParams) -> float:
 
 
 def force_profile(protocol: ArmProtocol, t: np.ndarray) -> np.ndarray:
-    """Return F_d [N] at times t [s] (vectorised)."""
-    t = np.asarray(t, dtype=float)
-    local = np.mod(t, protocol.window)
-    steps = len(protocol.step_levels) * protocol.step_duration
-    i = np.minimum((local // protocol.step_duration).astype(int), len(protocol.step_levels) - 1)
-    levels = np.asarray(protocol.step_levels)[i]
-    sine = protocol.sine_offset - protocol.sine_amplitude * np.cos(
-        2.0 * math.pi * protocol.sine_frequency * (local - steps))
-    return np.where(local < steps, levels, sine)
+    """Return F_d [N] at times t [s] (:meth:`~mrfob_sim.core.arm.force.PushProfile.at`)."""
+    push = protocol.push
+    return np.array([push.at(x) for x in np.ravel(np.asarray(t, dtype=float))]).reshape(
+        np.shape(t))
 
 
 def surface_schedule(protocol: ArmProtocol) -> SurfaceSchedule:

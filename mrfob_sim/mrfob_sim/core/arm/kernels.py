@@ -33,6 +33,8 @@ are hinges, so qpos_dot = qvel entry for entry.
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from mrfob_control.core.friction import friction_state_derivative, friction_torque
@@ -44,7 +46,7 @@ from mrfob_sim.core.arm.native import (
     F_VELOCITY,
 )
 
-__all__ = ['N_EXTRA', 'N_OUT', 'advance', 'contact_force', 'evaluate', 'tick']
+__all__ = ['N_EXTRA', 'N_OUT', 'advance', 'contact_force', 'evaluate', 'tick', 'tick_pieces']
 
 # Layout of the extra RK4 state ``w`` next to qpos/qvel: per joint z, E_frc, E_port, then
 # E_env. Its length is 3 n + 1 for n joints.
@@ -195,5 +197,66 @@ def tick(fns, m_ptr, d_ptr, qpos, qvel, qfrc_applied, qfrc_passive, ctrl, act_le
         advance(fns, m_ptr, d_ptr, qpos, qvel, qfrc_applied, qfrc_passive, ctrl, act_length,
                 act_velocity, qacc_smooth, rot, lnk, applied, codes, frp, surface, w, h,
                 n_steps, scratch)
+    evaluate(fns, m_ptr, d_ptr, qpos, qvel, qfrc_passive, ctrl, act_length, act_velocity, rot,
+             lnk, applied, codes, frp, surface, w, out, contact)
+
+
+# Columns of the truth rows of :func:`tick_pieces` (at the start of the period), as the
+# one-joint plant's (:mod:`mrfob_sim.core.joints`): tau_frc [N m], z [rad], E_frc [J], tau_s
+# [N m].
+T_TAU_FRC, T_Z, T_E_FRC, T_TAU_S = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def tick_pieces(fns, m_ptr, d_ptr, qpos, qvel, qfrc_applied, qfrc_passive, ctrl, act_length,
+                act_velocity, qacc_smooth, rot, lnk, tau_max, applied, codes, frp, surface, w,
+                h, n_steps, starts, taus, n_pieces, n_on, scratch, out, contact, truth, mean,
+                first):
+    """One real-time period of n_steps RK4 steps in pieces of constant torque: one call.
+
+    Piece i starts at step ``starts[i]`` (starts[0] = 0) with the commands ``taus[i, j]``
+    [N m]; joint j has torque for its first ``n_on[j]`` steps and 0 N m after (a cut); each
+    command is clamped to +-tau_max. ``truth[:, j]`` gets the state at the period's start
+    (rows ``T_*``: the friction for the first step's torque, z, E_frc, tau_s, read from the
+    last :func:`evaluate`), ``mean[j]`` the mean torque applied over the period, ``applied``
+    the last step's; then :func:`evaluate`. With one piece and every ``n_on = n_steps`` the
+    state is :func:`tick`'s bit for bit (the same steps in the same order), and ``mean`` the
+    clamped command exactly. ``first`` (n,) is work space.
+    """
+    n = rot.shape[0]
+    for j in range(n):
+        t = taus[0, j] if n_on[j] > 0 else 0.0
+        m = tau_max[j]
+        t = m if t > m else (-m if t < -m else t)
+        tau_s = out[O_TAU_S, j]
+        truth[T_TAU_FRC, j] = friction_torque(codes[j], frp[j], out[O_THETA_DOT, j], w[j],
+                                              t - tau_s)
+        truth[T_Z, j] = w[j]
+        truth[T_E_FRC, j] = w[n + j]
+        truth[T_TAU_S, j] = tau_s
+        mean[j] = 0.0
+        first[j] = t
+    i = 0
+    for s in range(n_steps):
+        while i + 1 < n_pieces and starts[i + 1] <= s:
+            i += 1
+        for j in range(n):
+            t = taus[i, j] if s < n_on[j] else 0.0
+            m = tau_max[j]
+            t = m if t > m else (-m if t < -m else t)
+            applied[j] = t
+            mean[j] += t
+            if t != first[j]:
+                first[j] = math.nan  # the torque changed within the period
+        advance(fns, m_ptr, d_ptr, qpos, qvel, qfrc_applied, qfrc_passive, ctrl, act_length,
+                act_velocity, qacc_smooth, rot, lnk, applied, codes, frp, surface, w, h, 1,
+                scratch)
+    for j in range(n):
+        if n_steps == 0:
+            mean[j] = 0.0
+        elif math.isnan(first[j]):
+            mean[j] = mean[j] / n_steps
+        else:  # constant: the mean is that torque, exactly
+            mean[j] = first[j]
     evaluate(fns, m_ptr, d_ptr, qpos, qvel, qfrc_passive, ctrl, act_length, act_velocity, rot,
              lnk, applied, codes, frp, surface, w, out, contact)

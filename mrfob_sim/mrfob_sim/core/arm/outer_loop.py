@@ -16,6 +16,11 @@ the normal out of the translational hold, so the hold never pushes against F_d; 
 orientation error of the end effector's frame R to the held R_0,
 e_R = (r_1 x r_01 + r_2 x r_02 + r_3 x r_03) / 2 (columns r_i), omega its angular velocity.
 With all hold gains 0 the loop is exactly tau_ref = g_hat(q) + J_hat^T F_d.
+
+An update is one jitted call (:func:`update_kernel`: MuJoCo's position and velocity stages and
+``mj_jacSite`` called natively, :mod:`.native`, the products written out), the same code for
+the offline runner and the outer loop node: a few microseconds where the same in Python
+(numpy and six MuJoCo calls) took 46 us (``benchmarks/bench_arm.py``).
 """
 
 from __future__ import annotations
@@ -24,13 +29,23 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
+from numba import njit
 import numpy as np
 
 from mrfob_control.core.validation import quantity, validate_fields
 from mrfob_sim.core.arm.model import ArmIndex, load_arm_model
+from mrfob_sim.core.arm.native import (
+    address,
+    call_jac_site,
+    call_model_data,
+    F_JAC_SITE,
+    F_POSITION,
+    F_VELOCITY,
+    FUNCTIONS,
+)
 from mrfob_sim.core.arm.params import ArmParams
 
-__all__ = ['NO_HOLD', 'HoldGains', 'OuterLoop', 'normal_mass']
+__all__ = ['NO_HOLD', 'HoldGains', 'OuterLoop', 'normal_mass', 'update_kernel']
 
 
 @dataclass(frozen=True)
@@ -76,6 +91,64 @@ def normal_mass(model: mujoco.MjModel, index: ArmIndex, q: np.ndarray, n: np.nda
     return float(1.0 / (Jn @ np.linalg.solve(M, Jn)))
 
 
+@njit(cache=True)
+def update_kernel(fns, m_ptr, d_ptr, jacp_ptr, jacr_ptr, qpos, qvel, qfrc_bias, site_xpos,
+                  site_xmat, jacp, jacr, lnk, rot, ee, q, q_dot, F_d, S, x_0, R_0, gains, g,
+                  wrench, tau_ref):
+    """tau_ref = g(q) + J_p^T w_t + J_r^T w_r at q [rad], q_dot [rad/s] (see the module doc).
+
+    The MuJoCo arrays (qpos ... jacr) are views of the loop's own MjData and its Jacobian
+    buffers, whose addresses are m_ptr, d_ptr, jacp_ptr, jacr_ptr; ``gains`` = [K_t, D_t, K_r,
+    D_r]. Writes g (gravity torque), wrench = [w_t; w_r] and tau_ref, per link joint.
+    """
+    n = lnk.shape[0]
+    for j in range(n):
+        qpos[lnk[j]] = q[j]
+        qpos[rot[j]] = q[j]
+    for i in range(qvel.shape[0]):
+        qvel[i] = 0.0
+    # Positions, then the velocity-dependent forces at q_dot = 0: qfrc_bias = g(q).
+    call_model_data(fns[F_POSITION], m_ptr, d_ptr)
+    call_model_data(fns[F_VELOCITY], m_ptr, d_ptr)
+    call_jac_site(fns[F_JAC_SITE], m_ptr, d_ptr, jacp_ptr, jacr_ptr, ee)
+    K_t, D_t, K_r, D_r = gains[0], gains[1], gains[2], gains[3]
+    for a in range(3):
+        wrench[a] = F_d[a]
+        wrench[3 + a] = 0.0
+    if K_t != 0.0 or D_t != 0.0:
+        # w_t += S (K_t (x_0 - x) - D_t J_p q_dot)
+        pull = np.empty(3)
+        for a in range(3):
+            x_dot = 0.0
+            for j in range(n):
+                x_dot += jacp[a, lnk[j]] * q_dot[j]
+            pull[a] = K_t * (x_0[a] - site_xpos[ee, a]) - D_t * x_dot
+        for a in range(3):
+            acc = 0.0
+            for b in range(3):
+                acc += S[a, b] * pull[b]
+            wrench[a] += acc
+    if K_r != 0.0 or D_r != 0.0:
+        # e_R = (r_1 x r_01 + r_2 x r_02 + r_3 x r_03) / 2, r_i the columns of R (row-major
+        # site_xmat), r_0i those of R_0; w_r = K_r e_R - D_r J_r q_dot.
+        R = site_xmat[ee]
+        for a in range(3):
+            b, c = (a + 1) % 3, (a + 2) % 3
+            e = 0.0
+            for i in range(3):
+                e += R[3 * b + i] * R_0[c, i] - R[3 * c + i] * R_0[b, i]
+            omega = 0.0
+            for j in range(n):
+                omega += jacr[a, lnk[j]] * q_dot[j]
+            wrench[3 + a] = K_r * 0.5 * e - D_r * omega
+    for j in range(n):
+        g[j] = qfrc_bias[lnk[j]]
+        acc = g[j]
+        for a in range(3):
+            acc += jacp[a, lnk[j]] * wrench[a] + jacr[a, lnk[j]] * wrench[3 + a]
+        tau_ref[j] = acc
+
+
 class OuterLoop:
     """tau_ref of every joint from q, q_dot and the force F_d (see the module docstring)."""
 
@@ -103,6 +176,17 @@ class OuterLoop:
         # Parts of the last update (for logs): gravity torque and hold wrench.
         self.g = np.zeros(len(self._lnk))
         self.wrench = np.zeros(6)
+        self._gains = np.zeros(4)
+        self.set_hold(self.hold)
+        d = self.data
+        self._args = (FUNCTIONS, address(self.model), address(d), self._jacp.ctypes.data,
+                      self._jacr.ctypes.data, d.qpos, d.qvel, d.qfrc_bias, d.site_xpos,
+                      d.site_xmat, self._jacp, self._jacr, np.ascontiguousarray(self._lnk),
+                      np.ascontiguousarray(self._rot), int(self.index.ee))
+        self._rest = (self.F_d, self._S, self.x_0, self.R_0, self._gains, self.g, self.wrench,
+                      self.tau_ref)
+        # Compile (or load from numba's cache) now, not in a first real-time update.
+        self.update(np.asarray(self.params.contact_pose, dtype=float), np.zeros(len(self._lnk)))
 
     def _site_normal(self) -> np.ndarray:
         d = mujoco.MjData(self.model)
@@ -122,25 +206,12 @@ class OuterLoop:
         """Set F_d to a push of f [N] into the surface (F_d = -f n)."""
         np.multiply(self.normal, -float(f), out=self.F_d)
 
+    def set_hold(self, hold: HoldGains) -> None:
+        """Use the hold gains ``hold`` from the next update on (a live change)."""
+        self.hold = hold
+        self._gains[:] = (hold.K_t, hold.D_t, hold.K_r, hold.D_r)
+
     def update(self, q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
         """Return tau_ref [N m] per joint (a view, valid until the next call)."""
-        self._kinematics(q)
-        d = self.data
-        ee = self.index.ee
-        mujoco.mj_jacSite(self.model, d, self._jacp, self._jacr, ee)
-        Jp = self._jacp[:, self._lnk]
-        Jr = self._jacr[:, self._lnk]
-        self.g[:] = d.qfrc_bias[self._lnk]
-        h = self.hold
-        w = self.wrench
-        w[:3] = self.F_d
-        w[3:] = 0.0
-        if h.K_t or h.D_t:
-            x_dot = Jp @ q_dot
-            w[:3] += self._S @ (h.K_t * (self.x_0 - d.site_xpos[ee]) - h.D_t * x_dot)
-        if h.K_r or h.D_r:
-            R = d.site_xmat[ee].reshape(3, 3)
-            e_R = 0.5 * np.cross(R.T, self.R_0.T).sum(axis=0)
-            w[3:] = h.K_r * e_R - h.D_r * (Jr @ q_dot)
-        self.tau_ref[:] = self.g + Jp.T @ w[:3] + Jr.T @ w[3:]
+        update_kernel(*self._args, q, q_dot, *self._rest)
         return self.tau_ref

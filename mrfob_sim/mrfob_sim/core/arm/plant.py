@@ -70,7 +70,8 @@ class ArmPlant:
         self._lnk = np.ascontiguousarray(self.index.lnk)
         self._codes = np.array([f.code for f in self.params.frictions], dtype=np.int64)
         self._frp = np.ascontiguousarray(np.stack([f.as_array() for f in self.params.frictions]))
-        self._tau_max = np.array([a.tau_max for a in self.params.actuators])
+        # Motor torque limits [N m], per joint; written in place for a live change.
+        self.tau_max = np.array([a.tau_max for a in self.params.actuators])
         self._surface = np.zeros(3)  # [k_e, d_e, delta_0] in effect
         self._i_surface = -1
         self._w = np.zeros(kernels.N_EXTRA * n + 1)
@@ -93,8 +94,10 @@ class ArmPlant:
         self._tick_args = (
             *views, d.qfrc_applied, d.qfrc_passive, d.ctrl, d.actuator_length,
             d.actuator_velocity, d.qacc_smooth, self._rot, self._lnk, self.tau_m,
-            self._tau_max, self._applied, self._codes, self._frp, self._surface, self._w,
+            self.tau_max, self._applied, self._codes, self._frp, self._surface, self._w,
             self.h)
+        self._pieces_args = self._tick_args[:13] + self._tick_args[14:]  # no tau_m: pieces
+        self._first = np.zeros(n)
         self._evaluate_args = (
             *views, d.qfrc_passive, d.ctrl, d.actuator_length, d.actuator_velocity, self._rot,
             self._lnk, self._applied, self._codes, self._frp, self._surface, self._w,
@@ -211,6 +214,25 @@ class ArmPlant:
         kernels.tick(*self._tick_args, n_steps, self._scratch, self._out, self.contact)
         self._steps += n_steps
         self.data.time = self._steps * self.h  # counted in steps: no rounding drift
+
+    def advance_pieces(self, n_steps: int, starts: np.ndarray, taus: np.ndarray,
+                       n_pieces: int, n_on: np.ndarray, truth: np.ndarray,
+                       mean: np.ndarray) -> None:
+        """Advance n_steps RK4 steps of h with the commands in pieces (a real-time period).
+
+        Piece i of ``n_pieces`` holds the commands ``taus[i]`` [N m] from step ``starts[i]``
+        (starts[0] = 0) on; joint j gets torque for its first ``n_on[j]`` steps, then 0 N m;
+        every command is clamped to +-tau_max. ``truth`` (4, n) receives the state at the
+        start (rows ``kernels.T_*``), ``mean`` the torque applied over the period
+        (:func:`~mrfob_sim.core.arm.kernels.tick_pieces`). With one piece on for the whole
+        period this is :meth:`advance` with ``tau_m = taus[0]``, bit for bit.
+        """
+        if self._steps >= self._next_switch:
+            self._select_surface()
+        kernels.tick_pieces(*self._pieces_args, n_steps, starts, taus, n_pieces, n_on,
+                            self._scratch, self._out, self.contact, truth, mean, self._first)
+        self._steps += n_steps
+        self.data.time = self._steps * self.h
 
     def _evaluate(self) -> None:
         kernels.evaluate(*self._evaluate_args)
