@@ -27,6 +27,8 @@ setup(
         'console_scripts': [
             'actuator = mrfob_sim.entry:actuator',
             'environment = mrfob_sim.entry:environment',
+            'arm = mrfob_sim.entry:arm',
+            'outer_loop = mrfob_sim.entry:outer_loop',
         ],
     },
 )

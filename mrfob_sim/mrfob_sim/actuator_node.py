@@ -34,13 +34,12 @@ is left to the timeouts, however loaded the machine.
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 
-from mrfob_control.interfaces import COMMAND_QOS, LOCKSTEP_STEP
-from mrfob_control.ros.cdr import Frame, Reader
+from mrfob_control.interfaces import COMMAND_QOS
+from mrfob_control.ros.cdr import Frame
 from mrfob_control.ros.diagnostics import Diagnostics, GapMeter, OK, RateMeter, Status, WARN
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
     rejected
@@ -54,6 +53,7 @@ from mrfob_control.schema import check_joint_names, joint_parameter
 from mrfob_interfaces.msg import SimGroundTruthArray, TorqueCommand
 from mrfob_sim.core.integrator import n_substeps, X_Q, X_THETA, X_THETA_DOT
 from mrfob_sim.core.joints import PlantJoints, T_E_FRC, T_TAU_FRC, T_Z
+from mrfob_sim.effort_commands import command_reader, read_effort_command
 from mrfob_sim.plant_clock import MAX_EXTRAPOLATION
 from mrfob_sim.plant_link import PlantLink
 from mrfob_sim.plant_timing import LockstepPlant, RealtimePlant
@@ -132,7 +132,7 @@ class ActuatorNode(Node):
                 self._truth_array = Frame(SimGroundTruthArray, {
                     'joint_names': names, 'tau_frc': len(names), 'z': len(names),
                     'e_frc': len(names)})
-            self._commands = Reader(Float64MultiArray, ('layout.dim', 'data'))
+            self._commands = command_reader()
             # raw: the values are read off the wire (no Float64MultiArray object per command)
             command_topic = p['commands_topic']
             self.create_subscription(Float64MultiArray, command_topic, on_cmd,
@@ -338,22 +338,7 @@ class ActuatorNode(Node):
         """Return (lockstep step index, per-joint torques) of a command (None: dropped)."""
         if self.interface == 'mrfob':
             return self.clock.step(msg.header.stamp), (msg.tau_m,)
-        try:
-            dims, values = self._commands(msg)
-        except ValueError as exc:
-            self.get_logger().warn(f'command is not a Float64MultiArray ({exc}); dropped',
-                                   throttle_duration_sec=1.0)
-            return None, None
-        if len(values) != len(self.joints):
-            self.get_logger().warn(f'command with {len(values)} values for '
-                                   f'{len(self.joints)} joints {self.joint_names}; dropped',
-                                   throttle_duration_sec=1.0)
-            return None, None
-        if not all(math.isfinite(v) for v in values):
-            self.get_logger().warn(f'command {list(values)} is not finite; dropped',
-                                   throttle_duration_sec=1.0)
-            return None, None
-        return next((d.size for d in dims if d.label == LOCKSTEP_STEP), None), values
+        return read_effort_command(self._commands, msg, self.joint_names, self.get_logger())
 
     def _clamped(self, values) -> tuple[np.ndarray, np.ndarray]:
         logger = self.get_logger()

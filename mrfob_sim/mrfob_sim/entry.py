@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from mrfob_control.ros.entry import launch
 
-__all__ = ['actuator', 'environment']
+__all__ = ['actuator', 'arm', 'environment', 'outer_loop']
 
 
 def actuator() -> None:
@@ -15,3 +15,13 @@ def actuator() -> None:
 def environment() -> None:
     """``ros2 run mrfob_sim environment``."""
     launch('mrfob_sim.environment_node')
+
+
+def arm() -> None:
+    """``ros2 run mrfob_sim arm``."""
+    launch('mrfob_sim.arm_node')
+
+
+def outer_loop() -> None:
+    """``ros2 run mrfob_sim outer_loop``."""
+    launch('mrfob_sim.outer_loop_node')

@@ -10,8 +10,9 @@ Topics: with ``--all``, every topic of the graph except hidden ones (a name part
 with ``_``) whose type has a message definition (rosbag2's ``-a``). With no TOPIC given,
 every topic of the mrfob contract present in the graph
 (actuator_state, sim_ground_truth, environment_state, tau_m_cmd, controller_state, tau_ref,
-resolved in the node's namespace), every topic whose type belongs to a ``--types-package``
-(default ``mrfob_interfaces``; catches namespaced nodes), ``/parameter_events``, and
+joint_states, the arm's contact_wrench, resolved in the node's namespace), every topic
+whose type belongs to a ``--types-package`` (default ``mrfob_interfaces``; catches
+namespaced nodes), ``/parameter_events``, and
 ``/clock`` when a node publishes it (lockstep mode). The graph is re-examined every
 ``--discovery-period`` seconds, so nodes started after the recorder are recorded too. With
 TOPIC arguments, exactly those topics are recorded, each as soon as it appears.
@@ -61,7 +62,7 @@ from mrfob_tools.cli import CommandParser, report_error
 __all__ = ['MRFOB_TOPICS', 'RecordNode', 'TopicCounters', 'main']
 
 MRFOB_TOPICS = ('actuator_state', 'sim_ground_truth', 'environment_state', 'tau_m_cmd',
-                'controller_state', 'tau_ref', 'joint_states')
+                'controller_state', 'tau_ref', 'joint_states', 'contact_wrench')
 PARAMETER_EVENTS = '/parameter_events'
 CLOCK = '/clock'
 

@@ -23,7 +23,8 @@ import numpy as np
 
 from mrfob_tools.cli import CommandParser, report_error
 
-__all__ = ['LockstepResult', 'joint_node_parameters', 'main', 'node_parameters', 'run_stack']
+__all__ = ['LockstepResult', 'controller_parameters', 'joint_node_parameters', 'main',
+           'node_parameters', 'run_stack']
 
 _BIG = 1e6  # stands in for an infinite torque limit (ROS parameters need finite ranges) [N m]
 
@@ -39,6 +40,29 @@ def _passive(actuator, c) -> bool:
     if c.compensation != 'mrfob':
         return True
     return guard(actuator.J_m, actuator.k, c.J_r, c.f_r, c.omega_q).passive
+
+
+def controller_parameters(c, actuator) -> dict:
+    """Return the controller's parameters (one joint's) reproducing ``c`` on ``actuator``.
+
+    ``c``: :class:`~mrfob_control.core.compensation.ControllerParams`; ``actuator``: the
+    joint's :class:`~mrfob_sim.core.actuator.ActuatorParams` (the passivity guard's nominal
+    J_m and k).
+    """
+    return {
+        'mode': c.compensation, 'J_r': c.J_r,
+        'f_r': c.f_r, 'omega_q': c.omega_q, 'P': c.pd.P, 'D': c.pd.D,
+        'omega_d': _big_if_infinite(c.pd.omega_d), 'derivative_on': c.pd.derivative_on,
+        'velocity': c.velocity,
+        'omega_v': _big_if_infinite(c.velocity_params.omega_v),
+        'tau_max': _big_if_infinite(c.tau_max),
+        'model.f_m': c.model.f_m, 'model.f_c': c.model.f_c, 'model.f_s': c.model.f_s,
+        'model.v_s': c.model.v_s, 'model.v_eps': c.model.v_eps,
+        'J_m': actuator.J_m, 'k': actuator.k,
+        # A scenario may study a non-passive setting on purpose (Fig. 4a): only then is the
+        # controller's passivity guard overridden.
+        'allow_non_passive': not _passive(actuator, c),
+    }
 
 
 def node_parameters(scenario, spec, *, timing: str = 'lockstep',
@@ -69,21 +93,8 @@ def node_parameters(scenario, spec, *, timing: str = 'lockstep',
             'schedule_t': [float(t) for t in env.times[1:]],
             'schedule_J_e': [p.J_e for p in rest], 'schedule_k_e': [p.k_e for p in rest],
             'schedule_d_e': [p.damping for p in rest]})
-    c = spec.params
-    controller = {
-        'timing': timing, 'rate_hz': rate_hz, 'mode': c.compensation, 'J_r': c.J_r,
-        'f_r': c.f_r, 'omega_q': c.omega_q, 'P': c.pd.P, 'D': c.pd.D,
-        'omega_d': _big_if_infinite(c.pd.omega_d), 'derivative_on': c.pd.derivative_on,
-        'velocity': c.velocity,
-        'omega_v': _big_if_infinite(c.velocity_params.omega_v),
-        'tau_max': _big_if_infinite(c.tau_max),
-        'model.f_m': c.model.f_m, 'model.f_c': c.model.f_c, 'model.f_s': c.model.f_s,
-        'model.v_s': c.model.v_s, 'model.v_eps': c.model.v_eps,
-        'J_m': plant.actuator.J_m, 'k': plant.actuator.k,
-        # A scenario may study a non-passive setting on purpose (Fig. 4a): only then is the
-        # controller's passivity guard overridden.
-        'allow_non_passive': not _passive(plant.actuator, c),
-    }
+    controller = {'timing': timing, 'rate_hz': rate_hz,
+                  **controller_parameters(spec.params, plant.actuator)}
     ref = scenario.reference
     reference = {'timing': timing, 'rate_hz': rate_hz, 'profile': ref.kind,
                  'offset': ref.offset, 'amplitude': ref.amplitude, 'frequency': ref.frequency,

@@ -4,9 +4,11 @@ Per tick k (t_k = k T): the outer loop turns the plant's q_k, q_dot_k and F_d(t_
 tau_ref,k (:class:`~mrfob_sim.core.arm.outer_loop.OuterLoop`, its own model instance); the
 six joint controllers run in one kernel call (:class:`~mrfob_control.core.joints.
 JointControllers`, the kernel the controller node runs) on tau_ref, tau_s, theta and
-theta_dot; the plant holds tau_m over [t_k, t_k + T) (``ArmPlant.advance``). E_MR-FOB
-(eq. 20) accumulates tau_frc_hat,k (theta_k+1 - theta_k) per joint, as the one-joint runner
-does; E_frc (eq. 19) comes from the plant's RK4 state.
+theta_dot; the plant holds tau_m over [t_k, t_k + T) (``ArmJoints.step``, the call the arm
+node's lockstep driver makes). E_MR-FOB (eq. 20) accumulates tau_frc_hat,k (theta_k+1 -
+theta_k) per joint, as the one-joint runner does; E_frc (eq. 19) comes from the plant's RK4
+state, tau_frc (the truth) at t_k with the torque of period k, as the node's
+``sim_ground_truth``.
 """
 
 from __future__ import annotations
@@ -18,7 +20,8 @@ import numpy as np
 
 from mrfob_control.core.compensation import I_TAU_E, I_TAU_REF, I_THETA, I_THETA_DOT, I_VALID
 from mrfob_control.core.joints import JointControllers
-from mrfob_sim.core.arm import ArmPlant
+from mrfob_sim.core.arm import ArmJoints, ArmPlant
+from mrfob_sim.core.arm.joints import T_TAU_FRC
 from mrfob_sim.core.arm.outer_loop import OuterLoop
 from mrfob_tools.arm.protocol import ArmController, ArmProtocol, force_profile, \
     surface_schedule
@@ -37,6 +40,7 @@ class ArmRun:
     t [s]; f_d, F (the surface's force on the tool) [N]; delta (gap) [m]; E_env [J]; ee (N, 3)
     tool position [m]; per joint tau_ref, tau_s, tau_m (applied), tau_frc (truth),
     tau_frc_hat [N m], theta, q [rad], theta_dot, q_dot [rad/s], E_frc, E_MRFOB, E_port [J].
+    tau_m[k] is the torque applied over [t_k, t_k + T), tau_frc[k] the friction at t_k with it.
     """
 
     label: str
@@ -92,6 +96,7 @@ def run_arm(protocol: ArmProtocol, controller: ArmController,
     t = np.arange(n) * T
     f_d = force_profile(protocol, t)
     plant = ArmPlant(protocol.arm, surface_schedule(protocol))
+    joints = ArmJoints(plant)
     outer = OuterLoop(protocol.arm, protocol.hold, protocol.mass_scale)
     control = JointControllers(list(controller.joints))
     x = control.inputs
@@ -115,7 +120,7 @@ def run_arm(protocol: ArmProtocol, controller: ArmController,
         x[:, I_TAU_E] = plant.tau_s
         x[:, I_THETA] = plant.theta
         x[:, I_THETA_DOT] = plant.theta_dot
-        plant.tau_m[:] = control.step(T)
+        tau_m = control.step(T)
         # Record the state at t_k with the command computed from it.
         r_ref[k], r_s[k], r_th[k], r_thd[k] = tau_ref, plant.tau_s, plant.theta, plant.theta_dot
         r_q[k], r_qd[k], r_hat[k] = plant.q, plant.q_dot, hat
@@ -123,9 +128,9 @@ def run_arm(protocol: ArmProtocol, controller: ArmController,
         F[k], delta[k], E_env[k], ee[k] = plant.F, plant.contact[1], plant.E_env, \
             plant.ee_position
         theta_prev[:] = plant.theta
-        plant.advance(n_sub)
-        # Applied torque and friction truth over [t_k, t_k + T) (friction at t_k+1's state).
-        r_m[k], r_frc[k] = plant.applied, plant.tau_frc
+        joints.step(tau_m, n_sub)
+        # The torque applied over [t_k, t_k + T), and the friction at t_k with it.
+        r_m[k], r_frc[k] = joints.applied, joints.truth[T_TAU_FRC]
         e_mrfob += hat * (plant.theta - theta_prev)
         if not math.isfinite(plant.tau_s[0] + plant.tau_s[-1] + plant.F):
             break
