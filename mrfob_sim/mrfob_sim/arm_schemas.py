@@ -30,8 +30,8 @@ from mrfob_sim.core.arm.params import ARM_JOINTS, ArmParams, CONTACT_POSE, DEFAU
     SurfaceParams
 from mrfob_sim.schemas import ACTUATOR, ACTUATOR_JOINT, NOISE
 
-__all__ = ['ARM', 'ARM_JOINT', 'OUTER_LOOP', 'SURFACE_SCHEDULE', 'arm_schema',
-           'outer_loop_schema']
+__all__ = ['ARM', 'ARM_JOINT', 'OUTER_LOOP', 'SURFACE_SCHEDULE', 'arm_reference_schema',
+           'arm_schema', 'outer_loop_schema']
 
 # The soft surface of the arm experiment: k_e 2000 N/m, critically damped on the link side's
 # inertia along the normal at the contact pose, 0.125 kg (mrfob_tools.arm.protocol).
@@ -103,6 +103,15 @@ ARM_JOINT = (
 def arm_schema() -> Schema:
     """Return the arm node's parameters (per joint ``<joint>.<name>``, joints of the MJCF)."""
     return for_joints('arm', _ARM_NODE, ARM_JOINT, ARM_JOINTS)
+
+
+def arm_reference_schema() -> Schema:
+    """Return the arm node's parameters with the per-joint ones once, as ``<joint>.<name>``.
+
+    For the parameter reference (docs/parameters.md), where six copies would say nothing more.
+    """
+    return Schema('arm', (*_ARM_NODE, *(dataclasses.replace(p, name=f'<joint>.{p.name}')
+                                        for p in ARM_JOINT)))
 
 
 def _hold(name: str):

@@ -7,7 +7,9 @@ twice:
   ``mrfob_control/config/<preset>.yaml`` (controller, reference): the node parameters that
   reproduce a scenario of ``mrfob_tools/config/scenarios`` (:func:`mrfob_tools.stack.
   node_parameters`, the mapping the lockstep runs use), each value with its unit from the
-  node's schema;
+  node's schema; and the arm's (``arm``: the arm and outer loop nodes in mrfob_sim, the
+  controller in mrfob_control) from the arm experiment's protocol
+  (:func:`mrfob_tools.arm.nodes.arm_node_parameters`);
 - ``docs/parameters.md``: every parameter of every node, from the schemas
   (:mod:`mrfob_control.schemas`, :mod:`mrfob_sim.schemas`).
 
@@ -23,7 +25,7 @@ from pathlib import Path
 import sys
 import textwrap
 
-__all__ = ['JOINT_PRESETS', 'PRESETS', 'installed_config', 'main', 'render']
+__all__ = ['ARM_PRESETS', 'JOINT_PRESETS', 'PRESETS', 'installed_config', 'main', 'render']
 
 
 def installed_config(package: str) -> Path:
@@ -53,10 +55,19 @@ JOINT_PRESETS = {
                    'same actuator and environment with the MR-FOB f_r = 0; JointState on '
                    '/joint_states, effort commands on /effort_controller/commands'),
 }
+# preset name -> (index of the arm experiment's controller, what it sets up): the arm's nodes.
+ARM_PRESETS = {
+    'arm': (4, 'the six-joint SEA arm on MuJoCo (docs/arm.md) under an MR-FOB per joint (f_r = '
+            'f_m, Table I values at every joint), the outer loop pushing on the surface with '
+            "the arm experiment's force steps and sine; soft surface (2000 N/m) switching to "
+            'stiff (50000 N/m) at 10 s; JointState on /joint_states (motor side as '
+            '<joint>_motor), effort commands on /effort_controller/commands, 2 kHz'),
+}
 # Set per run (command line), not by a preset.
 _PER_RUN = {'timing', 'duration', 'tau_max', 'use_sim_time'}
 _PACKAGES = (('mrfob_sim', ('actuator', 'environment')),
              ('mrfob_control', ('controller', 'reference')))
+_ARM_PACKAGES = (('mrfob_sim', ('arm', 'outer_loop')), ('mrfob_control', ('controller',)))
 _SOURCE_ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -66,6 +77,15 @@ def _schemas(joints: Sequence[str] = ('joint1',)) -> dict:
 
     return {s.node: s for s in (actuator_schema(joints), environment_schema(joints),
                                 controller_schema(joints), reference_schema(joints))}
+
+
+def _arm_schemas() -> dict:
+    from mrfob_control.schemas import controller_schema
+    from mrfob_sim.arm_schemas import arm_schema, outer_loop_schema
+    from mrfob_sim.core.arm import ARM_JOINTS
+
+    return {s.node: s for s in (arm_schema(), outer_loop_schema(),
+                                controller_schema(ARM_JOINTS))}
 
 
 def _yaml_value(value) -> str:
@@ -78,10 +98,49 @@ def _yaml_value(value) -> str:
     return str(value)
 
 
+def _lines(values: dict, schemas: dict, nodes: Sequence[str], keep=lambda key: False) -> list:
+    """The nodes' sections: each value with its unit (per-run keys left out, unless kept)."""
+    lines = []
+    for i, node in enumerate(nodes):
+        if i:
+            lines.append('')
+        lines += [f'{node}:', '  ros__parameters:']
+        for key, value in values[node].items():
+            if (key in _PER_RUN or key.rsplit('.', 1)[-1] == 'tau_max') and not keep(key):
+                continue
+            unit = schemas[node][key].unit
+            first = value[0] if isinstance(value, list) and value else value
+            numeric = isinstance(first, (int, float)) and not isinstance(first, bool)
+            comment = f'  # [{unit}]' if unit and numeric else ''
+            lines.append(f'    {key}: {_yaml_value(value)}{comment}')
+    return lines
+
+
+def _arm_preset_text(name: str, nodes: Sequence[str]) -> str:
+    from mrfob_tools.arm.nodes import arm_node_parameters
+    from mrfob_tools.arm.protocol import ArmProtocol, default_controllers
+
+    index, what = ARM_PRESETS[name]
+    protocol = ArmProtocol()
+    controller = default_controllers(protocol.arm)[index]
+    values = arm_node_parameters(protocol, controller, timing='realtime')
+    lines = [f'# Preset "{name}": written by `ros2 run mrfob_tools presets` from the arm',
+             f'# experiment (mrfob_tools/arm/protocol.py, controller {controller.label!r});',
+             '# do not edit by hand.']
+    lines += textwrap.wrap(what, 92, initial_indent='# ', subsequent_indent='# ')
+    lines += ['# Use: ros2 run <pkg> <node> --ros-args --params-file <this file>; add',
+              '#   -p timing:=lockstep (and -p use_sim_time:=true for the controller) for a',
+              "# lockstep run. The torque limits are the arm's motors' (30 N m)."]
+    lines += _lines(values, _arm_schemas(), nodes, keep=lambda key: key.endswith('tau_max'))
+    return '\n'.join(lines) + '\n'
+
+
 def _preset_text(name: str, nodes: Sequence[str]) -> str:
     from mrfob_tools.offline.scenario import load_scenario
     from mrfob_tools.stack import joint_node_parameters, node_parameters
 
+    if name in ARM_PRESETS:
+        return _arm_preset_text(name, nodes)
     if name in PRESETS:
         scenario_name, index, what = PRESETS[name]
         sc = load_scenario(scenario_name)
@@ -104,18 +163,7 @@ def _preset_text(name: str, nodes: Sequence[str]) -> str:
     lines += ['# Use: ros2 run <pkg> <node> --ros-args --params-file <this file>; add',
               '#   -p timing:=lockstep (and -p use_sim_time:=true for controller and reference)',
               "# for a lockstep run. The torque limits are left at the nodes' defaults (50 N m)."]
-    for i, node in enumerate(nodes):
-        if i:
-            lines.append('')
-        lines += [f'{node}:', '  ros__parameters:']
-        for key, value in values[node].items():
-            if key in _PER_RUN or key.rsplit('.', 1)[-1] == 'tau_max':
-                continue
-            unit = schemas[node][key].unit
-            first = value[0] if isinstance(value, list) and value else value
-            numeric = isinstance(first, (int, float)) and not isinstance(first, bool)
-            comment = f'  # [{unit}]' if unit and numeric else ''
-            lines.append(f'    {key}: {_yaml_value(value)}{comment}')
+    lines += _lines(values, schemas, nodes)
     return '\n'.join(lines) + '\n'
 
 
@@ -130,7 +178,10 @@ def _reference_text() -> str:
              'do not edit by hand. Units are SI; omega_* are in rad/s. "Rule" is what the node '
              'accepts (`ros2 param describe` states the same); read-only parameters are set at '
              'start-up only. "Feeds" names the core field the value goes to.', '']
-    for node, schema in _schemas().items():
+    from mrfob_sim.arm_schemas import arm_reference_schema, outer_loop_schema
+
+    for node, schema in {**_schemas(), 'arm': arm_reference_schema(),
+                         'outer_loop': outer_loop_schema()}.items():
         lines += [f'## {node}', '',
                   '| parameter | type | default | unit | rule | read-only | feeds | '
                   'description |', '|---|---|---|---|---|---|---|---|']
@@ -146,8 +197,8 @@ def _reference_text() -> str:
 def render() -> dict[str, str]:
     """Return {path relative to the repository root: text} of every generated file."""
     files = {}
-    for name in (*PRESETS, *JOINT_PRESETS):
-        for package, nodes in _PACKAGES:
+    for name in (*PRESETS, *JOINT_PRESETS, *ARM_PRESETS):
+        for package, nodes in (_ARM_PACKAGES if name in ARM_PRESETS else _PACKAGES):
             files[f'{package}/config/{name}.yaml'] = _preset_text(name, nodes)
     files['docs/parameters.md'] = _reference_text()
     return files

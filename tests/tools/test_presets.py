@@ -75,3 +75,26 @@ def test_joint_preset_values_are_their_runs(preset):
                     and not k.endswith('tau_max')}
             assert data[node]['ros__parameters'] == want, (package, node)
             assert data[node]['ros__parameters']['joints'] == list(joints)
+
+
+def test_arm_preset_values_are_the_arm_experiments():
+    """Parsed back, the arm preset holds the arm experiment's node parameters but per-run ones.
+
+    The torque limits stay: they are the arm's motors' 30 N m, not the nodes' defaults.
+    """
+    from mrfob_tools.arm.nodes import arm_node_parameters
+    from mrfob_tools.arm.protocol import ArmProtocol, default_controllers
+    from mrfob_tools.presets import ARM_PRESETS
+
+    index, _ = ARM_PRESETS['arm']
+    protocol = ArmProtocol()
+    expected = arm_node_parameters(protocol, default_controllers(protocol.arm)[index],
+                                   timing='realtime')
+    for package, nodes in (('mrfob_sim', ('arm', 'outer_loop')),
+                           ('mrfob_control', ('controller',))):
+        data = yaml.safe_load((ROOT / package / 'config' / 'arm.yaml').read_text())
+        assert set(data) == set(nodes), package
+        for node in nodes:
+            want = {k: v for k, v in expected[node].items() if k not in {'timing', 'duration'}}
+            assert data[node]['ros__parameters'] == want, (package, node)
+    assert data['controller']['ros__parameters']['joint2.tau_max'] == 30.0
