@@ -99,7 +99,7 @@ def _yaml_value(value) -> str:
 
 
 def _lines(values: dict, schemas: dict, nodes: Sequence[str], keep=lambda key: False) -> list:
-    """The nodes' sections: each value with its unit (per-run keys left out, unless kept)."""
+    """Return the nodes' sections: each value with its unit (per-run keys out, unless kept)."""
     lines = []
     for i, node in enumerate(nodes):
         if i:
