@@ -15,7 +15,7 @@ ForwardCommandController:
 
 - in: ``std_msgs/Float64MultiArray`` effort commands on ``commands_topic``, one value per joint
   in the order joint1 ... joint6 (a command of the wrong length or with a non-finite value is
-  dropped with a warning), each clamped to the joint's ``tau_max``;
+  dropped with a warning), each clamped to the joint's ``tau_max`` by the plant's kernel;
 - out every period: ``sensor_msgs/JointState`` on ``joint_states``: the entries ``<joint>``
   with the link side (position q, velocity q', effort tau_s = k (theta - q), the joint torque
   sensor) and ``<joint>_motor`` with the motor side (theta, theta', and as effort the mean
@@ -38,7 +38,6 @@ import math
 import time
 
 from geometry_msgs.msg import WrenchStamped
-import numpy as np
 
 from mrfob_control.core.friction import friction_from_preset
 from mrfob_control.interfaces import COMMAND_QOS
@@ -106,6 +105,7 @@ class ArmNode(Node):
         self.n_sub = n_substeps(self.period, self.h)
         self.arm = ArmPlant(self._arm_params(p), self._schedule(p))
         self.plant = ArmJoints(self.arm)
+        self._tau_max = [float(m) for m in self.arm.tau_max]  # [N m], as the kernel's
         # The arm's environment, the surface, is integrated in its plant: the drivers never
         # wait for or time out an environment over topics (their ``linked`` case).
         self.linked = self.arm
@@ -234,7 +234,7 @@ class ArmNode(Node):
             surface |= p.name in _SURFACE
             for j, joint in enumerate(self.joint_names):
                 if p.name == self._name(joint, 'tau_max'):
-                    self.arm.tau_max[j] = p.value
+                    self.arm.tau_max[j] = self._tau_max[j] = p.value
         if surface:  # between two periods (one executor thread): from the next one on
             self.arm.set_surface(SurfaceParams(k_e=self.get_parameter('surface.k_e').value,
                                                d_e=self.get_parameter('surface.d_e').value))
@@ -303,10 +303,12 @@ class ArmNode(Node):
             self._wrench_pub.publish(w.data())
 
     # ---------------------------------------------------------------- commands
-    def _clamped(self, values) -> tuple[np.ndarray, np.ndarray]:
-        cmd = np.asarray(values, dtype=float)
-        limit = self.arm.tau_max
-        return np.clip(cmd, -limit, limit), np.abs(cmd) > limit
+    def _flagged(self, values) -> tuple[tuple, list[bool]]:
+        """Return the command and which joints it saturates (the plant's kernel clamps it).
+
+        Plain Python on six floats: numpy's clip took 18 us per command here.
+        """
+        return values, [abs(v) > m for v, m in zip(values, self._tau_max, strict=True)]
 
     def _on_command_realtime(self, data) -> None:
         _, values = read_effort_command(self._commands, data, self.joint_names,
@@ -316,7 +318,7 @@ class ArmNode(Node):
         now_ns = time.time_ns()
         self._command_gaps.arrive(now_ns)
         # reliable and in order (no stamp): the newest received is the newest sent
-        self.driver.on_command(*self._clamped(values), now_ns)
+        self.driver.on_command(*self._flagged(values), now_ns)
         if self.cmd_dead_ns is not None:  # a dead process sends nothing: a live writer again
             self.get_logger().info('command: a live writer again')
             self.cmd_dead_ns = None
@@ -325,7 +327,7 @@ class ArmNode(Node):
         k, values = read_effort_command(self._commands, data, self.joint_names,
                                         self.get_logger())
         if values is not None and k is not None:
-            self.driver.on_command(k, *self._clamped(values))
+            self.driver.on_command(k, *self._flagged(values))
 
     # ---------------------------------------------------------------- diagnostics
     def _diagnostics(self) -> list[Status]:

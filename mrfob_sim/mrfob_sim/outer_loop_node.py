@@ -30,6 +30,8 @@ reference of step k, once (a re-sent state gets the same reply:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from mrfob_control.interfaces import array_frame
@@ -161,12 +163,13 @@ class OuterLoopNode(Node):
         if index is None or max(index) >= min(len(position), len(velocity)):
             self._fault = 'joint_states without q or q_dot of every joint'
             return None
-        for i, k in enumerate(index):
-            self._q[i] = position[k]
-            self._q_dot[i] = velocity[k]
-        if not (np.all(np.isfinite(self._q)) and np.all(np.isfinite(self._q_dot))):
+        q = [position[k] for k in index]
+        q_dot = [velocity[k] for k in index]
+        if not all(math.isfinite(x) for x in q + q_dot):
             self._fault = 'q or q_dot not finite'
             return None
+        self._q[:] = q
+        self._q_dot[:] = q_dot
         self._fault = ''
         return sec * 1_000_000_000 + nanosec
 

@@ -1,11 +1,14 @@
-"""``ros2 run mrfob_tools bringup``: the four nodes (and the recorder) from one terminal.
+"""``ros2 run mrfob_tools bringup``: a preset's nodes (and the recorder) from one terminal.
 
     ros2 run mrfob_tools bringup [--preset NAME] [--timing realtime|lockstep] [--record DIR]
                                  [--duration S] [--processes one|each|GROUPS]
 
 does what a launch file would, with each package's installed preset
 (``share/<pkg>/config/<preset>.yaml`` from the ament index) and, with ``--record DIR``, the
-recorder. Where the nodes run (``--processes``):
+recorder. The nodes are the sections of the preset's two files: actuator, environment,
+controller and reference for the one-joint and N-joint presets (``validation``,
+``two_joints``, ...); the arm, its outer loop and the controller for ``arm``
+(:data:`KNOWN_NODES`). Where the nodes run (``--processes``):
 
 - ``one`` (default): every node and the recorder in one process, composed
   (:mod:`mrfob_tools.compose`: one executor, one real-time schedule, the actuator and the
@@ -17,15 +20,15 @@ recorder. Where the nodes run (``--processes``):
   the controller in another, as on a robot.
 
 Lockstep adds ``timing:=lockstep`` (and simulation time where a node needs it) and starts the
-process with the actuator last, which waits for its readers in other processes, so the bag
-holds every step from t = 0. Every line a process prints is shown prefixed with its name
-(``[controller] ...``; a composed process is named after its nodes, ``[all]`` for all four),
-as ``ros2 launch`` does. Once everything is up one line says so::
+process with the plant (the actuator, or the arm) last, which waits for its readers in other
+processes, so the bag holds every step from t = 0. Every line a process prints is shown
+prefixed with its name (``[controller] ...``; a composed process is named after its nodes,
+``[all]`` for all), as ``ros2 launch`` does. Once everything is up one line says so::
 
     bringup: 4 nodes up in 1 process (realtime, preset validation), recording DIR; Ctrl-C to stop
 
 Ctrl-C or SIGTERM (or the end of ``--duration``: wall seconds in real time, simulated seconds
-in lockstep, where the actuator ends the run) stops the nodes, then the recorder (which closes
+in lockstep, where the plant ends the run) stops the nodes, then the recorder (which closes
 the bag and prints its counters), and reaps every process: exit status 0. A process that
 exits on its own stops the others too: exit status 1, with its name and its last lines. 2: bad
 arguments.
@@ -53,15 +56,22 @@ from mrfob_tools.cli import CommandParser, report_error
 from mrfob_tools.presets import installed_config
 from mrfob_tools.processes import start_group, stop_groups
 
-__all__ = ['NODES', 'RECORDER', 'Bringup', 'BringupError', 'available_presets', 'layout',
-           'main']
+__all__ = ['KNOWN_NODES', 'NODES', 'PLANTS', 'RECORDER', 'Bringup', 'BringupError',
+           'available_presets', 'layout', 'main', 'preset_nodes']
 
-# (package, executable) in start order; the actuator, which starts a lockstep run, last.
+# Every node a preset may name, (package, executable) in start order: the plants (the
+# actuator, the arm), which start a lockstep run, last.
+KNOWN_NODES = (('mrfob_control', 'controller'), ('mrfob_control', 'reference'),
+               ('mrfob_sim', 'outer_loop'), ('mrfob_sim', 'environment'),
+               ('mrfob_sim', 'actuator'), ('mrfob_sim', 'arm'))
+# The nodes of the one-joint (and N-joint) presets, in start order.
 NODES = (('mrfob_control', 'controller'), ('mrfob_control', 'reference'),
          ('mrfob_sim', 'environment'), ('mrfob_sim', 'actuator'))
+PLANTS = ('actuator', 'arm')
 RECORDER = 'recorder'
-_PACKAGE = {name: package for package, name in NODES}
+_PACKAGE = {name: package for package, name in KNOWN_NODES}
 _RECORDER_NODE = 'mrfob_recorder'  # the recorder's node name in the graph (record_node.py)
+_SIM_TIME = ('controller', 'reference', 'outer_loop')  # lockstep: simulation time
 _LAST_LINES = 20  # lines kept per process for the report of a node that died
 LAYOUTS = ('one', 'each')
 
@@ -73,19 +83,44 @@ class BringupError(RuntimeError):
 def available_presets() -> list[str]:
     """Names of the presets both node packages install (``share/<pkg>/config/*.yaml``)."""
     names = None
-    for package in {p for p, _ in NODES}:
+    for package in {p for p, _ in KNOWN_NODES}:
         found = {f.stem for f in installed_config(package).glob('*.yaml')}
         names = found if names is None else names & found
     return sorted(names or ())
 
 
-def layout(spec: str, record: bool) -> list[list[str]]:
+def _sections(path: Path) -> list[str]:
+    import yaml
+
+    with open(path, encoding='utf-8') as f:
+        data = yaml.safe_load(f) or {}
+    return [str(k) for k in data] if isinstance(data, dict) else []
+
+
+def preset_nodes(preset: str) -> list[str]:
+    """Return the nodes of installed ``preset``: its files' sections, in start order.
+
+    ValueError naming a section that is no node bringup knows.
+    """
+    named = []
+    for package in dict.fromkeys(p for p, _ in KNOWN_NODES):
+        named += _sections(installed_config(package) / f'{preset}.yaml')
+    unknown = sorted(set(named) - set(_PACKAGE))
+    if unknown:
+        msg = (f'preset {preset!r} has sections for unknown nodes {unknown} (known: '
+               f'{", ".join(_PACKAGE)})')
+        raise ValueError(msg)
+    return [name for _, name in KNOWN_NODES if name in named]
+
+
+def layout(spec: str, record: bool, nodes: Sequence[str] | None = None) -> list[list[str]]:
     """Return the processes of ``--processes spec``: lists of members (nodes, 'recorder').
 
+    ``nodes``: the preset's (default: the one-joint presets' four, :data:`NODES`).
     ValueError naming what is wrong (an unknown or repeated node, a node left out, the
     recorder without recording).
     """
-    nodes = [name for _, name in NODES]
+    nodes = [name for _, name in NODES] if nodes is None else list(nodes)
     members = nodes + ([RECORDER] if record else [])
     if spec == 'one':
         return [members]
@@ -108,11 +143,11 @@ def layout(spec: str, record: bool) -> list[list[str]]:
     return groups
 
 
-def _process_name(members: Sequence[str]) -> str:
+def _process_name(members: Sequence[str], every: int) -> str:
     if len(members) == 1:
         return members[0]
     nodes = [m for m in members if m != RECORDER]
-    return 'all' if len(nodes) == len(NODES) else '+'.join(members)
+    return 'all' if len(nodes) == every else '+'.join(members)
 
 
 def _interface(preset_file: Path) -> str:
@@ -125,14 +160,14 @@ def _interface(preset_file: Path) -> str:
 
 
 class Bringup:
-    """The four nodes (and optionally the recorder), in the processes of ``processes``.
+    """A preset's nodes (and optionally the recorder), in the processes of ``processes``.
 
     Parameters
     ----------
     preset : name of the installed preset of mrfob_sim and mrfob_control.
     timing : ``realtime`` (wall-clock timers) or ``lockstep`` (simulation time, exact).
     record : bag directory for the recorder; None: no recorder.
-    duration : lockstep only: the actuator ends the run at this simulation time [s].
+    duration : lockstep only: the plant ends the run at this simulation time [s].
     output : receives every line of every process, prefixed ``[name] ``, and the bringup's
         own lines (default: printed on stdout).
     node_args : extra ``--ros-args`` arguments per node or ``recorder`` (e.g.
@@ -162,7 +197,8 @@ class Bringup:
         if preset not in presets:
             msg = f'preset {preset!r} is not installed (available: {", ".join(presets)})'
             raise ValueError(msg)
-        unknown = set(node_args or {}) - set(_PACKAGE) - {RECORDER}
+        self.nodes = preset_nodes(preset)
+        unknown = set(node_args or {}) - set(self.nodes) - {RECORDER}
         if unknown:
             msg = f'node_args for unknown processes {sorted(unknown)}'
             raise ValueError(msg)
@@ -170,7 +206,10 @@ class Bringup:
         self.timing = timing
         self.record = None if record is None else Path(record)
         self.duration = duration
-        self.groups = {_process_name(g): g for g in layout(processes, self.record is not None)}
+        self.plant = next(n for n in reversed(self.nodes) if n in PLANTS) \
+            if any(n in PLANTS for n in self.nodes) else None
+        self.groups = {_process_name(g, len(self.nodes)): g
+                       for g in layout(processes, self.record is not None, self.nodes)}
         self.node_args = {k: list(v) for k, v in (node_args or {}).items()}
         self.env = dict(os.environ if env is None else env)
         # Child output goes through a pipe: make Python's and rcutils' output line by line.
@@ -192,19 +231,19 @@ class Bringup:
     @property
     def node_names(self) -> list[str]:
         """The nodes' names, in start order."""
-        return [name for _, name in NODES]
+        return list(self.nodes)
 
     def _preset(self, package: str) -> Path:
         return installed_config(package) / f'{self.preset}.yaml'
 
     def commands(self) -> dict[str, list[str]]:
-        """Return {process name: command line} in start order (the actuator's last)."""
+        """Return {process name: command line} in start order (the plant's last)."""
         ros2 = shutil.which('ros2', path=self.env.get('PATH'))
         if ros2 is None:
             msg = 'no ros2 command on PATH (run through scripts/in_env)'
             raise BringupError(msg)
         lockstep = self.timing == 'lockstep'
-        order = sorted(self.groups, key=lambda name: ('actuator' in self.groups[name],
+        order = sorted(self.groups, key=lambda name: (self.plant in self.groups[name],
                                                       RECORDER not in self.groups[name]))
         cmds = {}
         for name in order:
@@ -219,10 +258,10 @@ class Bringup:
                 args = ['--params-file', str(self._preset(_PACKAGE[node]))]
                 if lockstep:
                     args += ['-p', 'timing:=lockstep']
-                    if node in ('controller', 'reference'):
+                    if node in _SIM_TIME:
                         args += ['-p', 'use_sim_time:=true']
-                    if node == 'actuator':
-                        args += self._lockstep_actuator_args(members)
+                    if node == self.plant:
+                        args += self._lockstep_plant_args(members)
                 cmds[name] = [ros2, 'run', _PACKAGE[node], node, '--ros-args', *args,
                               *self.node_args.get(node, [])]
             else:
@@ -244,8 +283,8 @@ class Bringup:
         own: dict[str, dict[str, str]] = {}
         for node in nodes:
             extra = list(self.node_args.get(node, []))
-            if node == 'actuator' and self.timing == 'lockstep':
-                extra = self._lockstep_actuator_args(members) + extra
+            if node == self.plant and self.timing == 'lockstep':
+                extra = self._lockstep_plant_args(members) + extra
             while extra:
                 flag, value = extra.pop(0), extra.pop(0) if extra else ''
                 if flag in ('-p', '--param') and ':=' in value:
@@ -268,15 +307,18 @@ class Bringup:
             args += ['--params-file', str(path)]
         return cmd + ['--ros-args', *args]
 
-    def _lockstep_actuator_args(self, group: Sequence[str]) -> list[str]:
+    def _lockstep_plant_args(self, group: Sequence[str]) -> list[str]:
         args = []
         if self.duration is not None:
             args += ['-p', f'duration:={float(self.duration)!r}']
-        # The actuator's first step waits for the readers of its state that live in other
+        # The plant's first step waits for the readers of its state that live in other
         # processes (a composed process's own are subscribed before it spins), and a start
         # delay lets their other subscriptions (the recorder's /clock and ground truth) match.
-        readers = ['controller'] + ([RECORDER] if self.record is not None else [])
-        if 'environment' not in group and _interface(self._preset('mrfob_sim')) == 'mrfob':
+        readers = [n for n in ('controller', 'outer_loop') if n in self.nodes] + \
+            ([RECORDER] if self.record is not None else [])
+        if self.plant == 'actuator' and 'environment' in self.nodes and \
+                'environment' not in group and \
+                _interface(self._preset('mrfob_sim')) == 'mrfob':
             readers.append('environment')  # apart: the coupling over topics
         if any(r not in group for r in readers):
             args += ['-p', f'wait_for_subscribers:={len(readers)}', '-p', 'start_delay:=0.5']
@@ -310,7 +352,7 @@ class Bringup:
     def start(self) -> None:
         """Start the processes, each leading its own process group.
 
-        In lockstep the process with the actuator, which starts the run, is held back:
+        In lockstep the process with the plant, which starts the run, is held back:
         :meth:`wait_ready` starts it once the others are up, so that the bag holds every
         step from t = 0.
         """
@@ -323,7 +365,7 @@ class Bringup:
         self._pending = self.commands()
         try:
             for name in list(self._pending):
-                if 'actuator' in self.groups[name] and self.timing == 'lockstep' and \
+                if self.plant in self.groups[name] and self.timing == 'lockstep' and \
                         len(self._pending) > 1:
                     break
                 self._start(name)
@@ -356,7 +398,7 @@ class Bringup:
 
     def _finished(self, name: str, status: int | None) -> bool:
         """Whether ``name`` ending with ``status`` is the normal end of a lockstep run."""
-        return 'actuator' in self.groups[name] and status == 0 and self.duration is not None
+        return self.plant in self.groups[name] and status == 0 and self.duration is not None
 
     def _graph_node(self):
         import rclpy
@@ -413,7 +455,7 @@ class Bringup:
         Up: its ready line printed (a node's ``ready: ...`` log line, a composed process's
         ``compose: ...`` line, the recorder's ``recording to DIR``), so that the controller is
         configured; with several processes also in the ROS graph and the recorder subscribed
-        to every mrfob topic that has a publisher. In lockstep the process with the actuator
+        to every mrfob topic that has a publisher. In lockstep the process with the plant
         is started once the others are up. Returns False if ``cancel()`` becomes true first.
         Raises BringupError when a process ends before (naming it, with its last lines) or
         when ``timeout`` [s] passes first (naming what is not up).
@@ -440,13 +482,13 @@ class Bringup:
         """Return the one line printed once the system is up."""
         what = f'recording {self.record}' if self.record is not None else 'not recording'
         n = len(self.groups)
-        return (f'bringup: {len(NODES)} nodes up in {n} process{"es" if n > 1 else ""} '
+        return (f'bringup: {len(self.nodes)} nodes up in {n} process{"es" if n > 1 else ""} '
                 f'({self.timing}, preset {self.preset}), {what}; Ctrl-C to stop')
 
     def watch(self, until: Callable[[], bool], poll: float = 0.05) -> None:
         """Block until ``until()`` is true or a process ends.
 
-        A lockstep actuator that ends with status 0 after ``duration`` ends the run normally;
+        A lockstep plant that ends with status 0 after ``duration`` ends the run normally;
         any other process that ends raises BringupError (name, status, last lines).
         """
         while not until():
@@ -489,9 +531,10 @@ class Bringup:
 
 
 def _parser(presets: Sequence[str]) -> CommandParser:
-    p = CommandParser(prog='bringup', description='Start the actuator, environment, controller '
-                      'and reference nodes (and the recorder) with a preset, as a launch file '
-                      'would; Ctrl-C stops them all.')
+    p = CommandParser(prog='bringup', description="Start a preset's nodes (actuator, "
+                      'environment, controller and reference; arm, outer_loop and controller '
+                      'for the arm) and the recorder, as a launch file would; Ctrl-C stops them '
+                      'all.')
     p.add_argument('--preset', default='validation', choices=presets,
                    help='installed parameter preset of mrfob_sim and mrfob_control')
     p.add_argument('--timing', default='realtime', choices=('realtime', 'lockstep'),

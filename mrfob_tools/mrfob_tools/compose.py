@@ -1,9 +1,10 @@
 """``ros2 run mrfob_tools compose [NODE ...] [--record DIR]``: several nodes in one process.
 
 ROS 2's composition, the rclpy way: rclpy has no component container, so this executable is
-one, for the project's own nodes (``actuator``, ``environment`` of mrfob_sim; ``controller``,
-``reference`` of mrfob_control; default all four), built in one process on one context and
-spun on one EventsExecutor (:func:`mrfob_control.ros.runner.spin_nodes`), where they share one
+one, for the project's own nodes (``actuator``, ``environment``, ``arm``, ``outer_loop`` of
+mrfob_sim; ``controller``, ``reference`` of mrfob_control; default the four of the one-joint
+presets, actuator, environment, controller, reference), built in one process on one context
+and spun on one EventsExecutor (:func:`mrfob_control.ros.runner.spin_nodes`), where they share one
 real-time schedule (:mod:`mrfob_control.ros.realtime`) and the actuator and environment
 integrate one plant (:mod:`mrfob_sim.plant_link`). Each node keeps its name, topics,
 parameters (``--ros-args --params-file``: the sections named after each node), ``ros2 param
@@ -16,7 +17,8 @@ message from the first; it also records what other processes publish, as it woul
 
 Once every node is built one line says so (``compose: 4 nodes up (...)``); Ctrl-C or SIGTERM
 stops the nodes (the controller sends 0 N m), then the recorder closes the bag and prints its
-counters. A lockstep actuator with a ``duration`` ends the run (exit status 0). Exit status 2:
+counters. A lockstep plant (the actuator or the arm) with a ``duration`` ends the run (exit
+status 0). Exit status 2:
 bad arguments or an invalid parameter (one line).
 """
 
@@ -28,16 +30,20 @@ import sys
 
 from mrfob_tools.cli import CommandParser, report_error
 
-__all__ = ['NODES', 'build_nodes', 'main']
+__all__ = ['DEFAULT_NODES', 'NODES', 'PLANTS', 'build_nodes', 'main']
 
-# name -> (module, class), in the order they are built: the actuator, which starts a lockstep
+# name -> (module, class), in the order they are built: the plants, which start a lockstep
 # run, last.
 NODES = {
     'controller': ('mrfob_control.controller_node', 'ControllerNode'),
     'reference': ('mrfob_control.reference_node', 'ReferenceNode'),
+    'outer_loop': ('mrfob_sim.outer_loop_node', 'OuterLoopNode'),
     'environment': ('mrfob_sim.environment_node', 'EnvironmentNode'),
     'actuator': ('mrfob_sim.actuator_node', 'ActuatorNode'),
+    'arm': ('mrfob_sim.arm_node', 'ArmNode'),
 }
+DEFAULT_NODES = ('controller', 'reference', 'environment', 'actuator')
+PLANTS = ('actuator', 'arm')  # a lockstep plant with a duration ends the run
 
 
 def build_nodes(names: Sequence[str], context=None, overrides=None) -> list:
@@ -64,7 +70,8 @@ def _parser() -> CommandParser:
     p = CommandParser(prog='compose', description="Run several of the project's nodes in one "
                       'process on one executor (ROS 2 composition, the rclpy way).')
     p.add_argument('nodes', nargs='*', metavar='NODE',
-                   help=f'nodes to compose, of {", ".join(NODES)} (default: all)')
+                   help=f'nodes to compose, of {", ".join(NODES)} (default: '
+                        f'{", ".join(DEFAULT_NODES)})')
     p.add_argument('--record', default=None, metavar='DIR',
                    help='also record into this new bag directory (in this process)')
     return p
@@ -80,7 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     unknown = [n for n in opts.nodes if n not in NODES]
     if unknown:
         parser.error(f'unknown node {unknown[0]!r} (nodes: {", ".join(NODES)})')
-    names = list(dict.fromkeys(opts.nodes or NODES))
+    names = list(dict.fromkeys(opts.nodes or DEFAULT_NODES))
     writer = None
     if opts.record is not None:
         from mrfob_tools.bag import BagWriter
@@ -124,9 +131,9 @@ def _run(names: list[str], writer, stop: list[int]) -> int:
         print(f'compose: {len(nodes)} nodes up ({timing}: {built})'
               + (f', recording to {writer.path}' if writer is not None else '')
               + '; Ctrl-C to stop', flush=True)
-        actuator = next((n for n in nodes if n.get_name() == 'actuator'), None)
+        plant = next((n for n in nodes if n.get_name() in PLANTS), None)
         spin_nodes([*nodes, *([recorder] if recorder else [])],
-                   until=lambda: bool(stop) or bool(actuator and actuator.finished))
+                   until=lambda: bool(stop) or bool(plant and plant.finished))
     except KeyboardInterrupt:
         pass
     finally:
