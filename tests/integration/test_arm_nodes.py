@@ -35,7 +35,7 @@ N = len(ARM_JOINTS)
 
 
 def _probe(ros, name='arm_probe'):
-    """A node standing in for the controller: sends commands, records what comes back."""
+    """Return a node standing in for the controller: it sends commands, records the rest."""
     node = ros.add(Node(name, context=ros.context))
     out = {'states': [], 'wrench': [], 'refs': []}
     node.create_subscription(JointState, 'joint_states', out['states'].append, QOS)
@@ -60,8 +60,8 @@ def test_lockstep_through_the_nodes_equals_the_offline_runner_bit_for_bit(tmp_pa
 
     The first 0.1 s of the experiment's MR-FOB f_r = f_m run, and 0.2 s of one whose push
     steps at 0.04 s, turns to a sine at 0.08 s and whose surface turns stiff at 0.1 s (the
-    schedule and the push through the nodes' parameters): joint states, controller states, ground truth equal the
-    offline run exactly, the contact force to 1e-12 N.
+    schedule and the push through the nodes' parameters): joint states, controller states,
+    ground truth equal the offline run exactly, the contact force to 1e-12 N.
     """
     base = ArmProtocol()
     short = replace(base, step_levels=(5.0, 9.0), step_duration=0.04, sine_duration=0.02,
