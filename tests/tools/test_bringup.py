@@ -211,3 +211,52 @@ def test_composed_commands_run_the_groups_and_wait_only_for_readers_elsewhere(tm
                      ('actuator,environment,controller,reference,robot', 'unknown member')):
         with pytest.raises(ValueError, match=why):
             Bringup('validation', record=tmp_path / 'bag', processes=bad)
+
+
+def test_the_arm_preset_brings_up_its_own_nodes(tmp_path):
+    """--preset arm: the arm, its outer loop and the controller; the arm last, waiting for both.
+
+    Its nodes come from the preset's sections; the one-joint nodes are no member of it.
+    """
+    each = Bringup('arm', timing='lockstep', record=tmp_path / 'bag', duration=0.5,
+                   processes='each')
+    assert each.node_names == ['controller', 'outer_loop', 'arm']
+    cmds = each.commands()
+    assert list(cmds) == ['recorder', 'controller', 'outer_loop', 'arm']
+    assert ' run mrfob_sim outer_loop --ros-args --params-file ' in ' '.join(cmds['outer_loop'])
+    assert 'share/mrfob_sim/config/arm.yaml -p timing:=lockstep -p use_sim_time:=true' in \
+        ' '.join(cmds['outer_loop'])
+    assert cmds['arm'][-6:] == ['-p', 'duration:=0.5', '-p', 'wait_for_subscribers:=3',
+                                '-p', 'start_delay:=0.5']
+    one = Bringup('arm', timing='lockstep', record=tmp_path / 'bag', duration=0.5)
+    assert one.commands()['all'][1:7] == ['run', 'mrfob_tools', 'compose', 'controller',
+                                          'outer_loop', 'arm']
+    assert one.ready_line().startswith('bringup: 3 nodes up in 1 process (lockstep, preset arm)')
+    with pytest.raises(ValueError, match="unknown member 'actuator'"):
+        Bringup('arm', processes='actuator,controller,outer_loop,arm')
+
+
+def test_lockstep_bringup_of_the_arm_records_the_offline_run(tmp_path):
+    """bringup --preset arm --timing lockstep --duration 0.2: the bag equals run_arm exactly."""
+    from mrfob_tools.arm.nodes import read_arm_bag
+    from mrfob_tools.arm.protocol import ArmProtocol, default_controllers
+    from mrfob_tools.arm.runner import run_arm
+
+    bag = tmp_path / 'arm'
+    proc = _bringup('--preset', 'arm', '--timing', 'lockstep', '--duration', '0.2', '--record',
+                    str(bag))
+    out = _Lines(proc.stdout)
+    try:
+        assert proc.wait(timeout=240) == 0, '\n'.join(out.lines)
+    finally:
+        stop_groups([proc])
+    lines = out.join()
+    assert sum(ln.startswith('bringup: 3 nodes up in 1 process (lockstep, preset arm)')
+               for ln in lines) == 1
+    protocol = ArmProtocol()
+    got = read_arm_bag(bag, protocol)
+    want = run_arm(protocol, default_controllers(protocol.arm)[4], duration=0.2)
+    assert got.t.size == want.t.size == 400
+    np.testing.assert_array_equal(got.tau_s, want.tau_s)
+    np.testing.assert_array_equal(got.tau_m, want.tau_m)
+    np.testing.assert_array_equal(got.q, want.q)

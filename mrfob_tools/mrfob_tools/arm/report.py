@@ -18,7 +18,7 @@ from mrfob_tools.arm.passivity import GuardRow
 from mrfob_tools.arm.protocol import ArmProtocol
 from mrfob_tools.cli import format_number
 
-__all__ = ['as_json', 'markdown', 'mrfob_against_pd']
+__all__ = ['NodeRow', 'as_json', 'markdown', 'mrfob_against_pd', 'nodes_markdown']
 
 
 def _n(x, spec='.3g') -> str:
@@ -163,6 +163,38 @@ def markdown(protocol: ArmProtocol, metrics: Sequence[ArmMetrics],
     return '\n'.join(lines)
 
 
+@dataclasses.dataclass(frozen=True)
+class NodeRow:
+    """One controller through the nodes in lockstep: the bag against the offline run."""
+
+    label: str
+    ticks: int  # controller ticks read back from the bag
+    equal: tuple[str, ...]  # series equal to the offline run bit for bit
+    differ: tuple[tuple[str, float], ...]  # (series, largest |bag - offline|) of the others
+    max_dF: float  # [N] largest |F_bag - F_offline| (the contact wrench along the normal)
+    static_F: tuple[float, ...]  # [N] static force error per window, from the bag
+    summary: str  # the recorder's line
+
+
+def nodes_markdown(rows: Sequence[NodeRow], wall: float) -> str:
+    """Return the section on the runs through the ROS nodes (lockstep, recorded)."""
+    lines = ['## Through the ROS nodes (lockstep, recorded)', '',
+             'The same runs through the arm node, the outer loop node and the controller node '
+             '(`mrfob_sim` arm and outer_loop, `mrfob_control` controller in the ros2_control '
+             f'profile), one process each, the recorder in it; {wall:.0f} s of wall time. The '
+             'bags (`bags/`) read back (`mrfob_tools.arm.nodes.read_arm_bag`) against the '
+             'offline runs above: series equal bit for bit, the largest difference of the '
+             'others, and the static force error computed from the bag.', '']
+    head = ['controller', 'ticks', 'equal to offline', 'max abs(dF) [N]', 'others',
+            *(f'static F, bag, window {i + 1} [N]' for i in range(len(rows[0].static_F)))] \
+        if rows else []
+    table = [[r.label, str(r.ticks), f'{len(r.equal)} of {len(r.equal) + len(r.differ)}',
+              _n(r.max_dF, '.2g'), ', '.join(f'{n} {_n(d, ".2g")}' for n, d in r.differ)
+              or '-', *(_n(f) for f in r.static_F)] for r in rows]
+    lines += _table(head, table) + ['']
+    return '\n'.join(lines)
+
+
 def _plain(obj):
     if dataclasses.is_dataclass(obj):
         return {f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
@@ -173,7 +205,7 @@ def _plain(obj):
     return obj
 
 
-def as_json(metrics, model_error, guard) -> dict:
+def as_json(metrics, model_error, guard, nodes=()) -> dict:
     """Return every number of the report as plain data."""
     return {'controllers': _plain(list(metrics)), 'model_error': _plain(list(model_error)),
-            'guard': _plain(list(guard))}
+            'guard': _plain(list(guard)), 'nodes': _plain(list(nodes))}
