@@ -237,7 +237,7 @@ def test_the_arm_preset_brings_up_its_own_nodes(tmp_path):
 
 
 def test_lockstep_bringup_of_the_arm_records_the_offline_run(tmp_path):
-    """bringup --preset arm --timing lockstep --duration 0.2: the bag equals run_arm exactly."""
+    """A lockstep `bringup --preset arm --duration 0.2`: the bag equals run_arm exactly."""
     from mrfob_tools.arm.nodes import read_arm_bag
     from mrfob_tools.arm.protocol import ArmProtocol, default_controllers
     from mrfob_tools.arm.runner import run_arm
