@@ -21,6 +21,7 @@ from mrfob_control.reference_node import ReferenceNode
 from mrfob_interfaces.msg import ActuatorState, ControllerState, EnvironmentState, \
     TorqueReference
 from mrfob_sim.actuator_node import ActuatorNode
+from mrfob_sim.arm_schemas import ARM, OUTER_LOOP
 from mrfob_sim.environment_node import EnvironmentNode
 from mrfob_sim.schemas import ACTUATOR, ENVIRONMENT
 from mrfob_control.ros.timing import state_qos
@@ -39,7 +40,7 @@ QOS = state_qos('realtime')
 # without being listed here. That the rules say what the physics says is
 # tests/control/test_schemas.py.
 SCHEMAS = {'actuator': ACTUATOR, 'environment': ENVIRONMENT, 'controller': CONTROLLER,
-           'reference': REFERENCE}
+           'reference': REFERENCE, 'arm': ARM, 'outer_loop': OUTER_LOOP}
 # rclpy's own parameter on every node; the recorder declares nothing else.
 NOT_IN_SCHEMA = {'use_sim_time'}
 # Node-specific bad values beyond the generic ones: (parameter, value, word the reason needs).
@@ -130,7 +131,16 @@ def _bad_values(node_name: str, name: str, descriptor, current):
         yield 'yes', 'type'
         yield 1, 'type'
         yield 0.0, 'type'
-    else:  # arrays and anything else: no settable one exists today
+    elif kind == ParameterType.PARAMETER_DOUBLE_ARRAY:
+        assert bounds is not None, f'{node_name}.{name}: settable array without a rule'
+        for v in (math.nan, math.inf, -math.inf, 1e300):
+            yield Parameter(name, Parameter.Type.DOUBLE_ARRAY, [1.0, v]), ''
+        for v, word in _outside(bounds):
+            yield Parameter(name, Parameter.Type.DOUBLE_ARRAY, [v]), word
+        yield Parameter(name, Parameter.Type.DOUBLE_ARRAY, []), ''
+        yield 'fast', 'type'
+        yield 1.0, 'type'
+    else:  # anything else: no settable one exists today
         pytest.fail(f'{node_name}.{name}: settable parameter of type {kind} has no bad values')
 
 
@@ -142,6 +152,10 @@ def _snapshot(node):
                 'environment': lambda: node.sim.active(node.period),
                 'controller': lambda: (list(node.core.params), node.stale_periods),
                 'reference': lambda: node._profile,
+                'arm': lambda: (list(node.arm.tau_max), node.arm.surface_params,
+                                node.command_timeout, node.catch_up_limit,
+                                node.lockstep_resend, node.lockstep_timeout),
+                'outer_loop': lambda: (node.push, node.loop.hold),
                 'mrfob_recorder': lambda: None}[node.get_name()]()
     return repr(values), repr(in_force)
 
@@ -155,12 +169,8 @@ def tally():
     print(f'\nbad parameters, all nodes: tried {tried}, rejected {rejected}')
 
 
-def test_every_bad_parameter_of_every_node_is_rejected_and_named(ros, tmp_path, tally):
-    """Every bad value is refused naming its parameter; nothing in force changes; topics go on."""
-    nodes = _nodes(ros, tmp_path)
-    received = {key: ros.probe(topic, cls, QOS if topic != '/parameter_events'
-                               else QoSProfile(depth=100), name=f'probe_{key}')
-                for key, (_, topic, cls) in nodes.items()}
+def _try_every_bad_value(nodes, tally) -> list[str]:
+    """Set every bad value of every parameter of ``nodes``; return the failures."""
     failures = []
     for key, (node, _, _) in nodes.items():
         tried = rejected = unnamed = 0
@@ -174,7 +184,8 @@ def test_every_bad_parameter_of_every_node_is_rejected_and_named(ros, tmp_path, 
             for value, word in tries:
                 before = _snapshot(node)
                 tried += 1
-                result = node.set_parameters([Parameter(name, value=value)])[0]
+                p = value if isinstance(value, Parameter) else Parameter(name, value=value)
+                result = node.set_parameters([p])[0]
                 after = _snapshot(node)
                 # rclpy's type check does not name the parameter (its text is pinned by
                 # tests/cli as ros2cli prints it); the name is the one in the request.
@@ -192,6 +203,16 @@ def test_every_bad_parameter_of_every_node_is_rejected_and_named(ros, tmp_path, 
         print(f'{key}: {len(names)} parameters, {tried} bad values tried, {rejected} rejected '
               f'({rejected - unnamed} naming the parameter, {unnamed} with rclpy'
               "'s type reason)")
+    return failures
+
+
+def test_every_bad_parameter_of_every_node_is_rejected_and_named(ros, tmp_path, tally):
+    """Every bad value is refused naming its parameter; nothing in force changes; topics go on."""
+    nodes = _nodes(ros, tmp_path)
+    received = {key: ros.probe(topic, cls, QOS if topic != '/parameter_events'
+                               else QoSProfile(depth=100), name=f'probe_{key}')
+                for key, (_, topic, cls) in nodes.items()}
+    failures = _try_every_bad_value(nodes, tally)
     assert not failures, '\n'.join(failures)
     assert all(t == r for t, r in tally.values())
     # Node topics keep coming after all the rejected sets (the recorder: a set that works is
@@ -204,6 +225,31 @@ def test_every_bad_parameter_of_every_node_is_rejected_and_named(ros, tmp_path, 
         lambda: nodes['mrfob_recorder'][0].counters.get('/parameter_events')
         and nodes['mrfob_recorder'][0].counters['/parameter_events'].written >= 1, 20.0)
     assert sum(t for t, _ in tally.values()) >= 250
+
+
+def test_every_bad_parameter_of_the_arms_nodes_is_rejected_and_named(ros, tally):
+    """The arm and its outer loop: every bad value refused, named; both keep publishing."""
+    from mrfob_sim.arm_node import ArmNode
+    from mrfob_sim.outer_loop_node import OuterLoopNode
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    rate = [Parameter('rate_hz', value=200.0)]
+    arm = ros.add(ArmNode(context=ros.context, parameter_overrides=[
+        *rate, Parameter('h', value=2.5e-3)]))
+    loop = ros.add(OuterLoopNode(context=ros.context, parameter_overrides=rate))
+    nodes = {'arm': (arm, 'joint_states', JointState),
+             'outer_loop': (loop, 'controller/reference', Float64MultiArray)}
+    received = {key: ros.probe(topic, cls, QOS, name=f'probe_{key}')
+                for key, (_, topic, cls) in nodes.items()}
+    local = {}
+    failures = _try_every_bad_value(nodes, local)
+    assert not failures, '\n'.join(failures)
+    assert all(t == r for t, r in local.values()) and sum(t for t, _ in local.values()) >= 250
+    tally.update(local)
+    counts = {k: len(v) for k, v in received.items()}
+    assert ros.spin_until(lambda: all(len(received[k]) >= counts[k] + 3 for k in counts),
+                          timeout=20.0)
 
 
 def test_bad_values_over_the_parameter_service_are_refused_with_the_name(ros):
