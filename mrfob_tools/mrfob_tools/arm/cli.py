@@ -91,7 +91,7 @@ def _node_rows(protocol, controllers, runs, bags, summaries):
         w = arm_metrics(protocol, got).windows
         rows.append(NodeRow(c.label, int(got.t.size), tuple(equal), tuple(differ),
                             float(np.nanmax(np.abs(got.F[:n] - run.F[:n]))),
-                            tuple(x.static_F for x in w), summary))
+                            tuple(x.static_F for x in w), tuple(x.surface for x in w), summary))
     return rows
 
 

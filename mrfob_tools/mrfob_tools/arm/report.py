@@ -173,6 +173,7 @@ class NodeRow:
     differ: tuple[tuple[str, float], ...]  # (series, largest |bag - offline|) of the others
     max_dF: float  # [N] largest |F_bag - F_offline| (the contact wrench along the normal)
     static_F: tuple[float, ...]  # [N] static force error per window, from the bag
+    surfaces: tuple[str, ...]  # the windows' surfaces
     summary: str  # the recorder's line
 
 
@@ -186,7 +187,7 @@ def nodes_markdown(rows: Sequence[NodeRow], wall: float) -> str:
              'offline runs above: series equal bit for bit, the largest difference of the '
              'others, and the static force error computed from the bag.', '']
     head = ['controller', 'ticks', 'equal to offline', 'max abs(dF) [N]', 'others',
-            *(f'static F, bag, window {i + 1} [N]' for i in range(len(rows[0].static_F)))] \
+            *(f'{surface} static F, from the bag [N]' for surface in rows[0].surfaces)] \
         if rows else []
     table = [[r.label, str(r.ticks), f'{len(r.equal)} of {len(r.equal) + len(r.differ)}',
               _n(r.max_dF, '.2g'), ', '.join(f'{n} {_n(d, ".2g")}' for n, d in r.differ)
