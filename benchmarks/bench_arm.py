@@ -17,8 +17,9 @@ largest |E(t) - E(0)| over 10 s without friction or input relative to E(0)
 (the springs wound up by 0.2 rad, as tests/sim/test_arm_plant.py; the test's bound is 0.1 %),
 and the largest |tau_s - tau_s,ref| over 2 s of a stick-slip excitation with Table I friction
 against the kernel at h = 2.5e-5 s. The CPU figure also lists what a node's tick adds: the
-six joint controllers (one kernel call) and the outer loop (one jitted call, and the same
-written with numpy and MuJoCo's Python bindings, what it cost before).
+arm node's real-time period (two pieces of torque, one kernel call), the six joint controllers
+(one kernel call) and the outer loop (one jitted call, and the same written with numpy and
+MuJoCo's Python bindings, what it cost before).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from mrfob_control.core.compensation import ControllerParams
 from mrfob_control.core.friction import friction_torque, NoFriction
 from mrfob_control.core.joints import JointControllers
 from mrfob_sim.core.arm import (
+    ArmJoints,
     ArmParams,
     ArmPlant,
     static_rotor_angles,
@@ -231,13 +233,26 @@ def main() -> None:
         for _ in range(n):
             control.step(T)
         ctl.append((time.process_time() - t) / n * 1e6)
+    # The arm node's real-time period: two pieces (the command of the last period, then the
+    # new one from the second RK4 step), one kernel call (ArmJoints.advance).
+    joints = ArmJoints(plant)
+    starts = np.array([0, 1], dtype=np.int64)
+    taus = np.zeros((2, 6))
+    n_on = np.full(6, 2, dtype=np.int64)
+    pieces = []
+    for _ in range(args.repeat):
+        t = time.process_time()
+        for _ in range(n):
+            joints.advance(taus, starts, 2, 2, n_on)
+        pieces.append((time.process_time() - t) / n * 1e6)
     python = []
     for _ in range(args.repeat):
         t = time.process_time()
         for _ in range(n):
             _update_in_python(loop, plant.q, plant.q_dot)
         python.append((time.process_time() - t) / n * 1e6)
-    ctl, outer, python = min(ctl), min(outer), min(python)
+    ctl, outer, python, pieces = min(ctl), min(outer), min(python), min(pieces)
+    print(f'{"arm node period, 2 steps in 2 pieces (ArmJoints.advance)":72s} {pieces:8.1f}')
     print(f'{"six joint controllers, JointControllers.step":72s} {ctl:8.1f}')
     print(f'{"outer loop, OuterLoop.update (jitted)":72s} {outer:8.1f}')
     print(f'{"outer loop, the same in Python (numpy and MuJoCo calls)":72s} {python:8.1f}')
