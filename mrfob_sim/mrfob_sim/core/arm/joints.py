@@ -36,6 +36,9 @@ class ArmJoints:
         self._one = np.zeros(1, dtype=np.int64)
         self._all_on = np.zeros(self.n, dtype=np.int64)
         self._taus = np.zeros((1, self.n))
+        # Compile (or load from numba's cache) the kernel now, not in a first real-time period:
+        # a period of no steps changes no state.
+        plant.advance_pieces(0, self._one, self._taus, 1, self._all_on, self.truth, self.applied)
 
     def advance(self, taus: np.ndarray, starts: np.ndarray, n_pieces: int, n: int,
                 n_on: np.ndarray, max_age: float = 0.0) -> None:
