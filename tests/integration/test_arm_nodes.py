@@ -128,9 +128,11 @@ def test_a_live_surface_change_keeps_the_force_and_a_bad_one_is_refused(ros):
     arm = ros.add(ArmNode(context=ros.context, parameter_overrides=[
         Parameter('surface_offset', value=0.002)]))  # pressed 2 mm in from the start
     node, commands, out = _probe(ros)
-    assert ros.spin_until(lambda: len(out['wrench']) > 20, timeout=20.0)
+    # No commands: the arm yields and leaves the surface in a while; switch while it presses
+    # (nothing spins between reading the force and the change: the same state).
+    assert ros.spin_until(lambda: len(out['wrench']) > 2, timeout=20.0)
     before = arm.arm.F
-    assert before > 1.0  # 2000 N/m x ~2 mm
+    assert before > 0.1  # 2000 N/m x 2 mm = 4 N at the start
     assert arm.set_parameters([Parameter('surface.k_e', value=50000.0)])[0].successful
     assert arm.arm.surface_params.k_e == 50000.0
     assert arm.arm.F == pytest.approx(before, rel=1e-9)  # the stiffer plane takes over
