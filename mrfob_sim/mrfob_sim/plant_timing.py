@@ -1,7 +1,10 @@
 """When the simulated plant advances: on wall time (real time) or on messages (lockstep).
 
 The actuator node (:mod:`mrfob_sim.actuator_node`) is I/O around its joints' plant
-(:class:`~mrfob_sim.core.joints.PlantJoints`) plus one of these two drivers:
+(:class:`~mrfob_sim.core.joints.PlantJoints`) plus one of these two drivers; the arm node
+(:mod:`mrfob_sim.arm_node`) is the same around the MuJoCo arm (through
+:class:`~mrfob_sim.core.arm.joints.ArmJoints`, the same advance/step interface), its surface
+part of its plant as a linked environment is:
 
 - :class:`RealtimePlant`: every period of wall time (:mod:`mrfob_control.ros.realtime`) it
   integrates the wall time elapsed since the plant's time (:mod:`mrfob_sim.plant_clock`), so

@@ -212,3 +212,24 @@ def test_the_three_nodes_close_the_loop_in_real_time(ros):
     assert late and all(math.isfinite(f) for f in late)
     assert np.mean(late) == pytest.approx(5.0, abs=1.0)
     assert built['controller'].tick > 500 and arm.step > 500
+
+
+def test_both_nodes_report_on_diagnostics(ros):
+    """/diagnostics: the arm's plant status (rate, contact force) and the outer loop's."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile
+
+    ros.add(ArmNode(context=ros.context))
+    ros.add(OuterLoopNode(context=ros.context))
+    node = ros.add(Node('diagnostics_probe', context=ros.context))
+    seen = {}
+    node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: seen.update(
+        {s.name: s for s in m.status}), QoSProfile(depth=10))
+    assert ros.spin_until(lambda: {'arm: plant', 'outer_loop: outer loop'} <= set(seen) and
+                          seen['outer_loop: outer loop'].message == 'running', timeout=20.0)
+    plant = {kv.key: kv.value for kv in seen['arm: plant'].values}
+    assert float(plant['states per second']) > 100.0
+    assert float(plant['surface k_e [N/m]']) == 2000.0
+    assert 'contact force [N]' in plant
+    loop = {kv.key: kv.value for kv in seen['outer_loop: outer loop'].values}
+    assert float(loop['push F_d [N]']) == pytest.approx(5.0)  # the first step of the push
