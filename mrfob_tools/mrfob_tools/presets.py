@@ -7,7 +7,9 @@ twice:
   ``mrfob_control/config/<preset>.yaml`` (controller, reference): the node parameters that
   reproduce a scenario of ``mrfob_tools/config/scenarios`` (:func:`mrfob_tools.stack.
   node_parameters`, the mapping the lockstep runs use), each value with its unit from the
-  node's schema;
+  node's schema; and the arm's (``arm``: the arm and outer loop nodes in mrfob_sim, the
+  controller in mrfob_control) from the arm experiment's protocol
+  (:func:`mrfob_tools.arm.nodes.arm_node_parameters`);
 - ``docs/parameters.md``: every parameter of every node, from the schemas
   (:mod:`mrfob_control.schemas`, :mod:`mrfob_sim.schemas`).
 
@@ -40,6 +42,10 @@ class Preset(NamedTuple):
     runs: tuple[tuple[str, int], ...]  # (scenario, index of its controller) per joint
     joints: tuple[str, ...]  # (): one joint, plain names; else the joint_state profile
     what: str
+    # 'scenario': runs name scenarios of mrfob_tools/config/scenarios, for the actuator,
+    # environment, controller and reference; 'arm': the arm experiment (runs: ((arm,
+    # controller index),)), for the arm, outer loop and controller nodes.
+    source: str = 'scenario'
 
 
 # The one registry of presets: each writes <name>.yaml for both packages.
@@ -64,11 +70,18 @@ PRESETS = {
                          'each as the validation preset (Fig. 7, MR-FOB f_r = f_m) with its own '
                          'actuator and environment: the real-time load of a six-joint arm with '
                          'one JointState in and one effort command out per period'),
+    'arm': Preset((('arm', 4),), (), 'the six-joint SEA arm on MuJoCo (docs/arm.md) under an '
+                  'MR-FOB per joint (f_r = f_m, Table I values at every joint), the outer loop '
+                  "pushing on the surface with the arm experiment's force steps and sine; soft "
+                  'surface (2000 N/m) switching to stiff (50000 N/m) at 10 s; JointState on '
+                  '/joint_states (motor side as <joint>_motor), effort commands on '
+                  '/effort_controller/commands, 2 kHz', source='arm'),
 }
 # Set per run (command line), not by a preset.
 _PER_RUN = {'timing', 'duration', 'tau_max', 'use_sim_time'}
-_PACKAGES = (('mrfob_sim', ('actuator', 'environment')),
-             ('mrfob_control', ('controller', 'reference')))
+_PACKAGES = {'scenario': (('mrfob_sim', ('actuator', 'environment')),
+                          ('mrfob_control', ('controller', 'reference'))),
+             'arm': (('mrfob_sim', ('arm', 'outer_loop')), ('mrfob_control', ('controller',)))}
 _SOURCE_ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -78,6 +91,15 @@ def _schemas(joints: Sequence[str] = ('joint1',)) -> dict:
 
     return {s.node: s for s in (actuator_schema(joints), environment_schema(joints),
                                 controller_schema(joints), reference_schema(joints))}
+
+
+def _arm_schemas() -> dict:
+    from mrfob_control.schemas import controller_schema
+    from mrfob_sim.arm_schemas import arm_schema, outer_loop_schema
+    from mrfob_sim.core.arm import ARM_JOINTS
+
+    return {s.node: s for s in (arm_schema(), outer_loop_schema(),
+                                controller_schema(ARM_JOINTS))}
 
 
 def _yaml_value(value) -> str:
@@ -100,6 +122,14 @@ def preset_parameters(name: str) -> dict[str, dict]:
     from mrfob_tools.stack import joint_node_parameters, node_parameters
 
     preset = PRESETS[name]
+    if preset.source == 'arm':
+        from mrfob_tools.arm.nodes import arm_node_parameters
+        from mrfob_tools.arm.protocol import ArmProtocol, default_controllers
+
+        ((_, index),) = preset.runs
+        protocol = ArmProtocol()
+        return arm_node_parameters(protocol, default_controllers(protocol.arm)[index],
+                                   timing='realtime')
     runs = []
     for scenario_name, index in preset.runs:
         sc = load_scenario(scenario_name)
@@ -114,31 +144,46 @@ def _preset_text(name: str, nodes: Sequence[str]) -> str:
     preset = PRESETS[name]
     values = preset_parameters(name)
     joints = preset.joints or ('joint1',)
-    if not preset.joints:
-        ((scenario_name, index),) = preset.runs
-        source = (f'# mrfob_tools/config/scenarios/{scenario_name}.yaml (controller {index}); '
-                  'do not edit by hand.')
+    if preset.source == 'arm':
+        from mrfob_tools.arm.protocol import ArmProtocol, default_controllers
+
+        ((_, index),) = preset.runs
+        label = default_controllers(ArmProtocol().arm)[index].label
+        head = ['the arm', f'# experiment (mrfob_tools/arm/protocol.py, controller {label!r});',
+                '# do not edit by hand.']
+        use = ['#   -p timing:=lockstep (and -p use_sim_time:=true for the controller) for a',
+               "# lockstep run. The torque limits are the arm's motors' (30 N m)."]
+        schemas = _arm_schemas()
     else:
-        source = ('# ' + ', '.join(f'{j}: {sc}.yaml controller {i}' for j, (sc, i) in
-                                   zip(joints, preset.runs, strict=True))
-                  + '; do not edit by hand.')
-    what = preset.what
-    schemas = _schemas(joints)
-    lines = [f'# Preset "{name}": written by `ros2 run mrfob_tools presets` from', source]
-    lines += textwrap.wrap(what, 92, initial_indent='# ', subsequent_indent='# ')
-    lines += ['# Use: ros2 run <pkg> <node> --ros-args --params-file <this file>; add',
-              '#   -p timing:=lockstep (and -p use_sim_time:=true for controller and reference)',
-              "# for a lockstep run. The torque limits are left at the nodes' defaults (50 N m)."]
+        if not preset.joints:
+            ((scenario_name, index),) = preset.runs
+            source = (f'# mrfob_tools/config/scenarios/{scenario_name}.yaml (controller '
+                      f'{index}); do not edit by hand.')
+        else:
+            source = ('# ' + ', '.join(f'{j}: {sc}.yaml controller {i}' for j, (sc, i) in
+                                       zip(joints, preset.runs, strict=True))
+                      + '; do not edit by hand.')
+        head = [None, source]
+        use = ['#   -p timing:=lockstep (and -p use_sim_time:=true for controller and '
+               'reference)',
+               "# for a lockstep run. The torque limits are left at the nodes' defaults (50 N m)."]
+        schemas = _schemas(joints)
+    first = f'# Preset "{name}": written by `ros2 run mrfob_tools presets` from'
+    lines = [f'{first} {head[0]}' if head[0] else first, *head[1:]]
+    lines += textwrap.wrap(preset.what, 92, initial_indent='# ', subsequent_indent='# ')
+    lines += ['# Use: ros2 run <pkg> <node> --ros-args --params-file <this file>; add', *use]
+    keep_limits = preset.source == 'arm'  # the arm's motors' own, not the nodes' defaults
     for i, node in enumerate(nodes):
         if i:
             lines.append('')
         lines += [f'{node}:', '  ros__parameters:']
         for key, value in values[node].items():
-            if key in _PER_RUN or key.rsplit('.', 1)[-1] == 'tau_max':
+            limit = key.rsplit('.', 1)[-1] == 'tau_max'
+            if (key in _PER_RUN or limit) and not (keep_limits and limit):
                 continue
             unit = schemas[node][key].unit
-            first = value[0] if isinstance(value, list) and value else value
-            numeric = isinstance(first, (int, float)) and not isinstance(first, bool)
+            first_value = value[0] if isinstance(value, list) and value else value
+            numeric = isinstance(first_value, (int, float)) and not isinstance(first_value, bool)
             comment = f'  # [{unit}]' if unit and numeric else ''
             lines.append(f'    {key}: {_yaml_value(value)}{comment}')
     return '\n'.join(lines) + '\n'
@@ -155,7 +200,10 @@ def _reference_text() -> str:
              'do not edit by hand. Units are SI; omega_* are in rad/s. "Rule" is what the node '
              'accepts (`ros2 param describe` states the same); read-only parameters are set at '
              'start-up only. "Feeds" names the core field the value goes to.', '']
-    for node, schema in _schemas().items():
+    from mrfob_sim.arm_schemas import arm_reference_schema, outer_loop_schema
+
+    for node, schema in {**_schemas(), 'arm': arm_reference_schema(),
+                         'outer_loop': outer_loop_schema()}.items():
         lines += [f'## {node}', '',
                   '| parameter | type | default | unit | rule | read-only | feeds | '
                   'description |', '|---|---|---|---|---|---|---|---|']
@@ -171,8 +219,8 @@ def _reference_text() -> str:
 def render() -> dict[str, str]:
     """Return {path relative to the repository root: text} of every generated file."""
     files = {}
-    for name in PRESETS:
-        for package, nodes in _PACKAGES:
+    for name, preset in PRESETS.items():
+        for package, nodes in _PACKAGES[preset.source]:
             files[f'{package}/config/{name}.yaml'] = _preset_text(name, nodes)
     files['docs/parameters.md'] = _reference_text()
     return files

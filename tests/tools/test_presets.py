@@ -26,7 +26,7 @@ def test_committed_file_equals_generated(rel):
         f'{rel} is stale: run `ros2 run mrfob_tools presets`'
 
 
-@pytest.mark.parametrize('preset', sorted(PRESETS))
+@pytest.mark.parametrize('preset', sorted(n for n, p in PRESETS.items() if p.source == 'scenario'))
 def test_preset_values_are_their_runs(preset):
     """Parsed back, a preset holds its runs' node parameters but the per-run ones.
 
@@ -67,3 +67,25 @@ def test_check_names_a_stale_file(tmp_path, capsys):
     assert 'J_r: 0.2' in stale.read_text()
     assert main(['--root', str(tmp_path)]) == 0
     assert main(['--root', str(tmp_path), '--check']) == 0
+
+
+def test_arm_preset_values_are_the_arm_experiments():
+    """Parsed back, the arm preset holds the arm experiment's node parameters but per-run ones.
+
+    The torque limits stay: they are the arm's motors' 30 N m, not the nodes' defaults.
+    """
+    from mrfob_tools.arm.nodes import arm_node_parameters
+    from mrfob_tools.arm.protocol import ArmProtocol, default_controllers
+
+    ((_, index),) = PRESETS['arm'].runs
+    protocol = ArmProtocol()
+    expected = arm_node_parameters(protocol, default_controllers(protocol.arm)[index],
+                                   timing='realtime')
+    for package, nodes in (('mrfob_sim', ('arm', 'outer_loop')),
+                           ('mrfob_control', ('controller',))):
+        data = yaml.safe_load((ROOT / package / 'config' / 'arm.yaml').read_text())
+        assert set(data) == set(nodes), package
+        for node in nodes:
+            want = {k: v for k, v in expected[node].items() if k not in {'timing', 'duration'}}
+            assert data[node]['ros__parameters'] == want, (package, node)
+    assert data['controller']['ros__parameters']['joint2.tau_max'] == 30.0
