@@ -112,12 +112,16 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
                    if ln.startswith(f'[{recorder}] recorded {bag}'))
     assert summary > lines.index('bringup: stopping the nodes, then the recorder')
     assert lines[-1] == 'bringup: all processes stopped'
-    # A participant whose goodbye is lost leaves the graph at its DDS lease (20 s) only.
-    # On failure, say whether a node process survived or only its graph entry did (seen once:
-    # 'controller' still in the graph after 60 s, bringup had exited 0).
-    assert ros.spin_until(lambda: not (NODES - earlier) & _graph_nodes(probe), 60), (
-        _graph_nodes(probe), earlier, subprocess.run(
-            ['pgrep', '-af', '/lib/mrfob_'], capture_output=True, text=True).stdout)
+    # No node process survives. The probe cannot tell: rmw_dds_common keeps a node whose last
+    # ros_discovery_info sample arrives after its participant's goodbye (seen twice: a ghost
+    # 'controller', no process left, for a whole minute). A new participant only discovers
+    # living ones; it first sees the probe, so discovery has run before it looks.
+    assert not subprocess.run(['pgrep', '-af', '/lib/mrfob_'], capture_output=True,
+                              text=True).stdout
+    observer = ros.add(Node('bringup_observer', context=ros.other_context()))
+    assert ros.spin_until(lambda: 'bringup_probe' in _graph_nodes(observer), 30)
+    ros.spin_for(3.0)
+    assert not (NODES - earlier) & _graph_nodes(observer), _graph_nodes(observer)
     b = open_bag(bag)
     assert not b.recovered  # closed cleanly: metadata.yaml and the MCAP summary are there
     counts = {t.name: t.count for t in b.topics.values()}
