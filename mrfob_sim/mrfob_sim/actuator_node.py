@@ -143,7 +143,9 @@ class ActuatorNode(Node):
         self.add_post_set_parameters_callback(self._apply)
         self.rate = RateMeter()
         self._command_gaps = GapMeter()
-        self._environment_gaps = GapMeter()
+        # One meter per joint, as the environment cut is per joint: with one meter for all, a
+        # silent joint's gap was hidden by the other joints' arrivals.
+        self._environment_gaps = {j.name: GapMeter() for j in self.joints}
         self._behind_warned = False
         self.driver = LockstepPlant(self) if lockstep else RealtimePlant(self)
         if not lockstep:
@@ -383,7 +385,7 @@ class ActuatorNode(Node):
 
     def _on_environment_realtime(self, joint: SimJoint, msg) -> None:
         now_ns = time.time_ns()
-        self._environment_gaps.arrive(now_ns)  # of any joint: the node's watchdog view
+        self._environment_gaps[joint.name].arrive(now_ns)
         if joint.offer_environment(msg, now_ns) and joint.env_dead_ns is not None:
             joint.env_dead_ns = self._revived(joint.env_dead_ns, f'{joint.name} environment')
 
@@ -399,11 +401,15 @@ class ActuatorNode(Node):
             return [Status(WARN, 'plant', 'not started', {})]
         now_ns = time.time_ns()
         rtf, overruns = clock.take(now_ns)
+        env_gaps = {name: meter.take(now_ns) for name, meter in self._environment_gaps.items()}
         values = {'states per second': rate, 'nominal rate [Hz]': 1.0 / self.period,
                   'longest command gap [s]': self._command_gaps.take(now_ns),
                   'longest command gap ever [s]': self._command_gaps.longest,
-                  'longest environment gap [s]': self._environment_gaps.take(now_ns),
-                  'longest environment gap ever [s]': self._environment_gaps.longest,
+                  # the longest of any one joint's: what environment_timeout must exceed
+                  'longest environment gap [s]': max(env_gaps.values()),
+                  'longest environment gap ever [s]': max(
+                      m.longest for m in self._environment_gaps.values()),
+                  **self._joint_gaps(env_gaps),
                   'real-time factor': rtf, 'overruns': overruns,
                   'overruns total': clock.overruns, 'time lost [s]': clock.lost_ns * 1e-9,
                   'most RK4 steps in one tick': clock.max_steps,
@@ -425,6 +431,17 @@ class ActuatorNode(Node):
         message = ('command timeout: applying 0 N m' if self.driver.timed_out else
                    'environment lost: applying 0 N m' if self.driver.env_lost else 'running')
         return [Status(level, 'plant', message, values)]
+
+    def _joint_gaps(self, env_gaps: dict[str, float]) -> dict[str, float]:
+        """Several joints: each one's longest environment gap [s] of the window, and ever."""
+        if len(self.joints) == 1:
+            return {}
+        out = {}
+        for name, gap in env_gaps.items():
+            out[f'{name}: longest environment gap [s]'] = gap
+            out[f'{name}: longest environment gap ever [s]'] = \
+                self._environment_gaps[name].longest
+        return out
 
 
 def main(args=None) -> None:

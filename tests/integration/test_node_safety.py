@@ -287,3 +287,50 @@ def test_a_starved_controller_scales_its_gains_and_recovers(ros):
     unscaled = fresh_tau_m(1.0, 0.03, 0.04)
     assert len(unscaled) > 10
     assert all(t == pytest.approx(full, abs=1e-6) for t in unscaled)
+
+
+def test_a_silent_joint_shows_its_own_environment_gap(ros):
+    """Joint b's environment stops, a's keeps coming: b's gap >= 0.9 s, a's < 0.5 s.
+
+    The cut is per joint, so the meter /diagnostics reports for environment_timeout is too:
+    one meter for all joints showed a's 5 ms arrivals and hid b's silence.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    ros.add(ActuatorNode(context=ros.context, parameter_overrides=[
+        Parameter('joints', value=['a', 'b']), Parameter('interface', value='joint_state'),
+        Parameter('rate_hz', value=200.0)]))
+    windows = []
+
+    def take(msg) -> None:
+        for st in msg.status:
+            if st.name == 'actuator: plant' and st.values:
+                windows.append((time.monotonic(), {kv.key: kv.value for kv in st.values}))
+    node = _driver(ros)
+    node.create_subscription(DiagnosticArray, '/diagnostics', take, 10)
+    pubs = {j: node.create_publisher(EnvironmentState, f'{j}/environment_state', QOS)
+            for j in ('a', 'b')}
+    silent = set()
+
+    def send() -> None:
+        for j, pub in pubs.items():
+            if j not in silent:
+                msg = EnvironmentState()
+                msg.header.stamp = node.get_clock().now().to_msg()
+                pub.publish(msg)
+    node.create_timer(0.005, send)
+    assert ros.spin_until(lambda: len(windows) >= 2, timeout=20.0), 'no /diagnostics'
+    _, both = windows[-1]
+    assert float(both['b: longest environment gap [s]']) < 0.5
+    silent.add('b')
+    t_silent = time.monotonic()
+    # The first window that opened after the silence began (one per second).
+    assert ros.spin_until(lambda: sum(t > t_silent + 1.0 for t, _ in windows) >= 2,
+                          timeout=20.0), 'no /diagnostics after the silence'
+    _, w = next((t, w) for t, w in windows if t > t_silent + 1.0)
+    gap_a, gap_b = (float(w[f'{j}: longest environment gap [s]']) for j in ('a', 'b'))
+    assert gap_a < 0.5
+    assert gap_b >= 0.9
+    assert float(w['longest environment gap [s]']) == gap_b
+    assert float(w['b: longest environment gap ever [s]']) >= gap_b
+    assert float(w['a: longest environment gap ever [s]']) < 0.5
