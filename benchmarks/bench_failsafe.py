@@ -14,7 +14,8 @@ at a random phase, and times, in wall time from the kill:
 - environment kill: the first state received with ``environment_lost`` (and tau_m = 0);
 
 then restarts the node and waits for the loop to recover. ``--actuator-param`` sets actuator
-parameters over its preset (``liveliness_lease:=0``: the timeouts alone, as before Dec 21).
+parameters over its preset (``watch_writers:=false``: the timeouts alone, without the check of
+the writers' processes, ``mrfob_control.ros.writers``).
 The delay is what a monitor on the bus sees: the actuator's decision plus one send, so a
 send that blocks behind a dead peer shows in it. The same run prints the loop's health
 before the kills (actuator states per second, median and 99th percentile ``loop_latency``),
@@ -25,7 +26,8 @@ for every process; ``nodes`` (the default) leaves it to the nodes (what a user g
 distribution of the longest gap between command arrivals and between environment states in
 each second, as the actuator itself measures them (its /diagnostics): what
 ``command_timeout`` and ``environment_timeout`` must exceed so that load does not cut the
-torque (docs/reliability.md).
+torque (docs/reliability.md). Its last column counts the actuator's ``writer deaths``
+(/diagnostics): inputs whose every writer process it found gone while none was killed.
 
 Prints tables; never asserts. A ROS domain of its own (ROS_DOMAIN_ID, default 87), the
 default discovery range (under LOCALHOST rmw_fastrtps maps shared memory whatever the
@@ -93,7 +95,7 @@ def main() -> int:
                     over = ' | '.join(str(n) for n in g['over'].values())
                     rows.append(f'| {load} | {g["topic"]} | {g["windows"]} | '
                                 f'{g["p50"]:.2f} | {g["p90"]:.2f} | {g["max"]:.1f} | '
-                                f'{over} | {g["liveliness losses"]} |')
+                                f'{over} | {g["writer deaths"]} |')
                 continue
             for node in nodes:
                 print(f'{load}: {args.kills} kills of the {node} (transport '
@@ -106,7 +108,7 @@ def main() -> int:
         print(f'longest arrival gap at the actuator per 1 s window, over {args.seconds:g} s '
               f'(transport {args.transport}); the last columns count windows whose gap exceeds')
         print('| load | input | windows | p50 [ms] | p90 [ms] | max [ms] | > 10 ms | > 25 ms | '
-              '> 50 ms | > 75 ms | > 100 ms | > 150 ms | liveliness losses (node) |')
+              '> 50 ms | > 75 ms | > 100 ms | > 150 ms | writer deaths (false cuts) |')
         print('|---|---|---|---|---|---|---|---|---|---|---|---|---|')
     else:
         print(f'transport: {args.transport}; actuator {args.actuator_param or "preset"}; kill '

@@ -224,9 +224,11 @@ def arrival_gaps(seconds: float, workdir: Path, env: dict, fifo: bool = False) -
 
     From the actuator's own /diagnostics ('longest command gap [s]', 'longest environment
     gap [s]': callback arrival times, what its command_timeout and environment_timeout
-    watch), so the figures do not depend on this probe keeping up with 2 kHz. Each row also
-    carries ``liveliness losses``: how often an input's writer was taken for dead over the
-    run (nothing is killed: every one is a false cut).
+    watch), so the figures do not depend on this probe keeping up with 2 kHz; with several
+    joints 'longest environment gap [s]' is the longest of any one joint's. Each row also
+    carries ``writer deaths``: the actuator's /diagnostics counter of the times it found every
+    writer process of an input gone (``mrfob_control.ros.writers``) over the run; nothing is
+    killed, so every one is a false cut.
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -270,13 +272,13 @@ def arrival_gaps(seconds: float, workdir: Path, env: dict, fifo: bool = False) -
         node.destroy_node()
         context.try_shutdown()
     out = []
-    losses = (int(windows[-1].get('liveliness losses', 0))
-              - int(windows[n0 - 1].get('liveliness losses', 0)))
+    deaths = (int(windows[-1].get('writer deaths', 0))
+              - int(windows[n0 - 1].get('writer deaths', 0)))
     for label, key in (('command (tau_m_cmd)', 'longest command gap [s]'),
                        ('environment_state', 'longest environment gap [s]')):
         g = np.array([float(w[key]) for w in windows[n0:]]) * 1e3
         out.append({'topic': label, 'windows': g.size, 'p50': float(np.median(g)),
                     'p90': float(np.percentile(g, 90)), 'max': float(g.max()),
                     'over': {ms: int(np.count_nonzero(g > ms)) for ms in OVER_MS},
-                    'liveliness losses': losses})
+                    'writer deaths': deaths})
     return out
