@@ -183,8 +183,8 @@ def _record_runs(scenario_name: str, labels: Sequence[str], bags: Sequence[Path]
     The first run that fails stops the others and raises RuntimeError naming it, with its exit
     status and the end of its log. One run per core, not all at once: a lockstep run is a
     chain of hand-offs between threads, and with more runs than cores every hand-off may wait
-    for a time slice. Measured on a 2-core machine (Dec 15): four at once took 128 s and 61 s
-    of CPU each, two at once 37 s and 35 s of CPU each.
+    for a time slice: on 2 cores, four at once take several times the CPU per run that two
+    at once do (``ros2 run mrfob_tools experiment --jobs 4`` against ``--jobs 2`` shows it).
     """
     from mrfob_tools.ros_domains import claim_domain_ids
 

@@ -27,8 +27,8 @@ arguments.
 Messages lost in transport are not counted: rclpy's ``message_lost`` event deadlocks with
 rmw_fastrtps 8.4 (the Jazzy wheels), an AB-BA lock inversion between ``take_event`` and
 Fast DDS's ``on_sample_lost`` (fixed upstream in ros2/rmw_fastrtps#890). Armed, it froze the
-recorder in 5 of 8 runs of 20-40 s beside two CPU hogs (Dec 15; gdb showed the two threads
-waiting on each other's mutex): the bag stopped as early as 20 s into a 45 s run, silently,
+recorder in 5 of 8 runs of 20-40 s beside two CPU hogs (gdb showed the two threads waiting
+on each other's mutex): the bag stopped as early as 20 s into a 45 s run, silently,
 and never got its metadata.yaml.
 Compare ``received`` with what was published instead (``benchmarks/bench_bag.py``), or the
 controller's ``tick`` counter in the bag (``analyze`` reports the ticks missing from it).

@@ -189,7 +189,7 @@ def test_a_tick_without_a_new_measurement_changes_no_estimate():
     """dt_sample ~ 0 (the state was already used): tau_frc_hat stays, u follows tau_ref's step.
 
     With dt = dt_sample the same tick integrates the interval with the old velocity: the
-    estimate moves (what the real-time controller did before dt_sample, Dec 15).
+    estimate moves (what the real-time controller did before it had dt_sample).
     """
     a, b = _controllers(), _controllers()
     for k in range(40):

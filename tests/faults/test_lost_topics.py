@@ -260,8 +260,10 @@ def test_realtime_environment_lost_is_flagged_zero_torque_and_bounded(ros, scena
     assert ros.spin_until(lambda: sum(not m.stale_input for _, m in ctl_states) > 100,
                           timeout=30.0)
     # 1 s more, so that 'before' holds the step response's peak: right after the first 100
-    # ticks it was 1.0-2.4 N m from run to run, and the environment's loss, flagged within
-    # its 15 ms liveliness lease since Dec 21, could land on the low side (2.4 > 2 x 1.0 + 0.1).
+    # ticks it was 1.0-2.4 N m from run to run, and the environment's loss, flagged
+    # environment_timeout after its removal (its writer's process is this one and runs on, so
+    # mrfob_control.ros.writers gives no earlier cut), could land on the low side
+    # (2.4 > 2 x 1.0 + 0.1).
     ros.spin_for(1.0)
     before = max(abs(m.tau_e) for _, m in states)
     ros.remove(nodes['environment'])

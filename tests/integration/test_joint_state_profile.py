@@ -73,8 +73,8 @@ def _settled(ros, node, states, ref, cmds, tol: float, timeout: float = 20.0):
     """Feed states until b's command is within ``tol`` of 0.8 N m (or timeout); return them.
 
     Without a pause: with trigger = state, 50 ms without states scale the gains for the next
-    0.16 s (gain_scale_interval), and a machine fast enough to answer 40 states in 8 ms never
-    settled between such pauses (Dec 24).
+    0.16 s (gain_scale_interval), and a machine fast enough to answer 40 states in 8 ms may
+    never settle between such pauses.
     """
     deadline = time.monotonic() + timeout
     start = len(cmds)
@@ -92,8 +92,8 @@ def test_commands_in_joint_order_from_names_in_any_order(ros):
     assert all(len(c) == 2 and all(math.isfinite(v) for v in c) for c in got)
     # b (PD only) at rest with tau_ref 0.3, tau_e 0.2: 0.3 + 5 * 0.1 once the D term decays.
     # It decays over elapsed time (trigger state: 40 ticks may take only ~20 ms), and a late
-    # tick of the harness scales the gains for a while (gain_scale_interval; 1 of 4 runs
-    # beside other tests, Dec 21): feed until it has settled.
+    # tick of the harness scales the gains for a while (gain_scale_interval; seen in 1 of 4
+    # runs beside other tests): feed until it has settled.
     got = _settled(ros, node, states, ref, cmds, 1e-6)
     assert got[-1][1] == pytest.approx(0.8, abs=1e-6)
     assert abs(got[-1][0]) > 0.0

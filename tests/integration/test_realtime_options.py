@@ -147,7 +147,7 @@ print(json.dumps([(os.sched_getscheduler(t), os.sched_getparam(t).sched_priority
 node.destroy_node()
 rclpy.shutdown()
 """
-    # Discovery off: no peers. Once in a full run (Dec 21) the child hung for 120 s after
+    # Discovery off: no peers. Once in a full run the child hung for 120 s after
     # destroy_node, all 16 threads FIFO 2 on one CPU; under the suite's LOCALHOST range Fast
     # DDS shares memory segments with the other processes of the domain, whose locks a
     # normal-priority holder on that CPU may never get to release (likely, not traced).

@@ -61,7 +61,7 @@ def test_heartbeat_keeps_its_rate_when_every_callback_runs_late(ros):
     """Callbacks 0-15 ms late (a busy executor) still give 1 / HEARTBEAT on average.
 
     The timer counts from when each tick was due: reset from the callback instead, the
-    lateness added to every period (15.5 Hz here for the 20 Hz heartbeat, Dec 21).
+    lateness added to every period (this test saw 15.5 Hz for the 20 Hz heartbeat so).
     """
     import time
 

@@ -33,9 +33,10 @@ velocity seen; a follows the new omega_q from the next interval on.
 A hold is bumpless too: the first output after it keeps the last estimate,
 z <- z + J_r omega_q (theta_dot[k] - theta_dot[last update]). Without that, the velocity
 change over the gap (the plant ran on while no input arrived) appears in tau_frc_hat as
-J_r omega_q delta(theta_dot) in one step: measured in a real-time run by hand (Dec 15), 16 N m
-after a 50 ms gap where the true friction stays below 0.7 N m; 222 of the run's 240 ticks
-with |tau_frc_hat| > 2 N m came within 50 ticks after a hold.
+J_r omega_q delta(theta_dot) in one step, many times the true friction, and decays only with
+omega_q. ``test_a_hold_resumes_without_a_jump_of_the_estimate`` (tests/control/
+test_elapsed_time.py) runs 50 ms holds with and without the bumpless resume: > 5 N m against
+<= 2 N m, the true friction below 1 N m.
 
 The DOB baseline (nominal inertia J_n, input tau_m only) is the same filter with tau_e := 0,
 f_r := 0, J_r := J_n:  d_hat = Q(s) [tau_m - J_n s theta_dot].

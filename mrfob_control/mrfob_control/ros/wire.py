@@ -1,13 +1,13 @@
 """The 2 kHz topics on the wire: CDR bytes packed and unpacked with one ``struct`` call.
 
 rclpy converts every message it publishes or takes between the Python object and C through
-per-field Python attribute calls, and builds a new message object (with nested Header and
-Time objects) for every sample it delivers. ``benchmarks/bench_wire.py`` measures both paths
-side by side: rclpy's deserialization of an ActuatorState costs 6x this module's decode, and
-one publish and take in one process about 1.8x the raw bytes' (Dec 21: 46 against 25 us in a
-slow hour). With four nodes exchanging 7 messages per 2 kHz period, that conversion was the
-largest single cost of a lockstep period. rosbags' CDR codec does the same job in pure Python
-(3 us per message) but is a tools dependency the controller must not need on a robot.
+per-field Python attribute calls, and builds a new message object (with nested Header and Time
+objects) for every sample it delivers. ``benchmarks/bench_wire.py`` measures both paths side by
+side: rclpy's deserialization of an ActuatorState costs 6x this module's decode, and one
+publish and take in one process about 1.8x the raw bytes'. With four nodes exchanging 7
+messages per 2 kHz period, that conversion was the largest single cost of a lockstep period.
+rosbags' CDR codec does the same job in pure Python (3 us per message) but is a tools
+dependency the controller must not need on a robot.
 
 So the nodes publish and take the flat mrfob messages (primitive fields, ``std_msgs/Header``,
 ``builtin_interfaces/Time``) as raw CDR: :class:`Codec` derives the layout of a message type

@@ -42,9 +42,9 @@ def ss2tf(A, B, C, D) -> tuple[np.ndarray, np.ndarray]:
 
     den = poly(A), num = poly(A - B C) + (D - 1) den, the same numpy operations as scipy's
     (tests/control/test_passivity.py checks equality). Written out because importing
-    scipy.signal for this one function cost every controller process 0.9-1.3 s of its start
-    (``python -X importtime``: 1.3 of the 2.0 s of importing the controller node, Dec 21), and
-    the passivity guard needs it at start-up.
+    scipy.signal for this one function costs every controller process about a second of its
+    start, most of the time of importing the controller node (``python -X importtime -c
+    'import scipy.signal'`` shows it), and the passivity guard needs it at start-up.
     """
     A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, B, C, D))
     d = float(D[0, 0])
