@@ -6,7 +6,7 @@
 #   4. colcon build of the four packages into install/,
 #   5. the `ros2` stand-in for ros2cli (devtools/ros2_pip), only where no `ros2` exists.
 # Every step records a stamp of its inputs; a second run with nothing changed skips it.
-# On a machine with ROS 2 Jazzy from apt, do not use this script: see README.md.
+# On a machine with ROS 2 Jazzy from apt, do not use this script: see docs/setup.md.
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -42,7 +42,7 @@ for tool in cmake gcc g++ make; do
   command -v "$tool" >/dev/null || fail "$tool is missing (Debian: apt-get install cmake build-essential)"
 done
 if [ -n "${ROS_DISTRO:-}" ] && [ -z "${MRFOB_FORCE_PIP:-}" ]; then
-  fail "a ROS installation is sourced (ROS_DISTRO=$ROS_DISTRO); use colcon build directly (README.md)"
+  fail "a ROS installation is sourced (ROS_DISTRO=$ROS_DISTRO); use colcon build directly (docs/setup.md)"
 fi
 
 STEP='virtual environment'

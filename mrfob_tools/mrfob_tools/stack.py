@@ -3,7 +3,7 @@
 The nodes are the real ones (`mrfob_sim` actuator and environment, `mrfob_control` reference
 and controller), talking over ROS topics; only their placement in one process on one
 EventsExecutor is chosen here, because on a 2-core machine three processes exchanging messages
-at 2 kHz cannot keep up (lockstep real-time factor measured in the README).
+at 2 kHz cannot keep up (``benchmarks/bench_nodes.py`` measures the lockstep real-time factor).
 
 :func:`node_parameters` maps an offline scenario (``mrfob_tools/config/scenarios/*.yaml``) and
 one of its controllers to the nodes' parameters, so that a lockstep run and the offline runner
