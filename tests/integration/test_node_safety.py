@@ -334,3 +334,6 @@ def test_a_silent_joint_shows_its_own_environment_gap(ros):
     assert float(w['longest environment gap [s]']) == gap_b
     assert float(w['b: longest environment gap ever [s]']) >= gap_b
     assert float(w['a: longest environment gap ever [s]']) < 0.5
+    # The counter mrfob_tools.failsafe reads: b's writer is silent, not dead (its process is
+    # this one), so no cut was taken for a death.
+    assert w['writer deaths'] == '0'
