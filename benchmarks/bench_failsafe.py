@@ -2,10 +2,12 @@
 
     scripts/in_env python benchmarks/bench_failsafe.py [--kills 30] [--only idle|hogs]
         [--node controller|environment] [--transport nodes|DEFAULT|UDPv4|SHM] [--timeouts]
-        [--actuator-param NAME:=VALUE ...]
+        [--actuator-param NAME:=VALUE ...] [--layouts each composed]
 
-The four nodes run as `ros2 run` processes in real time with the validation presets (Fig. 7
-set-up, 2 kHz), the actuator with its preset's ``command_timeout`` and
+The four nodes run in real time with the validation presets (Fig. 7 set-up, 2 kHz), as one
+`ros2 run` process each (layout ``each``) or with actuator, environment and reference composed
+in one process and the controller in its own (``composed``: only the controller is killed
+there), the actuator with its preset's ``command_timeout`` and
 ``environment_timeout``. A probe in this process takes every ``actuator_state``. Each round
 waits for a clean loop (0.5 s of states without a flag), SIGKILLs the node's process group
 at a random phase, and times, in wall time from the kill:
@@ -43,14 +45,14 @@ import tempfile
 
 import numpy as np
 
-from mrfob_tools.failsafe import arrival_gaps, run_kills
+from mrfob_tools.failsafe import LAYOUTS, arrival_gaps, run_kills
 from mrfob_tools.processes import CpuHogs
 
-def _summary(label: str, node: str, r: dict) -> str:
+def _summary(label: str, layout: str, node: str, r: dict) -> str:
     d = np.array(r['delays'])
     if not d.size:
-        return f'| {label} | {node} | 0 | {r["misses"]} | - | - | - | - | - | - | - |'
-    return (f'| {label} | {node} | {d.size} | {r["misses"]} | {d.min():.1f} | '
+        return f'| {label} | {layout} | {node} | 0 | {r["misses"]} | - | - | - | - | - | - | - |'
+    return (f'| {label} | {layout} | {node} | {d.size} | {r["misses"]} | {d.min():.1f} | '
             f'{np.median(d):.1f} | {np.percentile(d, 90):.1f} | {d.max():.1f} | '
             f'{r["states/s"]:.0f} | {r["latency p50 [ms]"]:.2f} | {r["latency p99 [ms]"]:.2f} |')
 
@@ -61,6 +63,9 @@ def main() -> int:
     p.add_argument('--kills', type=int, default=30)
     p.add_argument('--only', choices=('idle', 'hogs'), default=None)
     p.add_argument('--node', choices=('controller', 'environment'), default=None)
+    p.add_argument('--layouts', nargs='+', choices=tuple(LAYOUTS), default=list(LAYOUTS),
+                   help='each: a process per node; composed: the plant and reference in one '
+                        'process, the controller in its own (only the controller is killed)')
     p.add_argument('--transport', default='nodes',
                    help='FASTDDS_BUILTIN_TRANSPORTS for every process (nodes: their default)')
     p.add_argument('--timeouts', action='store_true',
@@ -95,13 +100,14 @@ def main() -> int:
                                 f'{g["p50"]:.2f} | {g["p90"]:.2f} | {g["max"]:.1f} | '
                                 f'{over} | {g["liveliness losses"]} |')
                 continue
-            for node in nodes:
-                print(f'{load}: {args.kills} kills of the {node} (transport '
+            for layout, node in ((la, n) for la in args.layouts for n in nodes
+                                 if n in LAYOUTS[la]):
+                print(f'{load}: {args.kills} kills of the {node}, layout {layout} (transport '
                       f'{args.transport})', file=sys.stderr, flush=True)
                 r = run_kills(node, args.kills, Path(tmp), env, args.seed, args.fifo,
                               log=lambda line: print(line, file=sys.stderr, flush=True),
-                              params={'actuator': args.actuator_param})
-                rows.append(_summary(load, node, r))
+                              params={'actuator': args.actuator_param}, layout=layout)
+                rows.append(_summary(load, layout, node, r))
     if args.timeouts:
         print(f'longest arrival gap at the actuator per 1 s window, over {args.seconds:g} s '
               f'(transport {args.transport}); the last columns count windows whose gap exceeds')
@@ -111,9 +117,9 @@ def main() -> int:
     else:
         print(f'transport: {args.transport}; actuator {args.actuator_param or "preset"}; kill '
               '-> first actuator_state received with the flag and tau_m = 0 [ms, wall time]')
-        print('| load | killed | flagged | not flagged | min | median | p90 | worst | '
+        print('| load | layout | killed | flagged | not flagged | min | median | p90 | worst | '
               'states/s | latency p50 [ms] | p99 [ms] |')
-        print('|---|---|---|---|---|---|---|---|---|---|---|')
+        print('|---|---|---|---|---|---|---|---|---|---|---|---|')
     print('\n'.join(rows))
     return 0
 

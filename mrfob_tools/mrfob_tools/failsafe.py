@@ -30,7 +30,7 @@ import numpy as np
 from mrfob_tools.presets import installed_config
 from mrfob_tools.processes import signal_group, start_group, stop_groups
 
-__all__ = ['FLAG', 'LoopProcesses', 'OVER_MS', 'Probe', 'arrival_gaps', 'run_kills']
+__all__ = ['FLAG', 'LAYOUTS', 'LoopProcesses', 'OVER_MS', 'Probe', 'arrival_gaps', 'run_kills']
 
 NODES = {
     'controller': ('mrfob_control', 'controller', 'mrfob_control'),
@@ -42,28 +42,45 @@ OVER_MS = (10, 25, 50, 75, 100, 150)  # [ms] --timeouts: windows whose longest g
 FLAG = {'controller': 'command_timeout', 'environment': 'environment_lost'}
 
 
+# Process layouts: ``each``, one `ros2 run` process per node; ``composed``, the plant and the
+# reference composed in one process (``compose``) and the controller alone, the layout in which
+# a robot's controller runs apart from the hardware's driver.
+LAYOUTS = {'each': ('environment', 'reference', 'controller', 'actuator'),
+           'composed': ('plant', 'controller')}
+_COMPOSED = ('actuator', 'environment', 'reference')  # the nodes of process 'plant'
+
+
 class LoopProcesses:
-    """The four nodes as `ros2 run` process groups, restartable one by one."""
+    """The four nodes as process groups (:data:`LAYOUTS`), restartable one by one."""
 
     def __init__(self, workdir: Path, env: dict[str, str], fifo: bool = False,
-                 params: dict[str, list[str]] | None = None) -> None:
+                 params: dict[str, list[str]] | None = None, layout: str = 'each') -> None:
         self.workdir, self.env, self.procs, self.starts = workdir, env, {}, {}
         self.fifo = fifo
         self.params = params or {}  # node -> ['name:=value', ...] over its preset
+        self.layout = layout
+        self.names = LAYOUTS[layout]  # the processes, in start order
 
     def start(self, name: str) -> None:
-        """Start (or restart) ``name``; its log goes to ``<name>_<n>.log``."""
-        pkg, exe, share = NODES[name]
+        """Start (or restart) process ``name``; its log goes to ``<name>_<n>.log``."""
+        nodes = _COMPOSED if name == 'plant' else (name,)
         self.starts[name] = self.starts.get(name, 0) + 1
         log = self.workdir / f'{name}_{self.starts[name]}.log'
-        extra = []
+        args = []
+        for share in dict.fromkeys(NODES[n][2] for n in nodes):
+            args += ['--params-file', str(installed_config(share) / 'validation.yaml')]
         if self.fifo:  # SCHED_FIFO, no CPU pinning (three 2 kHz nodes overload one core)
-            extra = ['-p', 'sched_priority:=50']
-        for assignment in self.params.get(name, []):
-            extra += ['-p', assignment]
-        preset = installed_config(share) / 'validation.yaml'
-        self.procs[name] = start_group(['ros2', 'run', pkg, exe, '--ros-args', '--params-file',
-                                        str(preset), *extra], log=log, env=self.env)
+            args += ['-p', 'sched_priority:=50']
+        for node in nodes:  # node-prefixed (rcl's node:name:=value) in a composed process
+            prefix = f'{node}:' if len(nodes) > 1 else ''
+            for assignment in self.params.get(node, []):
+                args += ['-p', prefix + assignment]
+        if name == 'plant':
+            cmd = ['ros2', 'run', 'mrfob_tools', 'compose', *_COMPOSED]
+        else:
+            pkg, exe, _ = NODES[name]
+            cmd = ['ros2', 'run', pkg, exe]
+        self.procs[name] = start_group([*cmd, '--ros-args', *args], log=log, env=self.env)
 
     def kill(self, name: str) -> int:
         """SIGKILL ``name``'s group; return the wall time of the kill [ns, system clock]."""
@@ -167,21 +184,25 @@ def loop_health(rows: list[tuple]) -> dict:
 
 def run_kills(node: str, kills: int, workdir: Path, env: dict, seed: int = 1,
               fifo: bool = False, log: Callable[[str], None] | None = None,
-              params: dict[str, list[str]] | None = None) -> dict:
+              params: dict[str, list[str]] | None = None, layout: str = 'each') -> dict:
     """Start the stack, kill ``node`` ``kills`` times; return the delays [ms] and loop health.
 
-    ``params`` ({node: ['name:=value', ...]}) sets parameters over the nodes' preset.
+    ``params`` ({node: ['name:=value', ...]}) sets parameters over the nodes' preset;
+    ``layout`` is one of :data:`LAYOUTS` (``composed``: only the controller has a process of
+    its own to kill).
 
     Returns ``delays`` (kill -> flagged state received) and ``stamps`` (kill -> its source
     time), both [ms], ``misses`` (kills not flagged within 10 s) and :func:`loop_health`.
     ``log`` gets one line per kill. Raises RuntimeError if the loop does not come up or
     recover (the nodes' logs are in ``workdir``).
     """
+    if node not in LAYOUTS[layout]:
+        raise ValueError(f'{node} has no process of its own in layout {layout}')
     rng = random.Random(seed)
-    stack, probe = LoopProcesses(workdir, env, fifo, params), Probe()
+    stack, probe = LoopProcesses(workdir, env, fifo, params, layout), Probe()
     delays, stamps, misses = [], [], 0  # [ms] kill -> received, kill -> published
     try:
-        for name in ('environment', 'reference', 'controller', 'actuator'):
+        for name in stack.names:
             stack.start(name)
         if not probe.clean_for(1.0, timeout=90.0):
             raise RuntimeError(f'the loop did not come up clean (logs in {workdir})')
