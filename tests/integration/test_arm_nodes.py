@@ -185,6 +185,7 @@ def test_the_outer_loops_reference_is_its_update_on_the_states_it_reads(ros):
     assert loop_node.push.step_levels == (2.0,)
 
 
+@pytest.mark.serial  # real time: a loaded machine pushes it off the force
 def test_the_three_nodes_close_the_loop_in_real_time(ros):
     """Realtime, one process: the MR-FOB per joint makes the tool push F_d = 5 N (+-1 N).
 
