@@ -10,6 +10,7 @@ gain_scale_interval apart (~909 rad/s) is accepted with a warning.
 from __future__ import annotations
 
 import pytest
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from mrfob_control.controller_node import ControllerNode
@@ -75,3 +76,9 @@ def test_an_unstable_start_up_setting_stops_the_node(ros):
                        parameter_overrides=[Parameter('rate_hz', value=2000.0),
                                             Parameter('omega_q', value=1e6)])
     assert '\n' not in str(info.value) and 'omega_q < ~3636 rad/s' in str(info.value)
+    # Nothing of it stays in the graph (a composed process goes on with its other nodes).
+    probe = ros.add(Node('unstable_probe', context=ros.context))
+    assert ros.spin_until(lambda: 'controller' not in probe.get_node_names()
+                          and probe.count_publishers('/controller_state') == 0, 5.0), (
+        probe.get_node_names_and_namespaces(), probe.count_publishers('/controller_state'))
+    assert 'unstable_probe' in probe.get_node_names()
