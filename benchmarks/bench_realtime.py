@@ -190,7 +190,10 @@ def run_rtt(processes: str, seconds: float, env: dict) -> float:
     return float(np.median(rtt)) * 1e-6 if rtt.size else math.nan
 
 
-def _trigger(preset: str) -> str:
+def _trigger(preset: str, processes: str) -> str:
+    """Return the controller's trigger in the layout (composed with its plant: state)."""
+    if processes == 'one':
+        return 'state'
     import yaml
 
     from mrfob_tools.presets import installed_config
@@ -238,7 +241,7 @@ def main(argv=None) -> int:
                         for layout in args.processes:
                             row = {'preset': preset, 'processes': layout, 'load': load}
                             row.update(run_bringup(preset, layout, args.seconds, workdir, env))
-                            row.update(run_floor(preset, layout, _trigger(preset),
+                            row.update(run_floor(preset, layout, _trigger(preset, layout),
                                                  args.seconds, workdir, env))
                             row['over_floor'] = row['cores'] / row['floor_cores']
                             row['rtt_ms'] = rtt[layout]

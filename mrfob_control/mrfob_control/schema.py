@@ -216,6 +216,20 @@ class Schema:
         """Parameter names in declaration order."""
         return tuple(p.name for p in self.parameters)
 
+    def with_defaults(self, defaults: Mapping[str, Any]) -> Schema:
+        """Return this schema with the defaults of ``defaults`` (name -> value) replaced.
+
+        For a node that a container builds where another default fits better (the composed
+        controller ticks on the plant's states); a value the user gives still wins.
+        """
+        for name, value in defaults.items():
+            why = self[name].check(value)  # KeyError for a name the node lacks
+            if why:
+                raise ValueError(f'default {name} = {value!r}: {why}')
+        return dataclasses.replace(self, parameters=tuple(
+            dataclasses.replace(p, default=defaults[p.name]) if p.name in defaults else p
+            for p in self.parameters))
+
     def feeding(self, prefix: str = '') -> tuple[ParameterSpec, ...]:
         """Specs that feed a core field (under ``prefix``, e.g. ``'pd.'``)."""
         return tuple(p for p in self.parameters if p.feeds and p.feeds.startswith(prefix))

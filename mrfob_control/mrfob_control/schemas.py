@@ -82,7 +82,9 @@ _CONTROLLER_NODE = (
     spec('trigger', 'string', 'timer', 'realtime: timer = tick on the rate_hz timer with the '
          "newest actuator state (the paper's sampled controller; the state waits up to one "
          'period for the timer); state = tick on each new actuator state (no wait; the timer '
-         'then only flags stale input); lockstep ignores it', choices=('timer', 'state'),
+         'then only flags stale input; the default of a controller composed in one process '
+         'with its plant: compose, bringup --processes one); lockstep ignores it',
+         choices=('timer', 'state'),
          read_only=True),
     spec('wait_for_reference', 'bool', True, 'lockstep: wait for tau_ref stamped t_k before '
          'ticking', read_only=True),

@@ -9,7 +9,8 @@ real-time schedule (:mod:`mrfob_control.ros.realtime`) and the actuator and envi
 integrate one plant (:mod:`mrfob_sim.plant_link`). Each node keeps its name, topics,
 parameters (``--ros-args --params-file``: the sections named after each node), ``ros2 param
 set``, lifecycle, /diagnostics and fail-safe behaviour as when it runs alone; remap one node
-with ``-r <node>:<from>:=<to>``.
+with ``-r <node>:<from>:=<to>``. One default differs: a controller composed with its plant
+ticks on each state (``trigger = state``, :func:`composed_defaults`) unless told otherwise.
 
 ``--record DIR`` adds the recorder (:mod:`mrfob_tools.record_node`) to the same process. It
 subscribes to the composed nodes' topics before they publish anything, so the bag holds every
@@ -30,7 +31,7 @@ import sys
 
 from mrfob_tools.cli import CommandParser, report_error
 
-__all__ = ['DEFAULT_NODES', 'NODES', 'PLANTS', 'build_nodes', 'main']
+__all__ = ['DEFAULT_NODES', 'NODES', 'PLANTS', 'build_nodes', 'composed_defaults', 'main']
 
 # name -> (module, class), in the order they are built: the plants, which start a lockstep
 # run, last.
@@ -46,18 +47,34 @@ DEFAULT_NODES = ('controller', 'reference', 'environment', 'actuator')
 PLANTS = ('actuator', 'arm')  # a lockstep plant with a duration ends the run
 
 
+def composed_defaults(names: Sequence[str]) -> dict[str, dict]:
+    """Return the defaults that differ when the nodes ``names`` share one process.
+
+    A controller beside its plant ticks on each state (``trigger = state``): on the shared
+    timer it would compute from the state of the period before, and its command would wait a
+    further period for the plant's next tick (two periods from measurement to torque instead
+    of one). Apart, over the network, the timer keeps the paper's fixed-rate sampled loop.
+    """
+    if 'controller' in names and any(p in names for p in PLANTS):
+        return {'controller': {'trigger': 'state'}}
+    return {}
+
+
 def build_nodes(names: Sequence[str], context=None, overrides=None) -> list:
     """Build the nodes ``names`` (keys of :data:`NODES`) in build order; return them.
 
-    ``overrides`` maps a name to extra rclpy Parameters. Nodes already built are destroyed if
-    a later one fails (the exception propagates).
+    ``overrides`` maps a name to extra rclpy Parameters; the defaults of
+    :func:`composed_defaults` apply where the command line and params files give no value.
+    Nodes already built are destroyed if a later one fails (the exception propagates).
     """
     nodes = []
+    defaults = composed_defaults(names)
     try:
         for name in (n for n in NODES if n in names):
             module, cls = NODES[name]
             node_cls = getattr(importlib.import_module(module), cls)
-            nodes.append(node_cls(context=context,
+            extra = {'defaults': defaults[name]} if name in defaults else {}
+            nodes.append(node_cls(context=context, **extra,
                                   parameter_overrides=list((overrides or {}).get(name, []))))
     except BaseException:
         for node in reversed(nodes):

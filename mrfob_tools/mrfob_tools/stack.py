@@ -243,6 +243,7 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
     from mrfob_sim.environment_node import EnvironmentNode
     from mrfob_sim.schemas import NOISE
     from mrfob_control.ros.runner import spin_nodes
+    from mrfob_tools.compose import composed_defaults
 
     own_context = context is None
     if own_context:
@@ -276,7 +277,9 @@ def run_stack(scenario, spec, *, timing: str = 'lockstep', duration: float | Non
         nodes = [n for n in [probe] if n is not None]
         nodes += list(extra_nodes(context)) if extra_nodes else []
         # Subscribers first, the actuator (which starts the run) last.
-        controller = ControllerNode(context=context, parameter_overrides=overrides('controller'))
+        controller = ControllerNode(context=context, parameter_overrides=overrides('controller'),
+                                    defaults=composed_defaults(('controller', 'actuator'))[
+                                        'controller'])
         nodes += [controller,
                   ReferenceNode(context=context, parameter_overrides=overrides('reference')),
                   EnvironmentNode(context=context, cli_args=env_args,

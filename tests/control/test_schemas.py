@@ -16,7 +16,7 @@ from mrfob_control.core.compensation import ControllerParams
 from mrfob_control.core.reference import ReferenceProfile
 from mrfob_control.core.validation import Bounds
 from mrfob_control.schema import _field, build
-from mrfob_control.schemas import CONTROLLER, REFERENCE
+from mrfob_control.schemas import CONTROLLER, REFERENCE, controller_schema
 from mrfob_sim.schemas import ACTUATOR, ENVIRONMENT
 
 SCHEMAS = (ACTUATOR, ENVIRONMENT, CONTROLLER, REFERENCE)
@@ -106,3 +106,14 @@ def test_narrowing_never_widens():
     assert CONTROLLER['tau_max'].check(math.inf) is not None  # core: inf = no limit
     assert dataclasses.replace(CONTROLLER['tau_max'].bounds, allow_inf=True).check(
         'tau_max', math.inf) == math.inf
+
+
+def test_with_defaults_replaces_only_the_named_defaults_and_checks_them():
+    base = controller_schema(['joint1'])
+    changed = base.with_defaults({'trigger': 'state'})
+    assert changed['trigger'].default == 'state' and base['trigger'].default == 'timer'
+    assert [p for p in changed if p.name != 'trigger'] == [p for p in base if p.name != 'trigger']
+    with pytest.raises(ValueError, match="trigger 'sometimes' is not one of timer, state"):
+        base.with_defaults({'trigger': 'sometimes'})
+    with pytest.raises(KeyError):
+        base.with_defaults({'no_such_parameter': 1})

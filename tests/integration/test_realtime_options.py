@@ -170,3 +170,21 @@ def test_out_of_range_sched_priority_stops_the_node_with_the_name():
     errors = [line for line in result.stderr.splitlines() if line.startswith('error: ')]
     assert len(errors) == 1 and 'sched_priority out of range' in errors[0], result.stderr
     assert 'Traceback' not in result.stderr
+
+
+def test_a_controller_composed_with_its_plant_ticks_on_states_unless_told_otherwise(ros):
+    """compose: controller + plant -> trigger state; without the plant, or told, the timer."""
+    from mrfob_tools.compose import build_nodes
+
+    def trigger(names, overrides=None):
+        nodes = build_nodes(names, context=ros.context, overrides=overrides)
+        try:
+            return next(n.trigger for n in nodes if n.get_name() == 'controller')
+        finally:
+            for node in nodes:
+                node.destroy_node()
+
+    assert trigger(['controller', 'actuator', 'environment']) == 'state'
+    assert trigger(['controller', 'reference']) == 'timer'
+    assert trigger(['controller', 'actuator'], {
+        'controller': [Parameter('trigger', value='timer')]}) == 'timer'
