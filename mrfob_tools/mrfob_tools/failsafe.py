@@ -182,25 +182,28 @@ def loop_health(rows: list[tuple]) -> dict:
             'latency p99 [ms]': float(np.percentile(lat, 99) * 1e3) if lat.size else float('nan')}
 
 
-def run_kills(node: str, kills: int, workdir: Path, env: dict, seed: int = 1,
-              fifo: bool = False, log: Callable[[str], None] | None = None,
+def run_kills(node: str | tuple[str, ...], kills: int, workdir: Path, env: dict,
+              seed: int = 1, fifo: bool = False, log: Callable[[str], None] | None = None,
               params: dict[str, list[str]] | None = None, layout: str = 'each') -> dict:
     """Start the stack, kill ``node`` ``kills`` times; return the delays [ms] and loop health.
 
-    ``params`` ({node: ['name:=value', ...]}) sets parameters over the nodes' preset;
-    ``layout`` is one of :data:`LAYOUTS` (``composed``: only the controller has a process of
-    its own to kill).
+    ``node`` may be several nodes, killed ``kills`` times each in turn on one stack (one
+    start-up for all); the result is then {node: result}. ``params`` ({node: ['name:=value',
+    ...]}) sets parameters over the nodes' preset; ``layout`` is one of :data:`LAYOUTS`
+    (``composed``: only the controller has a process of its own to kill).
 
     Returns ``delays`` (kill -> flagged state received) and ``stamps`` (kill -> its source
     time), both [ms], ``misses`` (kills not flagged within 10 s) and :func:`loop_health`.
     ``log`` gets one line per kill. Raises RuntimeError if the loop does not come up or
     recover (the nodes' logs are in ``workdir``).
     """
-    if node not in LAYOUTS[layout]:
-        raise ValueError(f'{node} has no process of its own in layout {layout}')
+    nodes = (node,) if isinstance(node, str) else tuple(node)
+    for name in nodes:
+        if name not in LAYOUTS[layout]:
+            raise ValueError(f'{name} has no process of its own in layout {layout}')
     rng = random.Random(seed)
     stack, probe = LoopProcesses(workdir, env, fifo, params, layout), Probe()
-    delays, stamps, misses = [], [], 0  # [ms] kill -> received, kill -> published
+    results = {}
     try:
         for name in stack.names:
             stack.start(name)
@@ -209,35 +212,43 @@ def run_kills(node: str, kills: int, workdir: Path, env: dict, seed: int = 1,
         t_health = time.time_ns()
         probe.spin_until(lambda: False, 3.0)  # 3 s of undisturbed loop for the health figures
         health = loop_health([r for r in probe.rows if r[0] >= t_health])
-        for i in range(kills):
-            probe.spin_until(lambda: False, rng.uniform(0.0, 0.5))
-            n0 = len(probe.rows)
-            t_kill = stack.kill(node)
-            flag = 2 if node == 'controller' else 3
-
-            def cut(n0=n0, flag=flag, t_kill=t_kill) -> bool:
-                return any(r[flag] and r[4] == 0.0 and r[1] >= t_kill for r in probe.rows[n0:])
-            said = 'not flagged within 10 s'
-            if probe.spin_until(cut, 10.0):
-                first = next(r for r in probe.rows[n0:]
-                             if r[flag] and r[4] == 0.0 and r[1] >= t_kill)
-                delays.append((first[0] - t_kill) * 1e-6)
-                stamps.append((first[1] - t_kill) * 1e-6)
-                said = f'received {delays[-1]:7.1f} ms, published {stamps[-1]:7.1f} ms'
-            else:
-                misses += 1
-            if log is not None:
-                log(f'  {node} kill {i + 1:2d}/{kills}: {said}')
-            stack.start(node)
-            # Recovered: the restarted node's own flag is gone (under load the other one may
-            # still come and go: that is what the loaded rows measure).
-            if not probe.clean_for(0.3, flags=(flag,), timeout=60.0):
-                raise RuntimeError(f'the loop did not recover after kill {i + 1} '
-                                   f'(logs in {workdir})')
+        for name in nodes:
+            results[name] = {**_kill_series(stack, probe, name, kills, rng, log), **health}
     finally:
         stack.stop()
         probe.close()
-    return {'delays': delays, 'stamps': stamps, 'misses': misses, **health}
+    return results[node] if isinstance(node, str) else results
+
+
+def _kill_series(stack: LoopProcesses, probe: Probe, node: str, kills: int, rng, log) -> dict:
+    """Kill ``node`` ``kills`` times, restarting it after each; the delays (run_kills)."""
+    delays, stamps, misses = [], [], 0  # [ms] kill -> received, kill -> published
+    flag = 2 if node == 'controller' else 3
+    for i in range(kills):
+        probe.spin_until(lambda: False, rng.uniform(0.0, 0.5))
+        n0 = len(probe.rows)
+        t_kill = stack.kill(node)
+
+        def cut(n0=n0, t_kill=t_kill) -> bool:
+            return any(r[flag] and r[4] == 0.0 and r[1] >= t_kill for r in probe.rows[n0:])
+        said = 'not flagged within 10 s'
+        if probe.spin_until(cut, 10.0):
+            first = next(r for r in probe.rows[n0:]
+                         if r[flag] and r[4] == 0.0 and r[1] >= t_kill)
+            delays.append((first[0] - t_kill) * 1e-6)
+            stamps.append((first[1] - t_kill) * 1e-6)
+            said = f'received {delays[-1]:7.1f} ms, published {stamps[-1]:7.1f} ms'
+        else:
+            misses += 1
+        if log is not None:
+            log(f'  {node} kill {i + 1:2d}/{kills}: {said}')
+        stack.start(node)
+        # Recovered: the restarted node's own flag is gone (under load the other one may
+        # still come and go: that is what the loaded rows measure).
+        if not probe.clean_for(0.3, flags=(flag,), timeout=60.0):
+            raise RuntimeError(f'the loop did not recover after kill {i + 1} of the {node} '
+                               f'(logs in {stack.workdir})')
+    return {'delays': delays, 'stamps': stamps, 'misses': misses}
 
 
 def arrival_gaps(seconds: float, workdir: Path, env: dict, fifo: bool = False) -> list[dict]:

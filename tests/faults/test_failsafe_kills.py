@@ -46,20 +46,23 @@ def subnet_env(monkeypatch):
 
 
 @pytest.mark.parametrize('path', ['process', 'timeout'])
-@pytest.mark.parametrize('node', ['controller', 'environment'])
-def test_a_killed_node_means_zero_torque_within_its_bound_plus_margin(
-        tmp_path, subnet_env, node, path):
-    """Every kill is flagged at 0 N m, each within 100 ms (the timeout path: its timeout + it)."""
+def test_a_killed_node_means_zero_torque_within_its_bound_plus_margin(tmp_path, subnet_env, path):
+    """Every kill is flagged at 0 N m, each within 100 ms (the timeout path: its timeout + it).
+
+    The controller, then the environment, on one stack (one start-up for both).
+    """
     if path == 'process':
         params = ['command_timeout:=1.0', 'environment_timeout:=1.0']
-        name, bound = 'watch_writers', WATCH_BOUND
     else:
         params = ['watch_writers:=false']
-        name, bound = TIMEOUTS[node], _default(TIMEOUTS[node])
-    r = run_kills(node, KILLS, tmp_path, subnet_env, seed=3, params={'actuator': params},
-                  log=lambda line: print(line, file=sys.stderr))
-    print(f'\n{node} SIGKILL x{KILLS}: flagged after {[round(d, 1) for d in r["delays"]]} ms '
-          f'({name} {bound * 1e3:g} ms)')
-    assert r['misses'] == 0
-    assert len(r['delays']) == KILLS
-    assert max(r['delays']) <= (bound + MARGIN) * 1e3, r['delays']
+    results = run_kills(('controller', 'environment'), KILLS, tmp_path, subnet_env, seed=3,
+                        params={'actuator': params},
+                        log=lambda line: print(line, file=sys.stderr))
+    for node, r in results.items():
+        name, bound = ('watch_writers', WATCH_BOUND) if path == 'process' else (
+            TIMEOUTS[node], _default(TIMEOUTS[node]))
+        print(f'\n{node} SIGKILL x{KILLS}: flagged after {[round(d, 1) for d in r["delays"]]} '
+              f'ms ({name} {bound * 1e3:g} ms)')
+        assert r['misses'] == 0, node
+        assert len(r['delays']) == KILLS, node
+        assert max(r['delays']) <= (bound + MARGIN) * 1e3, (node, r['delays'])
