@@ -1,6 +1,7 @@
 """Bag benchmarks: recording at 2 kHz and bulk decoding vs rosbags, printed as figures.
 
-Run: ``scripts/in_env python benchmarks/bench_bag.py [--seconds 5] [--ticks 200000]``.
+Run: ``scripts/in_env python benchmarks/bench_bag.py [--seconds 5] [--ticks 200000]
+[--json PATH]`` (``--json`` also writes the printed figures, for ``benchmarks/report.py``).
 
 recording : this process publishes the six mrfob topics (actuator_state, sim_ground_truth,
     environment_state, tau_m_cmd, controller_state, tau_ref) at ``--rate`` Hz (best effort,
@@ -18,6 +19,7 @@ decoding : a synthetic bag of ``--ticks`` controller ticks (ControllerState, Sim
 from __future__ import annotations
 
 import argparse
+import json
 import os
 from pathlib import Path
 import re
@@ -37,7 +39,7 @@ TOPICS = ('actuator_state', 'sim_ground_truth', 'environment_state', 'tau_m_cmd'
           'controller_state', 'tau_ref')
 
 
-def bench_recording(seconds: float, rate: float, executor: str, workdir: Path) -> None:
+def bench_recording(seconds: float, rate: float, executor: str, workdir: Path) -> dict:
     import rclpy
     from mrfob_interfaces import msg as ifc
     from rclpy.node import Node
@@ -83,7 +85,7 @@ def bench_recording(seconds: float, rate: float, executor: str, workdir: Path) -
     m = re.search(r'received (\d+), written (\d+), dropped (\d+)', out)
     if not m:
         print(f'recorder output not understood:\n{out}\n{err}')
-        return
+        return {'executor': executor, 'error': 'recorder output not understood'}
     received, written, dropped = (int(x) for x in m.groups())
     in_bag = open_bag(bag).message_count
     published = n * len(pubs)
@@ -91,9 +93,12 @@ def bench_recording(seconds: float, rate: float, executor: str, workdir: Path) -
           f'topics: published {published}, received {received} '
           f'({100 * received / published:.2f} %), written {written}, dropped {dropped}, '
           f'in bag {in_bag}, not received {published - received}')
+    return {'executor': executor, 'seconds': seconds, 'rate_hz': achieved, 'topics': len(pubs),
+            'published': published, 'received': received, 'written': written,
+            'dropped': dropped, 'in_bag': in_bag}
 
 
-def bench_decoding(ticks: int, workdir: Path) -> None:
+def bench_decoding(ticks: int, workdir: Path) -> dict:
     t = np.arange(ticks) * 5e-4
     k = np.arange(ticks)
     path = workdir / 'decode'
@@ -109,6 +114,8 @@ def bench_decoding(ticks: int, workdir: Path) -> None:
     total = sum(len(r.data) for r in raw.values())
     print(f'reading raw (rosbags AnyReader): {total} messages in {t_read:.3f} s = '
           f'{total / t_read:,.0f} messages/s')
+    figures = {'ticks': ticks, 'read_raw': {'messages': total, 'seconds': t_read,
+                                            'per_s': total / t_read}, 'topics': []}
     bulk_s = per_s = 0.0
     for topic, r in raw.items():
         t0 = time.perf_counter()
@@ -128,8 +135,13 @@ def bench_decoding(ticks: int, workdir: Path) -> None:
         n = len(r.data)
         print(f'decoding {topic:20s} {n} msgs: bulk {n / t_bulk:12,.0f} msg/s, rosbags '
               f'{n / t_per:10,.0f} msg/s, ratio {t_per / t_bulk:6.1f}x (values equal)')
+        figures['topics'].append({'topic': topic, 'messages': n, 'bulk_per_s': n / t_bulk,
+                                  'rosbags_per_s': n / t_per, 'ratio': t_per / t_bulk})
     print(f'decoding all: bulk {total / bulk_s:,.0f} msg/s, rosbags {total / per_s:,.0f} '
           f'msg/s, ratio {per_s / bulk_s:.1f}x (targets: >= 10x, >= 1,000,000 msg/s)')
+    figures['all'] = {'messages': total, 'bulk_per_s': total / bulk_s,
+                      'rosbags_per_s': total / per_s, 'ratio': per_s / bulk_s}
+    return figures
 
 
 def main() -> None:
@@ -138,15 +150,19 @@ def main() -> None:
     p.add_argument('--rate', type=float, default=2000.0, help='publication rate [Hz]')
     p.add_argument('--ticks', type=int, default=200_000, help='ticks of the decoding bag')
     p.add_argument('--skip-recording', action='store_true')
+    p.add_argument('--json', type=Path, help='also write the figures to this JSON file')
     opts = p.parse_args()
     os.environ.setdefault('ROS_DOMAIN_ID', '88')
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     with tempfile.TemporaryDirectory(prefix='bench_bag_') as tmp:
         work = Path(tmp)
-        bench_decoding(opts.ticks, work)
+        figures = {'decoding': bench_decoding(opts.ticks, work), 'recording': []}
         if not opts.skip_recording:
             for executor in ('events', 'single'):
-                bench_recording(opts.seconds, opts.rate, executor, work)
+                figures['recording'].append(
+                    bench_recording(opts.seconds, opts.rate, executor, work))
+    if opts.json:
+        opts.json.write_text(json.dumps(figures, indent=1, default=float))
 
 
 if __name__ == '__main__':

@@ -6,13 +6,18 @@ in the same process, and the ratio; and the controller's tick cost for 1, 2 and 
 one kernel call against as many single-joint objects.
 
 Run from the repository root:
-    PYTHONPATH=mrfob_sim:mrfob_control:mrfob_tools python benchmarks/bench_core.py
+    scripts/in_env python benchmarks/bench_core.py [--batch 1000] [--ivp-seconds 30]
+        [--json PATH]
+
+``--json`` also writes the printed figures (``benchmarks/report.py`` turns them into
+docs/benchmarks.md).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 from pathlib import Path
 import subprocess
@@ -77,13 +82,14 @@ def _solve_ivp_run(sc, params, seconds: float):
     return tau_e
 
 
-def _joint_tick_costs(counts=(1, 2, 7), ticks: int = 20000) -> None:
-    """Print the controller tick cost for N joints: one kernel call vs N objects."""
+def _joint_tick_costs(counts=(1, 2, 7), ticks: int = 20000) -> list[dict]:
+    """Print (and return) the controller tick cost for N joints: one kernel call vs N objects."""
     from mrfob_control.core.compensation import ControllerParams, ForceController
     from mrfob_control.core.joints import JointControllers
 
     p = ControllerParams(compensation='mrfob', J_r=0.154, f_r=0.26, omega_q=125.7,
                          tau_max=50.0)
+    rows = []
     for n in counts:
         joints = JointControllers([p] * n)
         singles = [ForceController(p) for _ in range(n)]
@@ -101,20 +107,25 @@ def _joint_tick_costs(counts=(1, 2, 7), ticks: int = 20000) -> None:
         print(f'controller tick, {n} joint(s): {vec * 1e6:.1f} us in one kernel call '
               f'(JointControllers), {loop * 1e6:.1f} us as {n} ForceController objects '
               f'({loop / vec:.1f}x)')
+        rows.append({'joints': n, 'kernel_us': vec * 1e6, 'objects_us': loop * 1e6,
+                     'ratio': loop / vec})
+    return rows
 
 
-def _guard_cost(repeats: int = 20) -> None:
-    """Print the time of the controller's passivity guard per parameter change."""
+def _guard_cost(repeats: int = 20) -> dict[str, float]:
+    """Print (and return) the time of the controller's passivity guard per parameter change."""
     from mrfob_control.core.passivity import guard
 
+    out = {}
     for period in (None, 5e-4):
         guard(0.14, 58.0, 0.154, 0.0, 125.66, sample_period=period)  # warm caches
         t0 = time.perf_counter()
         for i in range(repeats):
             guard(0.14, 58.0, 0.154 + 1e-6 * i, 0.01 * i, 125.66, sample_period=period)
         what = 'continuous' if period is None else 'continuous + sampled 2 kHz'
-        print(f'passivity guard ({what}): {(time.perf_counter() - t0) / repeats * 1e3:.2f} ms '
-              'per parameter change')
+        out[what] = (time.perf_counter() - t0) / repeats * 1e3
+        print(f'passivity guard ({what}): {out[what]:.2f} ms per parameter change')
+    return out
 
 
 def main() -> int:
@@ -125,11 +136,17 @@ def main() -> int:
                         help='simulated seconds for the solve_ivp comparison [s]')
     parser.add_argument('--only-joints', action='store_true',
                         help='only the per-tick cost of 1, 2 and 7 joint controllers')
+    parser.add_argument('--json', type=Path, help='also write the figures to this JSON file')
     args = parser.parse_args()
-    _joint_tick_costs()
-    _guard_cost()
-    if args.only_joints:
+    figures = {'joint_ticks': _joint_tick_costs(), 'guard_ms': _guard_cost()}
+
+    def write() -> int:
+        if args.json:
+            args.json.write_text(json.dumps(figures, indent=1, default=float))
         return 0
+
+    if args.only_joints:
+        return write()
 
     with tempfile.TemporaryDirectory() as cache:
         wall, inner = _cold(cache)
@@ -138,6 +155,8 @@ def main() -> int:
         wall2, inner2 = _cold(cache)
         print(f'cold process, numba cache on disk:                      {wall2:.2f} s wall '
               f'process, {inner2:.2f} s from first import')
+    figures['cold'] = {'empty_cache_s': wall, 'empty_cache_from_import_s': inner,
+                       'cached_s': wall2, 'cached_from_import_s': inner2}
 
     from mrfob_control.core.compensation import ControllerParams
     from mrfob_tools import metrics
@@ -157,6 +176,10 @@ def main() -> int:
     print(f'warm 30 s Fig. 7 (monolithic RK4 1e-4 s, 2 kHz, recording 16 signals): '
           f'{warm * 1e3:.1f} ms (median {np.median(times) * 1e3:.1f} ms) -> '
           f'{sc.plant.duration / warm:.0f}x real time, {warm / n_rk4 * 1e9:.0f} ns per RK4 step')
+    figures['warm'] = {'seconds_simulated': sc.plant.duration, 'best_ms': warm * 1e3,
+                       'median_ms': float(np.median(times)) * 1e3,
+                       'real_time_factor': sc.plant.duration / warm,
+                       'ns_per_rk4_step': warm / n_rk4 * 1e9}
 
     rng = np.random.default_rng(0)
     sets = [ControllerParams(compensation='mrfob', J_r=float(jr), f_r=float(f),
@@ -173,6 +196,8 @@ def main() -> int:
     print(f'batch of {args.batch} parameter sets (prange, {get_num_threads()} threads): '
           f'{batch:.1f} s ({batch / args.batch * 1e3:.1f} ms per set); best RMSE '
           f'{np.min(out["rmse_tau_err"]):.4f} N m, worst {np.max(out["rmse_tau_err"]):.4f} N m')
+    figures['batch'] = {'sets': args.batch, 'threads': get_num_threads(), 'seconds': batch,
+                        'ms_per_set': batch / args.batch * 1e3}
 
     t0 = time.perf_counter()
     ivp_tau_e = _solve_ivp_run(sc, params, args.ivp_seconds)
@@ -187,7 +212,10 @@ def main() -> int:
     print(f'ratio solve_ivp / jitted RK4 (time per simulated second): '
           f'{per_s_ivp / per_s_rk4:.0f}x; tau_e RMSE between them over {args.ivp_seconds:g} '
           f's: {metrics.rmse(ivp_tau_e, ref.tau_e[:n]):.2e} N m')
-    return 0
+    figures['solve_ivp'] = {'seconds_simulated': args.ivp_seconds, 'wall_s': ivp,
+                            'ratio': per_s_ivp / per_s_rk4,
+                            'tau_e_rmse': metrics.rmse(ivp_tau_e, ref.tau_e[:n])}
+    return write()
 
 
 if __name__ == '__main__':
