@@ -360,7 +360,7 @@ def main(argv=None) -> int:
     floor_rtf = float(np.median([r['rtf'] for r in runs[FLOOR]]))
     print(f"{'set-up':18s} {'RTF median [min, max]':24s} {'us/period':>9s} {'of floor':>8s}")
     figures = {'scenario': SCENARIO, 'controller': CONTROLLER, 'seconds': seconds,
-               'setups': runs}
+               'repeats': repeats, 'floor_goal': FLOOR_GOAL, 'setups': runs}
     for name, rs in runs.items():
         rtf = [r['rtf'] for r in rs]
         ratio = float(np.median(rtf)) / floor_rtf if floor_rtf > 0 else math.nan
@@ -368,7 +368,10 @@ def main(argv=None) -> int:
         print(f"{name:18s} {_range(rtf):24s} "
               f"{np.nanmedian([r['us_per_period'] for r in rs]):9.0f} {ratio:8.2f}"
               + (f'  ({errors})' if errors else ''))
-        figures[name] = {'rtf_median': float(np.median(rtf)), 'of_floor': ratio}
+        figures[name] = {'rtf_median': float(np.median(rtf)), 'rtf_min': min(rtf),
+                         'rtf_max': max(rtf), 'of_floor': ratio, 'us_per_period_median':
+                         float(np.nanmedian([r['us_per_period'] for r in rs])),
+                         'errors': [r['error'] for r in rs if 'error' in r]}
     ratio = figures['composed']['of_floor']
     print(f"composed: {ratio:.2f} of the floor's RTF (goal >= {FLOOR_GOAL:g}: "
           f"{'met' if ratio >= FLOOR_GOAL else 'not met'})")
