@@ -2,7 +2,7 @@
 
     scripts/in_env python benchmarks/bench_failsafe.py [--kills 30] [--only idle|hogs]
         [--node controller|environment] [--transport nodes|DEFAULT|UDPv4|SHM] [--timeouts]
-        [--actuator-param NAME:=VALUE ...]
+        [--actuator-param NAME:=VALUE ...] [--json PATH]
 
 The four nodes run as `ros2 run` processes in real time with the validation presets (Fig. 7
 set-up, 2 kHz), the actuator with its preset's ``command_timeout`` and
@@ -27,15 +27,18 @@ each second, as the actuator itself measures them (its /diagnostics): what
 ``command_timeout`` and ``environment_timeout`` must exceed so that load does not cut the
 torque (docs/reliability.md).
 
-Prints tables; never asserts. A ROS domain of its own (ROS_DOMAIN_ID, default 87), the
-default discovery range (under LOCALHOST rmw_fastrtps maps shared memory whatever the
-transport setting; ``mrfob_control.ros.transport``). The machinery: ``mrfob_tools.failsafe``.
+Prints tables; never asserts. ``--json`` also writes the kill rows (each kill's delay and the
+table's figures; ``benchmarks/report.py`` turns them into docs/benchmarks.md). A ROS domain of
+its own (ROS_DOMAIN_ID, default 87), the default discovery range (under LOCALHOST rmw_fastrtps
+maps shared memory whatever the transport setting; ``mrfob_control.ros.transport``). The
+machinery: ``mrfob_tools.failsafe``.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 from pathlib import Path
 import sys
@@ -46,13 +49,21 @@ import numpy as np
 from mrfob_tools.failsafe import arrival_gaps, run_kills
 from mrfob_tools.processes import CpuHogs
 
-def _summary(label: str, node: str, r: dict) -> str:
+def _figures(load: str, node: str, kills: int, r: dict) -> dict:
+    """One kill row: the run's result and its delay statistics [ms]."""
     d = np.array(r['delays'])
-    if not d.size:
-        return f'| {label} | {node} | 0 | {r["misses"]} | - | - | - | - | - | - | - |'
-    return (f'| {label} | {node} | {d.size} | {r["misses"]} | {d.min():.1f} | '
-            f'{np.median(d):.1f} | {np.percentile(d, 90):.1f} | {d.max():.1f} | '
-            f'{r["states/s"]:.0f} | {r["latency p50 [ms]"]:.2f} | {r["latency p99 [ms]"]:.2f} |')
+    stats = {'min': d.min(), 'median': np.median(d), 'p90': np.percentile(d, 90),
+             'p99': np.percentile(d, 99), 'worst': d.max()} if d.size else {}
+    return {'load': load, 'node': node, 'kills': kills, 'flagged': int(d.size),
+            **{k: float(v) for k, v in stats.items()}, **r}
+
+
+def _summary(f: dict) -> str:
+    if not f['flagged']:
+        return f'| {f["load"]} | {f["node"]} | 0 | {f["misses"]} | - | - | - | - | - | - | - |'
+    return (f'| {f["load"]} | {f["node"]} | {f["flagged"]} | {f["misses"]} | {f["min"]:.1f} | '
+            f'{f["median"]:.1f} | {f["p90"]:.1f} | {f["worst"]:.1f} | '
+            f'{f["states/s"]:.0f} | {f["latency p50 [ms]"]:.2f} | {f["latency p99 [ms]"]:.2f} |')
 
 
 def main() -> int:
@@ -71,7 +82,10 @@ def main() -> int:
                    help='an actuator parameter over its preset (repeatable)')
     p.add_argument('--fifo', action='store_true',
                    help='every node at sched_priority 50 (SCHED_FIFO), on any CPU')
+    p.add_argument('--json', type=Path, help='also write the kill rows to this JSON file')
     args = p.parse_args()
+    if args.json and args.timeouts:
+        p.error('--json writes the kill rows; --timeouts prints the gap tables only')
     env = dict(os.environ)
     env.setdefault('ROS_DOMAIN_ID', '87')
     # Not LOCALHOST: under it rmw_fastrtps configures shared memory itself, whatever
@@ -83,7 +97,7 @@ def main() -> int:
     os.environ.update(env)  # the probe's own participant uses the same transport
     loads = [args.only] if args.only else ['idle', 'hogs']
     nodes = [args.node] if args.node else ['controller', 'environment']
-    rows = []
+    rows, figures = [], []
     tmp = tempfile.mkdtemp(prefix='failsafe_')  # kept: the nodes' logs
     for load in loads:
         hogs = CpuHogs(2, seconds=3600.0) if load == 'hogs' else contextlib.nullcontext()
@@ -101,7 +115,8 @@ def main() -> int:
                 r = run_kills(node, args.kills, Path(tmp), env, args.seed, args.fifo,
                               log=lambda line: print(line, file=sys.stderr, flush=True),
                               params={'actuator': args.actuator_param})
-                rows.append(_summary(load, node, r))
+                figures.append(_figures(load, node, args.kills, r))
+                rows.append(_summary(figures[-1]))
     if args.timeouts:
         print(f'longest arrival gap at the actuator per 1 s window, over {args.seconds:g} s '
               f'(transport {args.transport}); the last columns count windows whose gap exceeds')
@@ -115,6 +130,10 @@ def main() -> int:
               'states/s | latency p50 [ms] | p99 [ms] |')
         print('|---|---|---|---|---|---|---|---|---|---|---|')
     print('\n'.join(rows))
+    if args.json:
+        args.json.write_text(json.dumps(
+            {'transport': args.transport, 'actuator_params': args.actuator_param,
+             'fifo': args.fifo, 'seed': args.seed, 'rows': figures}, indent=1, default=float))
     return 0
 
 
