@@ -1,9 +1,12 @@
 """Speed of the ``ros2`` stand-in (devtools/ros2_pip), the four nodes up: prints, never asserts.
 
-Run from the repository root (it claims a free ROS domain of its own; the machine's load is
-not controlled, the load average is printed):
+Run from the repository root (in ROS_DOMAIN_ID if set, else it claims a free ROS domain of its
+own; the machine's load is not controlled, the load average is printed):
     scripts/in_env python benchmarks/bench_cli.py [--calls 5] [--hogs 0 2] [--phases 5]
-                                                  [--new-nodes 10] [--no-daemon]
+                                                  [--new-nodes 10] [--no-daemon] [--json PATH]
+
+``--json`` also writes the printed figures (``benchmarks/report.py`` turns them into
+docs/benchmarks.md).
 
 The four nodes run as in ``ros2 run mrfob_tools bringup`` (real time, preset validation).
 Each row is the wall time of whole commands, process start to exit, as typed at a shell
@@ -29,7 +32,10 @@ Each row is the wall time of whole commands, process start to exit, as typed at 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
 import os
+from pathlib import Path
 import shutil
 import statistics
 import subprocess
@@ -54,6 +60,10 @@ def _ros2(*args: str) -> tuple[float, subprocess.CompletedProcess]:
     result = subprocess.run([shutil.which('ros2'), *args], capture_output=True, text=True,
                             timeout=120, env=_shell_env())
     return time.perf_counter() - t0, result
+
+
+def _stats(seconds: list[float]) -> dict:
+    return {'median': statistics.median(seconds), 'max': max(seconds), 'seconds': seconds}
 
 
 def _row(name: str, seconds: list[float]) -> str:
@@ -131,13 +141,17 @@ def _calls(calls: int, set_value: str, extra: tuple[str, ...] = ()) -> dict[str,
     return rows
 
 
-def _print_calls(rows: dict[str, tuple]) -> None:
+def _print_calls(rows: dict[str, tuple]) -> list[dict]:
+    out = []
     for name, (seconds, wrong) in rows.items():
         print(_row(name, seconds) + (f'  {wrong} answered wrongly' if wrong else ''))
+        out.append({'command': name, **_stats(seconds), 'wrong': wrong})
+    return out
 
 
-def _floor(calls: int) -> None:
+def _floor(calls: int) -> list[dict]:
     """Rows of the interpreter's own start-up and exit, the floor of every command."""
+    out = []
     for name, command in (('python -c pass', [sys.executable, '-c', 'pass']),
                           ('python -S -c pass (as bin/ros2 starts)',
                            [sys.executable, '-S', '-c', 'pass'])):
@@ -147,10 +161,13 @@ def _floor(calls: int) -> None:
             subprocess.run(command, check=True, env=_shell_env())
             seconds.append(time.perf_counter() - t0)
         print(_row(name, seconds))
-    print(_row('ros2 --help (no graph)', [_ros2('--help')[0] for _ in range(calls)]))
+        out.append({'command': name, **_stats(seconds)})
+    seconds = [_ros2('--help')[0] for _ in range(calls)]
+    print(_row('ros2 --help (no graph)', seconds))
+    return [*out, {'command': 'ros2 --help (no graph)', **_stats(seconds)}]
 
 
-def _phases(n: int) -> None:
+def _phases(n: int) -> list[dict]:
     rows = []
     for _ in range(n):
         t0 = time.perf_counter()
@@ -161,12 +178,15 @@ def _phases(n: int) -> None:
         rows.append([*values, total - sum(values)])  # the rest: start-up and exit
     print(f'phases of a GetParameters call without the daemon, {n} fresh processes (medians):')
     names = (*PHASES[:-1], 'start-up and exit')
+    out = []
     for i, name in enumerate(names):
         column = [r[i] for r in rows]
         print(f'  {name:<24} {statistics.median(column):6.3f} s  (max {max(column):.3f})')
+        out.append({'phase': name, **_stats(column)})
+    return out
 
 
-def _new_nodes(n: int) -> None:
+def _new_nodes(n: int) -> dict:
     from ros2_pip.daemon import connect
 
     graph = connect(start=True)
@@ -182,6 +202,7 @@ def _new_nodes(n: int) -> None:
         process.wait()
     graph.close()
     print(_row(f'a new node listed by the daemon ({n})', seen))
+    return {'nodes': n, **_stats(seen)}
 
 
 def main() -> None:
@@ -192,6 +213,7 @@ def main() -> None:
     p.add_argument('--phases', type=int, default=5, help='fresh processes for the phases')
     p.add_argument('--new-nodes', type=int, default=10, help='fresh nodes for the last row')
     p.add_argument('--no-daemon', action='store_true', help='add rows with --no-daemon')
+    p.add_argument('--json', type=Path, help='also write the figures to this JSON file')
     p.add_argument('--role', nargs='+', help=argparse.SUPPRESS)
     opts = p.parse_args()
     if opts.role:
@@ -202,12 +224,14 @@ def main() -> None:
     from mrfob_tools.processes import CpuHogs
     from mrfob_tools.ros_domains import claim_domain_ids
 
-    with claim_domain_ids(1) as claim:
-        os.environ['ROS_DOMAIN_ID'] = str(claim.ids[0])
+    given = os.environ.get('ROS_DOMAIN_ID', '').strip()
+    with contextlib.nullcontext() if given else claim_domain_ids(1) as claim:
+        os.environ['ROS_DOMAIN_ID'] = given or str(claim.ids[0])
         os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True,
                                 text=True).stdout.strip()
-        print(f'commit {commit}, {os.cpu_count()} cores, ROS_DOMAIN_ID={claim.ids[0]} '
+        print(f'commit {commit}, {os.cpu_count()} cores, '
+              f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} '
               f'ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, '
               f'load average {os.getloadavg()[0]:.2f} at start')
         with Bringup(output=lambda _line: None) as nodes:
@@ -219,20 +243,26 @@ def main() -> None:
                 sys.exit(f'ros2 param get failed: {result.stderr!r}')
             value = result.stdout.split(': ')[1].strip()
             print(_row('first call (starts the daemon): param get', [seconds]))
+            figures = {'calls': opts.calls, 'first_call_s': seconds, 'loads': []}
             for hogs in opts.hogs:
                 with CpuHogs(hogs, seconds=600.0):
                     time.sleep(1.0)  # the hogs have the cores
-                    print(f'{hogs} CPU hogs, load average {os.getloadavg()[0]:.2f}; '
+                    load = {'hogs': hogs, 'load_average': os.getloadavg()[0]}
+                    print(f'{hogs} CPU hogs, load average {load["load_average"]:.2f}; '
                           'daemon running:')
-                    _print_calls(_calls(opts.calls, value))
+                    load['daemon'] = _print_calls(_calls(opts.calls, value))
                     if opts.no_daemon:
                         print(f'{hogs} CPU hogs, --no-daemon:')
-                        _print_calls(_calls(opts.calls, value, ('--no-daemon',)))
-                    _floor(opts.calls)
-            _phases(opts.phases)
-            _new_nodes(opts.new_nodes)
+                        load['no_daemon'] = _print_calls(
+                            _calls(opts.calls, value, ('--no-daemon',)))
+                    load['floor'] = _floor(opts.calls)
+                    figures['loads'].append(load)
+            figures['phases'] = _phases(opts.phases)
+            figures['new_node'] = _new_nodes(opts.new_nodes)
             _ros2('daemon', 'stop')
         print(f'load average {os.getloadavg()[0]:.2f} at the end')
+    if opts.json:
+        opts.json.write_text(json.dumps(figures, indent=1, default=float))
 
 
 if __name__ == '__main__':
