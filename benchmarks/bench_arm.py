@@ -1,6 +1,6 @@
 """Cost per 2 kHz tick and energy drift of the arm plant's integrator candidates.
 
-    scripts/in_env python benchmarks/bench_arm.py [--ticks N]
+    scripts/in_env python benchmarks/bench_arm.py [--ticks N] [--repeat N] [--json PATH]
 
 Candidates (all on the project's MJCF, six SEA joints, 12 degrees of freedom):
 
@@ -19,7 +19,8 @@ and the largest |tau_s - tau_s,ref| over 2 s of a stick-slip excitation with Tab
 against the kernel at h = 2.5e-5 s. The CPU figure also lists what a node's tick adds: the
 arm node's real-time period (two pieces of torque, one kernel call), the six joint controllers
 (one kernel call) and the outer loop (one jitted call, and the same written with numpy and
-MuJoCo's Python bindings, what it cost before).
+MuJoCo's Python bindings, what it cost before). ``--json`` also writes the printed figures
+(``benchmarks/report.py`` turns them into docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -27,7 +28,9 @@ from __future__ import annotations
 import argparse
 import ctypes
 from dataclasses import replace
+import json
 import math
+from pathlib import Path
 import time
 
 import mujoco
@@ -186,7 +189,9 @@ def main() -> None:
     p.add_argument('--ticks', type=int, default=2000, help='ticks per cost measurement')
     p.add_argument('--repeat', type=int, default=5, help='cost measurements per candidate, '
                    'taken in turn with the others; the least is printed (median beside it)')
+    p.add_argument('--json', type=Path, help='also write the figures to this JSON file')
     args = p.parse_args()
+    figures = {'ticks': args.ticks, 'repeat': args.repeat, 'candidates': []}
     candidates = []
     for h in (1e-4, 2.5e-4, 5e-4):
         candidates.append((f'kernel RK4, friction in stages, h = {h:g}',
@@ -216,6 +221,9 @@ def main() -> None:
         err = float(np.max(np.abs(_stick_slip(make) - reference)))
         print(f'{name:72s} {min(c):8.1f} {np.median(c):9.1f} {100 * drift:8.4f}% '
               f'{err:9.2e} N m', flush=True)
+        figures['candidates'].append({'candidate': name, 'us_per_tick': min(c),
+                                      'us_per_tick_median': float(np.median(c)),
+                                      'energy_drift': drift, 'max_dtau_s': err})
     # What else a node's tick costs, for the budget.
     plant = ArmPlant(ArmParams(), AWAY)
     loop = OuterLoop(ArmParams())
@@ -256,6 +264,13 @@ def main() -> None:
     print(f'{"six joint controllers, JointControllers.step":72s} {ctl:8.1f}')
     print(f'{"outer loop, OuterLoop.update (jitted)":72s} {outer:8.1f}')
     print(f'{"outer loop, the same in Python (numpy and MuJoCo calls)":72s} {python:8.1f}')
+    figures['node_tick_us'] = {
+        'arm node period, 2 steps in 2 pieces (ArmJoints.advance)': pieces,
+        'six joint controllers, JointControllers.step': ctl,
+        'outer loop, OuterLoop.update (jitted)': outer,
+        'outer loop, the same in Python (numpy and MuJoCo calls)': python}
+    if args.json:
+        args.json.write_text(json.dumps(figures, indent=1, default=float))
 
 
 def _update_in_python(loop: OuterLoop, q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
