@@ -1,6 +1,6 @@
 # Entry points; each target sets everything up from nothing first (scripts/setup.sh is a
 # quick no-op when nothing changed).
-.PHONY: setup test lint pytest experiment reproduce benchmark clean
+.PHONY: setup test lint pytest experiment reproduce bench benchmark clean
 
 setup:
 	@bash scripts/setup.sh
@@ -39,10 +39,15 @@ experiment: setup
 reproduce: setup
 	@scripts/in_env ros2 run mrfob_tools reproduce --out reports/offline
 
-benchmark: setup
-	@scripts/in_env python benchmarks/bench_core.py
-	@scripts/in_env python benchmarks/bench_bag.py
-	@scripts/in_env python benchmarks/bench_nodes.py
+# docs/benchmarks.md, generated: benchmarks/run_all.py runs each benchmark with its --json
+# into reports/bench, then benchmarks/report.py writes the page, its header the commit, the
+# time of the run and the machine. QUICK=1: each briefly and none beside CPU hogs, the page in
+# reports/bench/benchmarks.md marked quick mode (a check of the generator, not results).
+# BENCH_ARGS passes more to run_all.py (e.g. --only realtime, --note TEXT).
+bench: setup
+	@scripts/in_env python benchmarks/run_all.py $(if $(QUICK),--quick) $(BENCH_ARGS)
+
+benchmark: bench
 
 clean:
 	rm -rf build install log .venv
