@@ -30,7 +30,10 @@ def fmt(value, spec: str = '.2f', scale: float = 1.0, unit: str = '') -> str:
         return '-' if value is None else value
     if isinstance(value, float) and not math.isfinite(value):
         return '-'
-    return format(value * scale, spec) + (f' {unit}' if unit else '')
+    text = format(value * scale, spec)
+    if text.startswith('-') and not any(c in text for c in '123456789'):
+        text = text[1:]  # -0.0004 printed to two places is 0.00, not -0.00
+    return text + (f' {unit}' if unit else '')
 
 
 def pct(value, digits: int = 1) -> str:
