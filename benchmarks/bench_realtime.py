@@ -18,6 +18,10 @@ and from the bag:
   how much of the start the bag misses (the presets switch the environment at 15 s of plant
   time, which dates it);
 - truth: ground-truth messages per controller tick;
+- cuts: how often the actuator went to 0 N m (a state with ``command_timeout`` or
+  ``environment_lost`` after one without, every joint's ``actuator_state``; no node is killed
+  here, so every cut is a false one; ``-`` for the joint_state profile, which carries no
+  flags). ``--presets validation --loads hogs --seconds 600`` is the ten-minute count;
 - cores: CPU of bringup and every process under it [cores]; RSS [MB] summed over them;
 - latency: the actuator's in-band loop latency (``ActuatorState.loop_latency``, state to
   command, one joint) p50 [ms], and over the bare rclpy round trip of the same layout, run in
@@ -105,6 +109,14 @@ def bag_figures(bag_path: Path) -> dict:
         starts.append(stamp[0] - (stamp[stiff[0]] - 15.0) if stiff.size else math.nan)
     out['plant_wall'] = min(rates, key=lambda r: -abs(r - 1)) if rates else math.nan
     out['start_missed'] = max(starts) if starts else math.nan
+    cuts = []
+    for name, t in by.items():  # every joint's actuator_state (not the joint_state profile)
+        if name.endswith('actuator_state') and t.data:
+            a = decode_messages(t.data, t.msgtype, bag.typestore)
+            order = np.argsort(_stamps(t.data))
+            cut = (a['command_timeout'] | a['environment_lost'])[order].astype(bool)
+            cuts.append(int(np.count_nonzero(cut[1:] & ~cut[:-1])))  # not the start's wait
+    out['cuts'] = sum(cuts) if cuts else math.nan
     act = by.get('/actuator_state')
     if act and act.data:
         a = decode_messages(act.data, act.msgtype, bag.typestore)
@@ -210,7 +222,8 @@ def _fmt(v, spec: str) -> str:
 COLUMNS = (('preset', 's'), ('processes', 's'), ('load', 's'), ('ticks', '.1%'),
            ('states', '.1%'), ('scaled', '.1%'), ('plant_wall', '.4f'), ('start_missed', '.2f'),
            ('truth', '.0%'), ('cores', '.2f'), ('floor_cores', '.2f'), ('over_floor', '.2f'),
-           ('rss_mb', '.0f'), ('latency_ms', '.3f'), ('rtt_ms', '.3f'), ('over_rtt', '.1f'))
+           ('rss_mb', '.0f'), ('latency_ms', '.3f'), ('rtt_ms', '.3f'), ('over_rtt', '.1f'),
+           ('cuts', 'd'))
 
 
 def main(argv=None) -> int:

@@ -152,6 +152,7 @@ _RT_TARGETS = (
     ('each', ('validation',), 'hogs', 'ticks', lambda v: v >= 0.85, 'ticks >= 85 %'),
     ('each', ('two_joints',), 'idle', 'ticks', lambda v: v >= 0.85, 'ticks >= 85 %'),
     (None, None, None, 'start_missed', lambda v: v <= 0.1, 'start missed <= 0.1 s'),
+    (None, ('validation', 'two_joints'), None, 'cuts', lambda v: v == 0, 'no false cuts'),
 )
 
 
@@ -181,13 +182,14 @@ def realtime(d: dict) -> str:
                      fmt(r.get('cores')), fmt(r.get('floor_cores')), fmt(r.get('over_floor')),
                      fmt(r.get('rss_mb'), '.0f'), fmt(r.get('latency_ms'), '.3f'),
                      fmt(r.get('rtt_ms'), '.3f'), fmt(r.get('over_rtt'), '.1f'),
+                     fmt(r.get('cuts'), '.0f'),
                      'met' if not missed else 'missed: ' + ', '.join(missed)])
         if 'error' in r:
             rows[-1][-1] += f' ({r["error"]})'
     return table(['preset', 'processes', 'load', 'ticks', 'states', 'scaled', 'plant/wall',
                   'start missed [s]', 'truth', 'cores', 'floor cores', 'over floor',
                   'RSS [MB]', 'latency p50 [ms]', 'bare RTT [ms]', 'over RTT',
-                  'issue-25 targets'], rows)
+                  'false cuts', 'issue-25 targets'], rows)
 
 
 def failsafe(d: dict) -> str:

@@ -45,7 +45,7 @@ RUN = {
 GOOD = {'preset': 'validation', 'processes': 'one', 'load': 'idle', 'ticks': 0.987,
         'states': 0.9912, 'scaled': 0.004, 'plant_wall': 1.0012, 'start_missed': -0.0004,
         'truth': 1.0, 'cores': 0.83, 'floor_cores': 0.41, 'over_floor': 2.0243902439,
-        'rss_mb': 212.4, 'latency_ms': 0.151, 'rtt_ms': 0.122, 'over_rtt': 1.2377}
+        'rss_mb': 212.4, 'latency_ms': 0.151, 'rtt_ms': 0.122, 'over_rtt': 1.2377, 'cuts': 0}
 BAD = {**GOOD, 'preset': 'six_joints', 'ticks': 0.912, 'cores': 1.27, 'scaled': math.nan,
        'rss_mb': 298.0}
 REALTIME = {'load_average': [1.0, 1.0, 1.0], 'rows': [GOOD, BAD]}
@@ -119,6 +119,7 @@ def test_realtime_table_equals_the_json_and_checks_issue_25_targets(tmp_path):
         assert _number(row['plant/wall']) == pytest.approx(want['plant_wall'], abs=5e-5)
         assert _number(row['RSS [MB]']) == pytest.approx(want['rss_mb'], abs=0.5)
         assert _number(row['over RTT']) == pytest.approx(want['over_rtt'], abs=0.05)
+        assert _number(row['false cuts']) == want['cuts']
     assert rows[0]['issue-25 targets'] == 'met'
     assert rows[0]['start missed [s]'] == '0.00'  # not -0.00
     assert rows[1]['scaled'] == '-'  # NaN in the JSON
