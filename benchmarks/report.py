@@ -281,11 +281,17 @@ SECTIONS = {
                  'same layout, loop latency over the bare round trip. The last column checks '
                  "issue 25's targets."),
     'failsafe_idle': ('Fail-safe: controller killed, idle (issue 28)', failsafe,
-                      'The controller SIGKILLed at random phases in real time (one process per '
-                      'node): time from the kill to the first actuator state with zero torque '
+                      'The controller SIGKILLed at random phases in real time, with one '
+                      'process per node (each) and with actuator, environment and reference '
+                      'composed and the controller in its own process (composed): time from '
+                      'the kill to the first actuator state with zero torque '
                       'and the flag. Target: every one <= 50 ms.'),
     'failsafe_hogs': ('Fail-safe: controller killed, two CPU hogs (issue 28)', failsafe,
                       'The same beside two CPU hogs. Target: every one <= 100 ms.'),
+    'soak': ('Ten minutes beside two CPU hogs: false cuts (issue 28)', realtime,
+             '`bringup --record` (composed) for 600 s beside two CPU hogs, no node killed: '
+             '"false cuts" counts the times the actuator went to 0 N m (command timeout or '
+             'environment lost) with every process alive. Target: none, controller ticking.'),
     'cli': ('ros2 command line response', cli,
             'Wall time of `ros2 node list`, `topic list`, `param get` and `param set` as typed '
             'at a shell, the four nodes up. Target (issue 29): median <= 1 s idle, <= 2 s '

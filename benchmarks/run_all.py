@@ -40,7 +40,8 @@ ROOT = HERE.parent
 
 # name: (script, full arguments, quick arguments or None to leave it out of a quick run).
 # Full: the figures issues 25 and 28 ask for (the real-time matrix of three presets, both
-# layouts, idle and two hogs; the controller killed 60 times idle and 30 times beside hogs).
+# layouts, idle and two hogs; the controller killed 60 times idle and 30 times beside hogs, in
+# both layouts; ten minutes beside two hogs counting false cuts).
 # Quick real time runs 18 s: the presets switch the environment at 15 s of plant time, which
 # dates the start the bag misses.
 SUITE = {
@@ -54,6 +55,9 @@ SUITE = {
                       ['--node', 'controller', '--only', 'idle', '--kills', '3']),
     'failsafe_hogs': ('bench_failsafe.py', ['--node', 'controller', '--only', 'hogs',
                                             '--kills', '30'], None),
+    # Issue 28's ten minutes of bringup (composed, its default) beside two CPU hogs: cuts.
+    'soak': ('bench_realtime.py', ['--presets', 'validation', '--processes', 'one', '--loads',
+                                   'hogs', '--seconds', '600'], None),
     'cli': ('bench_cli.py', [], ['--calls', '2', '--hogs', '0', '--phases', '2',
                                  '--new-nodes', '2']),
     'arm': ('bench_arm.py', [], ['--ticks', '200', '--repeat', '1']),

@@ -153,7 +153,7 @@ def test_failed_benchmark_shows_its_output_and_the_rest_still_render(tmp_path):
     assert '**Failed** (exit status 1)' in arm and 'RuntimeError: no arm' in arm
     order = [ln.removeprefix('## ') for ln in text.splitlines() if ln.startswith('## ')]
     assert order == ['Headline figures', *(report.SECTIONS[n][0] for n in RUN['benchmarks'])]
-    assert 'Not run: core, bag, failsafe_hogs, cli.' in text
+    assert 'Not run: core, bag, failsafe_hogs, soak, cli.' in text
     assert 'Rerun: `scripts/in_env python benchmarks/bench_realtime.py --json x.json` ' \
         '(took 12 s' in text
 
