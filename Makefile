@@ -41,8 +41,9 @@ reproduce: setup
 
 # docs/benchmarks.md, generated: benchmarks/run_all.py runs each benchmark with its --json
 # into reports/bench, then benchmarks/report.py writes the page, its header the commit, the
-# time of the run and the machine; about 50 min here, ten of them the soak beside hogs. QUICK=1: each briefly and none beside CPU hogs, the page in
-# reports/bench/benchmarks.md marked quick mode (a check of the generator, not results).
+# time of the run and the machine; about 50 min here, ten of them the soak beside hogs.
+# QUICK=1: each briefly and none beside CPU hogs, the page in reports/bench/benchmarks.md
+# marked quick mode (a check of the generator, not results).
 # BENCH_ARGS passes more to run_all.py (e.g. --only realtime, --note TEXT).
 bench: setup
 	@scripts/in_env python benchmarks/run_all.py $(if $(filter-out 0,$(QUICK)),--quick) $(BENCH_ARGS)
