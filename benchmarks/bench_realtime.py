@@ -1,7 +1,7 @@
 """Real time at 2 kHz, measured as a user runs it: bringup with the recorder, and rclpy's floor.
 
     scripts/in_env python benchmarks/bench_realtime.py [--seconds 20]
-        [--presets validation two_joints six_joints] [--processes one each]
+        [--presets validation two_joints six_joints arm] [--processes one each]
         [--loads idle hogs] [--repeats 1] [--json PATH] [--keep DIR]
 
 Each set-up is ``ros2 run mrfob_tools bringup --preset P --processes L --record BAG`` for
@@ -57,10 +57,13 @@ from mrfob_tools.processes import CpuHogs, process_tree, rss_mb, start_group, st
 
 HZ = 2000.0
 HERE = Path(__file__).resolve().parent
-JOINTS = {'validation': 1, 'two_joints': 2, 'six_joints': 6}
-# floor_nodes.py roles per bringup layout: the same nodes in the same processes.
+JOINTS = {'validation': 1, 'two_joints': 2, 'six_joints': 6, 'arm': 6}
+# floor_nodes.py roles per bringup layout: the same nodes in the same processes (the arm: its
+# plant is one node, the outer loop stands where the reference does).
 FLOOR_ROLES = {'one': ['plant,controller,reference,recorder'],
                'each': ['recorder', 'controller', 'reference', 'environment', 'actuator']}
+ARM_FLOOR_ROLES = {'one': FLOOR_ROLES['one'],
+                   'each': ['recorder', 'controller', 'reference', 'plant']}
 
 
 def _stamps(datas) -> np.ndarray:
@@ -169,7 +172,7 @@ def run_floor(preset: str, processes: str, trigger: str, seconds: float, workdir
     procs = []
     c0 = c1 = 0.0
     try:
-        for roles in FLOOR_ROLES[processes]:
+        for roles in (ARM_FLOOR_ROLES if preset == 'arm' else FLOOR_ROLES)[processes]:
             procs.append(start_group([sys.executable, str(HERE / 'floor_nodes.py'),
                                       '--joints', str(JOINTS[preset]), '--roles', roles,
                                       '--trigger', trigger, '--seconds', str(seconds)],
