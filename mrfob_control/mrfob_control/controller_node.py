@@ -52,7 +52,7 @@ from mrfob_control.interfaces import make_io
 from mrfob_control.ros.diagnostics import Diagnostics, ERROR, OK, RateMeter, Status, WARN
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
     rejected
-from mrfob_control.ros.runner import run_node
+from mrfob_control.ros.runner import destroyed_on_failure, run_node
 from mrfob_control.ros.scheduling import apply_scheduling
 from mrfob_control.ros.timing import publisher_qos, state_qos, StepClock
 from mrfob_control.ros.wire import create_fast_subscription
@@ -77,6 +77,7 @@ _LOOP_LATENCY = 1e-3
 class ControllerNode(LifecycleNode):
     """Joint states and references in, torque commands and controller states out."""
 
+    @destroyed_on_failure
     def __init__(self, defaults=None, **kwargs) -> None:
         # defaults: name -> value replacing the schema's default (a container's choice)
         overrides = list(kwargs.pop('parameter_overrides', None) or [])
@@ -84,21 +85,11 @@ class ControllerNode(LifecycleNode):
         if timing == 'lockstep' and not any(p.name == 'use_sim_time' for p in overrides):
             overrides.append(Parameter('use_sim_time', value=True))
         super().__init__('controller', parameter_overrides=overrides, **kwargs)
-        try:
-            self._start(defaults or {})
-        except BaseException:
-            # Nothing of a node that did not start stays in the graph: in a composed process
-            # (or a test) its half-built endpoints would outlive the error.
-            self.destroy_node()
-            raise
-
-    def _start(self, defaults) -> None:
-        """Declare the parameters; with autostart, configure and activate."""
         base = controller_schema(['joint1'])
         joints = self.declare_parameter('joints', base['joints'].default,
                                         descriptor(base['joints'])).value
         self.joints = check_joint_names(joints, reserved=base.names)
-        self.schema = controller_schema(self.joints).with_defaults(defaults)
+        self.schema = controller_schema(self.joints).with_defaults(defaults or {})
         p = declare(self, self.schema)
         self.timing = p['timing']
         if self.timing == 'lockstep' and not self.get_parameter('use_sim_time').value:
@@ -329,17 +320,17 @@ class ControllerNode(LifecycleNode):
         A ForwardCommandController keeps the last effort it got; an orderly exit must not
         leave it applied. Lockstep runs end without it (the actuator owns the run's end).
         """
-        if getattr(self, '_active', False) and self.timing == 'realtime' and self.io is not None:
+        if self._active and self.timing == 'realtime' and self.io is not None:
             try:
                 self.on_deactivate(None)
             except Exception as exc:  # noqa: BLE001 (the context may be going down already)
                 self.get_logger().warn(f'could not send 0 N m at exit: {exc}')
-        if getattr(self, 'driver', None) is not None:
+        if self.driver is not None:
             self.driver.stop()
         super().destroy_node()
         # rclpy's LifecycleNode leaves its state machine, which holds the rcl node, to the
         # garbage collector: until then the node and its transition_event publisher stay in
-        # the graph (seen: a node that failed to start, kept by its traceback).
+        # the graph.
         self._state_machine.destroy_when_not_in_use()
 
     def _teardown(self) -> None:

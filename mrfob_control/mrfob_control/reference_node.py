@@ -34,7 +34,7 @@ from mrfob_control.ros.lockstep import LockstepDriver
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
     rejected
 from mrfob_control.ros.realtime import every
-from mrfob_control.ros.runner import run_node
+from mrfob_control.ros.runner import destroyed_on_failure, run_node
 from mrfob_control.ros.scheduling import apply_scheduling
 from mrfob_control.ros.timing import ns_from_stamp, publisher_qos, set_stamp, state_qos, \
     StepClock
@@ -59,6 +59,7 @@ _SOON = 1e-4  # [s]
 class ReferenceNode(Node):
     """Publish the reference of every joint from live-tunable profiles."""
 
+    @destroyed_on_failure
     def __init__(self, **kwargs) -> None:
         super().__init__('reference', **kwargs)
         base = reference_schema(['joint1'])

@@ -43,7 +43,7 @@ from mrfob_control.ros.cdr import Frame
 from mrfob_control.ros.diagnostics import Diagnostics, GapMeter, OK, RateMeter, Status, WARN
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
     rejected
-from mrfob_control.ros.runner import run_node
+from mrfob_control.ros.runner import destroyed_on_failure, run_node
 from mrfob_control.ros.scheduling import apply_scheduling
 from mrfob_control.ros.timing import ns_from_stamp, publisher_qos, Readers, state_qos, \
     StepClock
@@ -72,6 +72,7 @@ _LIVE = ('command_timeout', 'environment_timeout', 'catch_up_limit', 'lockstep_r
 class ActuatorNode(Node):
     """Publish each joint's state and ground truth (and ``/clock`` in lockstep)."""
 
+    @destroyed_on_failure
     def __init__(self, **kwargs) -> None:
         super().__init__('actuator', **kwargs)
         base = actuator_schema(['joint1'])

@@ -44,7 +44,7 @@ from mrfob_control.interfaces import COMMAND_QOS
 from mrfob_control.ros.cdr import Frame
 from mrfob_control.ros.diagnostics import Diagnostics, GapMeter, OK, RateMeter, Status, WARN
 from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
-from mrfob_control.ros.runner import run_node
+from mrfob_control.ros.runner import destroyed_on_failure, run_node
 from mrfob_control.ros.scheduling import apply_scheduling
 from mrfob_control.ros.timing import publisher_qos, Readers, state_qos, StepClock
 from mrfob_control.ros.writers import WriterProcesses
@@ -86,6 +86,7 @@ class _Joint:
 class ArmNode(Node):
     """Publish the arm's joint states and ground truth (and ``/clock`` in lockstep)."""
 
+    @destroyed_on_failure
     def __init__(self, **kwargs) -> None:
         super().__init__('arm', **kwargs)
         self.joint_names = list(ARM_JOINTS)

@@ -32,7 +32,7 @@ from mrfob_control.ros.lockstep import LockstepDriver
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
     rejected
 from mrfob_control.ros.realtime import every
-from mrfob_control.ros.runner import run_node
+from mrfob_control.ros.runner import destroyed_on_failure, run_node
 from mrfob_control.ros.scheduling import apply_scheduling
 from mrfob_control.ros.timing import (
     NewestSample,
@@ -89,6 +89,7 @@ class _EnvJoint:
 class EnvironmentNode(Node):
     """Publish each joint's ``environment_state``; apart, subscribe its ``actuator_state``."""
 
+    @destroyed_on_failure
     def __init__(self, **kwargs) -> None:
         super().__init__('environment', **kwargs)
         base = environment_schema(['joint1'])

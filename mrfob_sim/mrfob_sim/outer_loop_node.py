@@ -39,7 +39,7 @@ from mrfob_control.ros.cdr import Reader
 from mrfob_control.ros.diagnostics import Diagnostics, OK, RateMeter, Status, WARN
 from mrfob_control.ros.lockstep import LockstepDriver
 from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
-from mrfob_control.ros.runner import run_node
+from mrfob_control.ros.runner import destroyed_on_failure, run_node
 from mrfob_control.ros.scheduling import apply_scheduling
 from mrfob_control.ros.timing import publisher_qos, state_qos, StepClock
 from mrfob_sim.arm_schemas import outer_loop_schema
@@ -60,6 +60,7 @@ _PUSH = ('step_levels', 'step_duration', 'sine_offset', 'sine_amplitude', 'sine_
 class OuterLoopNode(Node):
     """Joint states in, the joints' torque references out (see the module docstring)."""
 
+    @destroyed_on_failure
     def __init__(self, **kwargs) -> None:
         super().__init__('outer_loop', **kwargs)
         self.joints = list(ARM_JOINTS)

@@ -54,6 +54,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
+from mrfob_control.ros.runner import destroyed_on_failure
 from mrfob_control.ros.timing import PUBLISHER_HISTORY
 from mrfob_tools.bag import BagWriter, mrfob_typestore, STORAGES
 from mrfob_tools.bag.errors import BagError, BagExistsError
@@ -109,6 +110,7 @@ class RecordNode(Node):
     all_topics : record every topic that is not hidden (``topics`` must be None).
     """
 
+    @destroyed_on_failure
     def __init__(self, writer: BagWriter, *, topics: list[str] | None = None,
                  type_packages: tuple[str, ...] = ('mrfob_interfaces',),
                  depth: int = PUBLISHER_HISTORY,

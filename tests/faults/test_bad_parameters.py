@@ -282,3 +282,26 @@ def test_bad_values_over_the_parameter_service_are_refused_with_the_name(ros):
 def rclpy_node(ros, name):
     from rclpy.node import Node
     return Node(name, context=ros.context)
+
+
+@pytest.mark.parametrize('cls, name, bad', [
+    (ActuatorNode, 'actuator', Parameter('rate_hz', value=-1.0)),
+    (EnvironmentNode, 'environment', Parameter('rate_hz', value=-1.0)),
+    (ReferenceNode, 'reference', Parameter('rate_hz', value=-1.0)),
+    (ControllerNode, 'controller', Parameter('omega_q', value=1e6)),  # fails in configure
+])
+def test_a_node_that_fails_to_start_leaves_nothing_in_the_graph(ros, cls, name, bad):
+    """A bad start-up value: an error, and neither the node nor its endpoints stay."""
+    from rclpy.exceptions import InvalidParameterValueException
+    from rclpy.node import Node
+
+    probe = ros.add(Node(f'{name}_start_probe', context=ros.context))
+    # Kept, as a traceback in a log or a test report keeps the half-built node referenced.
+    with pytest.raises((ValueError, InvalidParameterValueException)) as error:
+        cls(context=ros.context, parameter_overrides=[bad])
+    assert error.value is not None
+    assert ros.spin_until(lambda: f'{name}_start_probe' in probe.get_node_names()
+                          and name not in probe.get_node_names(), 5.0), probe.get_node_names()
+    assert not any(n.endswith(('_state', 'tau_ref', 'tau_m_cmd')) for n, _ in
+                   probe.get_topic_names_and_types() if probe.count_publishers(n)), \
+        probe.get_topic_names_and_types()

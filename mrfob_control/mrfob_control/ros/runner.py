@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 import contextlib
+import functools
 import signal
 import sys
 
@@ -13,7 +14,35 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['run_node', 'spin_nodes', 'stop_signals']
+__all__ = ['destroyed_on_failure', 'run_node', 'spin_nodes', 'stop_signals']
+
+
+def destroyed_on_failure(init: Callable) -> Callable:
+    """Decorate a node's ``__init__``: a node that fails to start leaves nothing behind.
+
+    rclpy creates the rcl node in ``Node.__init__``; an error after it (a bad parameter, a
+    refused start-up setting) would leave the node, and whatever publishers, subscriptions and
+    timers it made, in the graph for as long as the half-built object lives (a traceback keeps
+    it; in a composed process or a test session that is the rest of the run: a recorder there
+    saw two types on one topic). The node's own ``destroy_node`` runs (it also takes its tasks
+    off a shared real-time timer); where it needs what was never built, the base class's does.
+    A lifecycle node's state machine, which holds the rcl node, goes with it.
+    """
+    @functools.wraps(init)
+    def wrapper(self, *args, **kwargs) -> None:
+        try:
+            init(self, *args, **kwargs)
+        except BaseException:
+            if getattr(self, '_Node__node', None) is not None:  # Node.__init__ got that far
+                try:
+                    self.destroy_node()
+                except Exception:  # noqa: BLE001 (a half-built node: its attributes missing)
+                    Node.destroy_node(self)
+                machine = getattr(self, '_state_machine', None)
+                if machine is not None:
+                    machine.destroy_when_not_in_use()
+            raise
+    return wrapper
 
 
 def spin_nodes(nodes: Sequence[Node], until: Callable[[], bool] | None = None,
