@@ -40,7 +40,7 @@ import numpy as np
 
 from mrfob_control.interfaces import COMMAND_QOS
 from mrfob_control.ros.cdr import Frame
-from mrfob_control.ros.diagnostics import Diagnostics, GapMeter, OK, RateMeter, Status, WARN
+from mrfob_control.ros.diagnostics import Diagnostics, GapMeter, RateMeter, Status
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
     rejected
 from mrfob_control.ros.runner import destroyed_on_failure, run_node
@@ -56,6 +56,7 @@ from mrfob_sim.core.joints import PlantJoints, T_E_FRC, T_TAU_FRC, T_Z
 from mrfob_sim.effort_commands import command_reader, read_effort_command
 from mrfob_sim.plant_clock import MAX_EXTRAPOLATION
 from mrfob_sim.plant_link import PlantLink
+from mrfob_sim.plant_status import plant_status
 from mrfob_sim.plant_timing import LockstepPlant, RealtimePlant
 from mrfob_sim.schemas import ACTUATOR_JOINT, actuator_schema
 from mrfob_sim.sim_joint import SimJoint
@@ -143,11 +144,11 @@ class ActuatorNode(Node):
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self.rate = RateMeter()
-        self._command_gaps = GapMeter()
+        self.command_gaps = GapMeter()
         # One meter per joint, as the environment cut is per joint: with one meter for all, a
         # silent joint's gap was hidden by the other joints' arrivals.
         self._environment_gaps = {j.name: GapMeter() for j in self.joints}
-        self._behind_warned = False
+        self.behind_warned = False
         self.driver = LockstepPlant(self) if lockstep else RealtimePlant(self)
         if not lockstep:
             Diagnostics(self, self._diagnostics)
@@ -363,7 +364,7 @@ class ActuatorNode(Node):
         if values is None:
             return
         now_ns = time.time_ns()
-        self._command_gaps.arrive(now_ns)
+        self.command_gaps.arrive(now_ns)
         if self.interface == 'mrfob':
             # A delayed command (stamp older than the newest one) must not replace a newer
             # one: a burst of late messages would otherwise replay old torques.
@@ -396,42 +397,18 @@ class ActuatorNode(Node):
 
     # ---------------------------------------------------------------- diagnostics
     def _diagnostics(self) -> list[Status]:
-        rate, _, _ = self.rate.take()
-        clock = self.driver.clock
-        if not clock.started:
-            return [Status(WARN, 'plant', 'not started', {})]
-        now_ns = time.time_ns()
-        rtf, overruns = clock.take(now_ns)
-        env_gaps = {name: meter.take(now_ns) for name, meter in self._environment_gaps.items()}
-        values = {'states per second': rate, 'nominal rate [Hz]': 1.0 / self.period,
-                  'longest command gap [s]': self._command_gaps.take(now_ns),
-                  'longest command gap ever [s]': self._command_gaps.longest,
-                  # the longest of any one joint's: what environment_timeout must exceed
-                  'longest environment gap [s]': max(env_gaps.values()),
-                  'longest environment gap ever [s]': max(
-                      m.longest for m in self._environment_gaps.values()),
-                  **self._joint_gaps(env_gaps),
-                  'real-time factor': rtf, 'overruns': overruns,
-                  'overruns total': clock.overruns, 'time lost [s]': clock.lost_ns * 1e-9,
-                  'most RK4 steps in one tick': clock.max_steps,
-                  'command timeout': self.driver.timed_out,
-                  'environment lost': self.driver.env_lost,
-                  'writer deaths': self.writer_deaths,
-                  'coupled in memory': self.linked is not None}
-        if overruns:
-            if not self._behind_warned:
-                self.get_logger().warn(
-                    f'the plant fell behind wall time: {overruns} tick(s) came more than '
-                    f'catch_up_limit = {self.catch_up_limit} s late, '
-                    f'{clock.lost_ns * 1e-9:.3f} s lost so far; real-time factor '
-                    f'{rtf:.3f} over the last second (reported once; see /diagnostics)')
-                self._behind_warned = True
-            return [Status(WARN, 'plant', f'fell behind wall time ({overruns} overruns)',
-                           values)]
-        level = WARN if self.driver.timed_out or self.driver.env_lost else OK
-        message = ('command timeout: applying 0 N m' if self.driver.timed_out else
-                   'environment lost: applying 0 N m' if self.driver.env_lost else 'running')
-        return [Status(level, 'plant', message, values)]
+        def extra(now_ns: int) -> dict:
+            env_gaps = {name: m.take(now_ns) for name, m in self._environment_gaps.items()}
+            # the longest of any one joint's: what environment_timeout must exceed
+            return {'longest environment gap [s]': max(env_gaps.values()),
+                    'longest environment gap ever [s]': max(
+                        m.longest for m in self._environment_gaps.values()),
+                    **self._joint_gaps(env_gaps),
+                    'environment lost': self.driver.env_lost,
+                    'coupled in memory': self.linked is not None}
+        cut = ('command timeout' if self.driver.timed_out else
+               'environment lost' if self.driver.env_lost else None)
+        return plant_status(self, extra, cut)
 
     def _joint_gaps(self, env_gaps: dict[str, float]) -> dict[str, float]:
         """Several joints: each one's longest environment gap [s] of the window, and ever."""

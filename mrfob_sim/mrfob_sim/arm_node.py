@@ -42,7 +42,7 @@ from geometry_msgs.msg import WrenchStamped
 from mrfob_control.core.friction import friction_from_preset
 from mrfob_control.interfaces import COMMAND_QOS
 from mrfob_control.ros.cdr import Frame
-from mrfob_control.ros.diagnostics import Diagnostics, GapMeter, OK, RateMeter, Status, WARN
+from mrfob_control.ros.diagnostics import Diagnostics, GapMeter, RateMeter, Status
 from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
 from mrfob_control.ros.runner import destroyed_on_failure, run_node
 from mrfob_control.ros.scheduling import apply_scheduling
@@ -57,6 +57,7 @@ from mrfob_sim.core.arm import ARM_JOINTS, ArmJoints, ArmParams, ArmPlant, Surfa
 from mrfob_sim.core.arm.joints import T_E_FRC, T_TAU_FRC, T_Z
 from mrfob_sim.core.integrator import n_substeps
 from mrfob_sim.effort_commands import command_reader, read_effort_command
+from mrfob_sim.plant_status import plant_status
 from mrfob_sim.plant_timing import LockstepPlant, RealtimePlant
 from mrfob_sim.schemas import FRICTION_OVERRIDES
 from rcl_interfaces.msg import SetParametersResult
@@ -143,9 +144,9 @@ class ArmNode(Node):
         add_named_validator(self, self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self.rate = RateMeter()
-        self._command_gaps = GapMeter()
+        self.command_gaps = GapMeter()
         self._saturated = 0  # joint periods with a clamped command since the last report
-        self._behind_warned = False
+        self.behind_warned = False
         self.driver = LockstepPlant(self) if lockstep else RealtimePlant(self)
         if not lockstep:
             Diagnostics(self, self._diagnostics)
@@ -317,7 +318,7 @@ class ArmNode(Node):
         if values is None:
             return
         now_ns = time.time_ns()
-        self._command_gaps.arrive(now_ns)
+        self.command_gaps.arrive(now_ns)
         # reliable and in order (no stamp): the newest received is the newest sent
         self.driver.on_command(*self._flagged(values), now_ns)
         if self.cmd_dead_ns is not None:  # a dead process sends nothing: a live writer again
@@ -332,38 +333,13 @@ class ArmNode(Node):
 
     # ---------------------------------------------------------------- diagnostics
     def _diagnostics(self) -> list[Status]:
-        rate, _, _ = self.rate.take()
-        clock = self.driver.clock
-        if not clock.started:
-            return [Status(WARN, 'plant', 'not started', {})]
-        now_ns = time.time_ns()
-        rtf, overruns = clock.take(now_ns)
-        saturated, self._saturated = self._saturated, 0
-        surface = self.arm.surface_params
-        values = {'states per second': rate, 'nominal rate [Hz]': 1.0 / self.period,
-                  'longest command gap [s]': self._command_gaps.take(now_ns),
-                  'longest command gap ever [s]': self._command_gaps.longest,
-                  'real-time factor': rtf, 'overruns': overruns,
-                  'overruns total': clock.overruns, 'time lost [s]': clock.lost_ns * 1e-9,
-                  'most RK4 steps in one tick': clock.max_steps,
-                  'command timeout': self.driver.timed_out,
-                  'saturated joint periods': saturated,
-                  'writer deaths': self.writer_deaths,
-                  'contact force [N]': self.arm.F, 'gap [m]': float(self.arm.contact[1]),
-                  'surface k_e [N/m]': surface.k_e, 'surface d_e [N s/m]': surface.d_e}
-        if overruns:
-            if not self._behind_warned:
-                self.get_logger().warn(
-                    f'the plant fell behind wall time: {overruns} tick(s) came more than '
-                    f'catch_up_limit = {self.catch_up_limit} s late, '
-                    f'{clock.lost_ns * 1e-9:.3f} s lost so far; real-time factor '
-                    f'{rtf:.3f} over the last second (reported once; see /diagnostics)')
-                self._behind_warned = True
-            return [Status(WARN, 'plant', f'fell behind wall time ({overruns} overruns)',
-                           values)]
-        if self.driver.timed_out:
-            return [Status(WARN, 'plant', 'command timeout: applying 0 N m', values)]
-        return [Status(OK, 'plant', 'running', values)]
+        def extra(_now_ns: int) -> dict:
+            saturated, self._saturated = self._saturated, 0
+            surface = self.arm.surface_params
+            return {'saturated joint periods': saturated, 'contact force [N]': self.arm.F,
+                    'gap [m]': float(self.arm.contact[1]), 'surface k_e [N/m]': surface.k_e,
+                    'surface d_e [N s/m]': surface.d_e}
+        return plant_status(self, extra, 'command timeout' if self.driver.timed_out else None)
 
 
 def main(args=None) -> None:
