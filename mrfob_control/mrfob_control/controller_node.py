@@ -39,15 +39,15 @@ controller's parameter events then carry simulation time, as its states do.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 
 from mrfob_control.control_timing import LockstepControl, RealtimeControl
+from mrfob_control.controller_guard import controller_verdict
 from mrfob_control.controller_io import ControllerOutputs
 from mrfob_control.core.compensation import ControllerParams, I_TAU_REF, I_THETA_DOT, I_VALID
 from mrfob_control.core.joints import JointControllers
-from mrfob_control.core.passivity import guard, GuardVerdict, LoopTiming, PDClosed
+from mrfob_control.core.passivity import GuardVerdict
 from mrfob_control.interfaces import make_io
 from mrfob_control.ros.diagnostics import Diagnostics, ERROR, OK, RateMeter, Status, WARN
 from mrfob_control.ros.parameters import add_named_validator, declare, descriptor, reason, \
@@ -69,9 +69,6 @@ _CORE = tuple(p.name for p in _JOINT.feeding())
 _GUARDED = ('mode', 'J_r', 'f_r', 'omega_q', 'P', 'D', 'omega_d', 'velocity', 'omega_v',
             'allow_non_passive')
 _WARN_EVERY = 1.0  # [s] per joint, at most one warning about its input
-# [s] in-band loop latency, median at 2 kHz on the development machine (docs/realtime.md,
-# 0.5-1.5 ms): a period at most this long really has a tick of delay, a longer one less.
-_LOOP_LATENCY = 1e-3
 
 
 class ControllerNode(LifecycleNode):
@@ -181,34 +178,12 @@ class ControllerNode(LifecycleNode):
         return None
 
     def _verdict(self, joint: str, params: ControllerParams) -> GuardVerdict | None:
-        """Return the passivity guard's verdict of a joint's MR-FOB setting (None: no MR-FOB).
-
-        The one rule of :func:`~mrfob_control.core.passivity.guard` (``analyze`` and the
-        ``passivity`` command apply it too), with this joint's nominal J_m, k and its PD
-        (docs/passivity.md, "Stability of the sampled loop"): a loop unstable at this rate
-        without delay is refused. In real time two risks warn: one tick of delay (when the
-        period is below the measured loop latency), the observer integrating the torque the
-        actuator reports (interface mrfob) or its own command (joint_state); and ticks
-        gain_scale_interval apart, the longest interval run at full gains.
-        """
-        if params.compensation != 'mrfob':
-            return None
-        loop = LoopTiming(self.period, velocity=params.velocity,
-                          omega_v=params.velocity_params.omega_v)
-        risks = []
-        if self.timing == 'realtime':
-            if self.period <= _LOOP_LATENCY:
-                torque = 'applied' if self.interface == 'mrfob' else 'command'
-                risks.append(('with one tick of delay',
-                              dataclasses.replace(loop, delay=1, observer_torque=torque)))
-            if self.gain_scale_interval > self.period:
-                risks.append((f'when ticks come {self.gain_scale_interval * 1e3:g} ms apart (the '
-                              'gains are scaled only beyond gain_scale_interval)',
-                              dataclasses.replace(loop, period=self.gain_scale_interval)))
-        return guard(self.get_parameter(self._name(joint, 'J_m')).value,
-                     self.get_parameter(self._name(joint, 'k')).value, params.J_r, params.f_r,
-                     params.omega_q, timing=loop, risks=risks,
-                     pd=PDClosed(P=params.pd.P, D=params.pd.D, omega_d=params.pd.omega_d))
+        """Return the guard's verdict of a joint's setting as it will run (controller_guard)."""
+        return controller_verdict(self.get_parameter(self._name(joint, 'J_m')).value,
+                                  self.get_parameter(self._name(joint, 'k')).value, params,
+                                  period=self.period, timing=self.timing,
+                                  interface=self.interface,
+                                  gain_scale_interval=self.gain_scale_interval)
 
     def _validate(self, parameters) -> SetParametersResult:
         why = reason(self.schema, parameters)
