@@ -112,17 +112,16 @@ def bag_figures(bag_path: Path) -> dict:
         starts.append(stamp[0] - (stamp[stiff[0]] - 15.0) if stiff.size else math.nan)
     out['plant_wall'] = min(rates, key=lambda r: -abs(r - 1)) if rates else math.nan
     out['start_missed'] = max(starts) if starts else math.nan
-    cuts = []
+    cuts, states = [], {}
     for name, t in by.items():  # every joint's actuator_state (not the joint_state profile)
         if name.endswith('actuator_state') and t.data:
-            a = decode_messages(t.data, t.msgtype, bag.typestore)
+            a = states[name] = decode_messages(t.data, t.msgtype, bag.typestore)
             order = np.argsort(_stamps(t.data))
             cut = (a['command_timeout'] | a['environment_lost'])[order].astype(bool)
             cuts.append(int(np.count_nonzero(cut[1:] & ~cut[:-1])))  # not the start's wait
     out['cuts'] = sum(cuts) if cuts else math.nan
-    act = by.get('/actuator_state')
-    if act and act.data:
-        a = decode_messages(act.data, act.msgtype, bag.typestore)
+    a = states.get('/actuator_state')
+    if a is not None:
         lat = a['loop_latency'][np.isfinite(a['loop_latency'])] * 1e3
         out['latency_ms'] = float(np.median(lat)) if lat.size else math.nan
         out['latency_p99_ms'] = float(np.percentile(lat, 99)) if lat.size else math.nan
@@ -206,15 +205,20 @@ def run_rtt(processes: str, seconds: float, env: dict) -> float:
 
 
 def _trigger(preset: str, processes: str) -> str:
-    """Return the controller's trigger in the layout (composed with its plant: state)."""
-    if processes == 'one':
-        return 'state'
+    """Return the controller's trigger as bringup runs it: the preset's, else the layout's."""
     import yaml
 
+    from mrfob_control.schemas import controller_schema
+    from mrfob_tools.compose import composed_defaults
     from mrfob_tools.presets import installed_config
 
     data = yaml.safe_load((installed_config('mrfob_control') / f'{preset}.yaml').read_text())
-    return data['controller']['ros__parameters'].get('trigger', 'timer')
+    given = data['controller']['ros__parameters'].get('trigger')
+    if given:
+        return given
+    if processes == 'one':  # composed with its plant
+        return composed_defaults(('controller', 'actuator'))['controller']['trigger']
+    return controller_schema(['joint1'])['trigger'].default
 
 
 def _fmt(v, spec: str) -> str:
