@@ -121,9 +121,9 @@ def main() -> int:
                                  if n in LAYOUTS[la]):
                 print(f'{load}: {args.kills} kills of the {node}, layout {layout} (transport '
                       f'{args.transport})', file=sys.stderr, flush=True)
-                r = run_kills(node, args.kills, Path(tmp), env, args.seed, args.fifo,
+                r = run_kills((node,), args.kills, Path(tmp), env, args.seed, args.fifo,
                               log=lambda line: print(line, file=sys.stderr, flush=True),
-                              params={'actuator': args.actuator_param}, layout=layout)
+                              params={'actuator': args.actuator_param}, layout=layout)[node]
                 figures.append(_figures(load, layout, node, args.kills, r))
                 rows.append(_summary(figures[-1]))
     if args.timeouts:

@@ -19,7 +19,7 @@ chooses the ROS environment (domain, discovery range, transport) through ``env``
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 import random
 import signal
@@ -182,22 +182,22 @@ def loop_health(rows: list[tuple]) -> dict:
             'latency p99 [ms]': float(np.percentile(lat, 99) * 1e3) if lat.size else float('nan')}
 
 
-def run_kills(node: str | tuple[str, ...], kills: int, workdir: Path, env: dict,
+def run_kills(nodes: Sequence[str], kills: int, workdir: Path, env: dict,
               seed: int = 1, fifo: bool = False, log: Callable[[str], None] | None = None,
-              params: dict[str, list[str]] | None = None, layout: str = 'each') -> dict:
-    """Start the stack, kill ``node`` ``kills`` times; return the delays [ms] and loop health.
+              params: dict[str, list[str]] | None = None,
+              layout: str = 'each') -> dict[str, dict]:
+    """Start the stack, kill each of ``nodes`` ``kills`` times in turn; {node: its result}.
 
-    ``node`` may be several nodes, killed ``kills`` times each in turn on one stack (one
-    start-up for all); the result is then {node: result}. ``params`` ({node: ['name:=value',
-    ...]}) sets parameters over the nodes' preset; ``layout`` is one of :data:`LAYOUTS`
-    (``composed``: only the controller has a process of its own to kill).
+    One start-up serves every node. ``params`` ({node: ['name:=value', ...]}) sets parameters
+    over the nodes' preset; ``layout`` is one of :data:`LAYOUTS` (``composed``: only the
+    controller has a process of its own to kill).
 
-    Returns ``delays`` (kill -> flagged state received) and ``stamps`` (kill -> its source
-    time), both [ms], ``misses`` (kills not flagged within 10 s) and :func:`loop_health`.
+    Each result holds ``delays`` (kill -> flagged state received) and ``stamps`` (kill -> its
+    source time), both [ms], ``misses`` (kills not flagged within 10 s) and
+    :func:`loop_health`.
     ``log`` gets one line per kill. Raises RuntimeError if the loop does not come up or
     recover (the nodes' logs are in ``workdir``).
     """
-    nodes = (node,) if isinstance(node, str) else tuple(node)
     for name in nodes:
         if name not in LAYOUTS[layout]:
             raise ValueError(f'{name} has no process of its own in layout {layout}')
@@ -217,7 +217,7 @@ def run_kills(node: str | tuple[str, ...], kills: int, workdir: Path, env: dict,
     finally:
         stack.stop()
         probe.close()
-    return results[node] if isinstance(node, str) else results
+    return results
 
 
 def _kill_series(stack: LoopProcesses, probe: Probe, node: str, kills: int, rng, log) -> dict:
