@@ -25,8 +25,8 @@ def destroyed_on_failure(init: Callable) -> Callable:
     timers it made, in the graph for as long as the half-built object lives (a traceback keeps
     it; in a composed process or a test session that is the rest of the run: a recorder there
     saw two types on one topic). The node's own ``destroy_node`` runs (it also takes its tasks
-    off a shared real-time timer); where it needs what was never built, the base class's does.
-    A lifecycle node's state machine, which holds the rcl node, goes with it.
+    off a shared real-time timer); where it needs what was never built, the base class's does,
+    and a lifecycle node's state machine, which holds the rcl node, goes with it.
     """
     @functools.wraps(init)
     def wrapper(self, *args, **kwargs) -> None:
@@ -38,9 +38,9 @@ def destroyed_on_failure(init: Callable) -> Callable:
                     self.destroy_node()
                 except Exception:  # noqa: BLE001 (a half-built node: its attributes missing)
                     Node.destroy_node(self)
-                machine = getattr(self, '_state_machine', None)
-                if machine is not None:
-                    machine.destroy_when_not_in_use()
+                    machine = getattr(self, '_state_machine', None)
+                    if machine is not None:
+                        machine.destroy_when_not_in_use()
             raise
     return wrapper
 
