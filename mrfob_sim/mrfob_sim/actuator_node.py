@@ -45,19 +45,18 @@ from mrfob_control.ros.parameters import add_named_validator, declare, descripto
     rejected
 from mrfob_control.ros.runner import destroyed_on_failure, run_node
 from mrfob_control.ros.scheduling import apply_scheduling
-from mrfob_control.ros.timing import ns_from_stamp, publisher_qos, Readers, state_qos, \
-    StepClock
+from mrfob_control.ros.timing import ns_from_stamp, publisher_qos, Readers, state_qos
 from mrfob_control.ros.wire import create_fast_subscription
 from mrfob_control.ros.writers import WriterProcesses
 from mrfob_control.schema import check_joint_names, joint_parameter
 from mrfob_interfaces.msg import SimGroundTruthArray, TorqueCommand
-from mrfob_sim.core.integrator import n_substeps, X_Q, X_THETA, X_THETA_DOT
+from mrfob_sim.core.integrator import X_Q, X_THETA, X_THETA_DOT
 from mrfob_sim.core.joints import PlantJoints, T_E_FRC, T_TAU_FRC, T_Z
 from mrfob_sim.effort_commands import command_reader, read_effort_command
 from mrfob_sim.plant_clock import MAX_EXTRAPOLATION
 from mrfob_sim.plant_link import PlantLink
 from mrfob_sim.plant_status import plant_status
-from mrfob_sim.plant_timing import LockstepPlant, RealtimePlant
+from mrfob_sim.plant_timing import LockstepPlant, PlantNode, RealtimePlant
 from mrfob_sim.schemas import ACTUATOR_JOINT, actuator_schema
 from mrfob_sim.sim_joint import SimJoint
 from rcl_interfaces.msg import SetParametersResult
@@ -70,7 +69,7 @@ _LIVE = ('command_timeout', 'environment_timeout', 'catch_up_limit', 'lockstep_r
          'lockstep_timeout')
 
 
-class ActuatorNode(Node):
+class ActuatorNode(PlantNode, Node):
     """Publish each joint's state and ground truth (and ``/clock`` in lockstep)."""
 
     @destroyed_on_failure
@@ -82,7 +81,6 @@ class ActuatorNode(Node):
         self.joint_names = check_joint_names(joints, reserved=base.names)
         self.schema = actuator_schema(self.joint_names)
         p = declare(self, self.schema)
-        self.timing = p['timing']
         self.interface = p['interface']
         if self.interface == 'mrfob' and len(self.joint_names) != 1:
             msg = (f'interface mrfob drives one joint, got joints = {self.joint_names}; use '
@@ -90,14 +88,7 @@ class ActuatorNode(Node):
             raise ValueError(msg)
         for name in _LIVE:
             setattr(self, name, p[name])
-        self.publish_ground_truth = p['publish_ground_truth']
-        self.wait_for_subscribers = p['wait_for_subscribers']
-        self.start_delay = p['start_delay']
-        self.duration = p['duration']
-        self.clock = StepClock.from_rate(p['rate_hz'])
-        self.period = self.clock.period
-        self.h = p['h']
-        self.n_sub = n_substeps(self.period, self.h)
+        self.take_timing(p)
         self.coupling_name = p['coupling']
         self.qos = state_qos(self.timing)
         out_qos = publisher_qos(self.timing)
@@ -170,16 +161,6 @@ class ActuatorNode(Node):
         self.driver.stop()
         self._link.leave(self)
         super().destroy_node()
-
-    @property
-    def finished(self) -> bool:
-        """Lockstep: the run reached ``duration``, its last tick is out (the process may exit)."""
-        return self.timing == 'lockstep' and self.driver.finished
-
-    @property
-    def step(self) -> int:
-        """Lockstep: index k of the current sample t_k; realtime: ticks so far."""
-        return self.driver.step if self.timing == 'lockstep' else self.driver.ticks
 
     @property
     def tau_max(self) -> float:

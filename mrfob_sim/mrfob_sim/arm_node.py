@@ -46,7 +46,7 @@ from mrfob_control.ros.diagnostics import Diagnostics, GapMeter, RateMeter, Stat
 from mrfob_control.ros.parameters import add_named_validator, declare, reason, rejected
 from mrfob_control.ros.runner import destroyed_on_failure, run_node
 from mrfob_control.ros.scheduling import apply_scheduling
-from mrfob_control.ros.timing import publisher_qos, Readers, state_qos, StepClock
+from mrfob_control.ros.timing import publisher_qos, Readers, state_qos
 from mrfob_control.ros.writers import WriterProcesses
 from mrfob_control.schema import joint_parameter
 from mrfob_interfaces.msg import SimGroundTruthArray
@@ -55,10 +55,9 @@ from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.arm import ARM_JOINTS, ArmJoints, ArmParams, ArmPlant, SurfaceParams, \
     SurfaceSchedule
 from mrfob_sim.core.arm.joints import T_E_FRC, T_TAU_FRC, T_Z
-from mrfob_sim.core.integrator import n_substeps
 from mrfob_sim.effort_commands import command_reader, read_effort_command
 from mrfob_sim.plant_status import plant_status
-from mrfob_sim.plant_timing import LockstepPlant, RealtimePlant
+from mrfob_sim.plant_timing import LockstepPlant, PlantNode, RealtimePlant
 from mrfob_sim.schemas import FRICTION_OVERRIDES
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterUninitializedException
@@ -84,7 +83,7 @@ class _Joint:
         self.saturated = False
 
 
-class ArmNode(Node):
+class ArmNode(PlantNode, Node):
     """Publish the arm's joint states and ground truth (and ``/clock`` in lockstep)."""
 
     @destroyed_on_failure
@@ -93,18 +92,10 @@ class ArmNode(Node):
         self.joint_names = list(ARM_JOINTS)
         self.schema = arm_schema()
         p = declare(self, self.schema)
-        self.timing = p['timing']
-        lockstep = self.timing == 'lockstep'
         for name in _LIVE:
             setattr(self, name, p[name])
-        self.publish_ground_truth = p['publish_ground_truth']
-        self.wait_for_subscribers = p['wait_for_subscribers']
-        self.start_delay = p['start_delay']
-        self.duration = p['duration']
-        self.clock = StepClock.from_rate(p['rate_hz'])
-        self.period = self.clock.period
-        self.h = p['h']
-        self.n_sub = n_substeps(self.period, self.h)
+        self.take_timing(p)
+        lockstep = self.timing == 'lockstep'
         self.arm = ArmPlant(self._arm_params(p), self._schedule(p))
         self.plant = ArmJoints(self.arm)
         self._tau_max = [float(m) for m in self.arm.tau_max]  # [N m], as the kernel's
@@ -168,16 +159,6 @@ class ArmNode(Node):
         """Stop the driver, then destroy the node."""
         self.driver.stop()
         super().destroy_node()
-
-    @property
-    def finished(self) -> bool:
-        """Lockstep: the run reached ``duration``, its last tick is out (the process may exit)."""
-        return self.timing == 'lockstep' and self.driver.finished
-
-    @property
-    def step(self) -> int:
-        """Lockstep: index k of the current sample t_k; realtime: ticks so far."""
-        return self.driver.step if self.timing == 'lockstep' else self.driver.ticks
 
     # ---------------------------------------------------------------- parameters
     def _name(self, joint: str, name: str) -> str:

@@ -34,12 +34,43 @@ import numpy as np
 
 from mrfob_control.ros.lockstep import LockstepDriver
 from mrfob_control.ros.realtime import every
-from mrfob_control.ros.timing import set_stamp
+from mrfob_control.ros.timing import set_stamp, StepClock
 from mrfob_control.ros.wire import create_fast_publisher
+from mrfob_sim.core.integrator import n_substeps
 from mrfob_sim.plant_clock import MAX_EXTRAPOLATION, PlantClock
 from rosgraph_msgs.msg import Clock
 
-__all__ = ['LockstepPlant', 'RealtimePlant']
+__all__ = ['LockstepPlant', 'PlantNode', 'RealtimePlant']
+
+
+class PlantNode:
+    """What the plant nodes (actuator, arm) share around their driver (a mixin of the node).
+
+    :meth:`take_timing` reads the timing parameters both declare; ``finished`` and ``step``
+    report the driver's run.
+    """
+
+    def take_timing(self, p) -> None:
+        """Set the node's timing from its declared parameter values ``p``."""
+        self.timing = p['timing']
+        self.publish_ground_truth = p['publish_ground_truth']
+        self.wait_for_subscribers = p['wait_for_subscribers']
+        self.start_delay = p['start_delay']
+        self.duration = p['duration']
+        self.clock = StepClock.from_rate(p['rate_hz'])
+        self.period = self.clock.period
+        self.h = p['h']
+        self.n_sub = n_substeps(self.period, self.h)
+
+    @property
+    def finished(self) -> bool:
+        """Lockstep: the run reached ``duration``, its last tick is out (the process may exit)."""
+        return self.timing == 'lockstep' and self.driver.finished
+
+    @property
+    def step(self) -> int:
+        """Lockstep: index k of the current sample t_k; realtime: ticks so far."""
+        return self.driver.step if self.timing == 'lockstep' else self.driver.ticks
 
 
 class RealtimePlant:
