@@ -49,7 +49,7 @@ from mrfob_sim.core.arm import (
     SurfaceSchedule,
 )
 from mrfob_sim.core.arm.native import address, call_model_data, LIBRARY
-from mrfob_sim.core.arm.outer_loop import OuterLoop
+from mrfob_sim.core.arm.outer_loop import OuterLoop, update_with_bindings
 
 T = 5e-4  # controller period [s]
 AWAY = SurfaceSchedule.constant(SurfaceParams(k_e=0.0))
@@ -257,7 +257,7 @@ def main() -> None:
     for _ in range(args.repeat):
         t = time.process_time()
         for _ in range(n):
-            _update_in_python(loop, plant.q, plant.q_dot)
+            update_with_bindings(loop, plant.q, plant.q_dot)
         python.append((time.process_time() - t) / n * 1e6)
     ctl, outer, python, pieces = min(ctl), min(outer), min(python), min(pieces)
     print(f'{"arm node period, 2 steps in 2 pieces (ArmJoints.advance)":72s} {pieces:8.1f}')
@@ -271,26 +271,6 @@ def main() -> None:
         'outer loop, the same in Python (numpy and MuJoCo calls)': python}
     if args.json:
         args.json.write_text(json.dumps(figures, indent=1, default=float))
-
-
-def _update_in_python(loop: OuterLoop, q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
-    """OuterLoop.update as numpy and MuJoCo's bindings compute it (the cost a kernel saves)."""
-    m, d, ee, lnk = loop.model, loop.data, loop.index.ee, loop.index.lnk
-    d.qpos[lnk] = q
-    d.qpos[loop.index.rot] = q
-    d.qvel[:] = 0.0
-    mujoco.mj_fwdPosition(m, d)
-    mujoco.mj_fwdVelocity(m, d)
-    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-    mujoco.mj_jacSite(m, d, jacp, jacr, ee)
-    Jp, Jr = jacp[:, lnk], jacr[:, lnk]
-    h = loop.hold
-    w = np.zeros(6)
-    w[:3] = loop.F_d + (np.eye(3) - np.outer(loop.normal, loop.normal)) @ (
-        h.K_t * (loop.x_0 - d.site_xpos[ee]) - h.D_t * (Jp @ q_dot))
-    R = d.site_xmat[ee].reshape(3, 3)
-    w[3:] = h.K_r * 0.5 * np.cross(R.T, loop.R_0.T).sum(axis=0) - h.D_r * (Jr @ q_dot)
-    return d.qfrc_bias[lnk] + Jp.T @ w[:3] + Jr.T @ w[3:]
 
 
 if __name__ == '__main__':

@@ -18,7 +18,8 @@ from mrfob_control.core.friction import NoFriction
 from mrfob_control.core.joints import JointControllers
 from mrfob_sim.core.arm import ArmParams, ArmPlant, critical_damping, SurfaceParams, \
     SurfaceSchedule
-from mrfob_sim.core.arm.outer_loop import HoldGains, NO_HOLD, normal_mass, OuterLoop
+from mrfob_sim.core.arm.outer_loop import HoldGains, NO_HOLD, normal_mass, OuterLoop, \
+    update_with_bindings
 
 FRICTIONLESS = ArmParams(frictions=(NoFriction(),) * 6)
 
@@ -120,25 +121,6 @@ def test_mass_errors_scale_the_gravity_estimate():
         OuterLoop(FRICTIONLESS, NO_HOLD, mass_scale=[1.0] * 5)
 
 
-def _update_with_numpy(loop: OuterLoop, q, q_dot) -> np.ndarray:
-    """Return tau_ref by the loop's law written with numpy and MuJoCo's bindings (oracle)."""
-    m, d, ee, lnk = loop.model, loop.data, loop.index.ee, loop.index.lnk
-    d.qpos[lnk] = q
-    d.qpos[loop.index.rot] = q
-    d.qvel[:] = 0.0
-    mujoco.mj_fwdPosition(m, d)
-    mujoco.mj_fwdVelocity(m, d)
-    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-    mujoco.mj_jacSite(m, d, jacp, jacr, ee)
-    Jp, Jr = jacp[:, lnk], jacr[:, lnk]
-    h = loop.hold
-    S = np.eye(3) - np.outer(loop.normal, loop.normal)
-    w_t = loop.F_d + S @ (h.K_t * (loop.x_0 - d.site_xpos[ee]) - h.D_t * (Jp @ q_dot))
-    R = d.site_xmat[ee].reshape(3, 3)
-    w_r = h.K_r * 0.5 * np.cross(R.T, loop.R_0.T).sum(axis=0) - h.D_r * (Jr @ q_dot)
-    return d.qfrc_bias[lnk] + Jp.T @ w_t + Jr.T @ w_r
-
-
 def test_the_jitted_update_equals_the_law_written_with_numpy():
     """At random poses and rates, with every hold term on, the kernel equals numpy to 1e-12."""
     loop = OuterLoop(ArmParams(), HoldGains(K_t=300.0, D_t=7.0, K_r=2.0, D_r=0.05))
@@ -148,9 +130,9 @@ def test_the_jitted_update_equals_the_law_written_with_numpy():
         q_dot = rng.normal(0.0, 1.0, 6)
         loop.push(rng.uniform(0.0, 15.0))
         tau = loop.update(q, q_dot).copy()
-        np.testing.assert_allclose(tau, _update_with_numpy(loop, q, q_dot), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(tau, update_with_bindings(loop, q, q_dot), rtol=0, atol=1e-12)
     loop.set_hold(NO_HOLD)  # a live change: the next update has no hold terms
     tau = loop.update(q, q_dot).copy()
-    np.testing.assert_allclose(tau, _update_with_numpy(loop, q, q_dot), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tau, update_with_bindings(loop, q, q_dot), rtol=0, atol=1e-12)
     np.testing.assert_allclose(tau, loop.g + loop._jacp[:, loop.index.lnk].T @ loop.F_d,
                                rtol=0, atol=1e-12)

@@ -45,7 +45,8 @@ from mrfob_sim.core.arm.native import (
 )
 from mrfob_sim.core.arm.params import ArmParams
 
-__all__ = ['NO_HOLD', 'HoldGains', 'OuterLoop', 'normal_mass', 'update_kernel']
+__all__ = ['NO_HOLD', 'HoldGains', 'OuterLoop', 'normal_mass', 'update_kernel',
+           'update_with_bindings']
 
 
 @dataclass(frozen=True)
@@ -215,3 +216,27 @@ class OuterLoop:
         """Return tau_ref [N m] per joint (a view, valid until the next call)."""
         update_kernel(*self._args, q, q_dot, *self._rest)
         return self.tau_ref
+
+
+def update_with_bindings(loop: OuterLoop, q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
+    """Return tau_ref by the loop's law in numpy and MuJoCo's Python bindings.
+
+    The same law as :meth:`OuterLoop.update`, computed independently of its jitted kernel:
+    the oracle the kernel is checked against (tests/sim/test_arm_outer_loop.py) and the cost
+    it saves (benchmarks/bench_arm.py). Writes ``loop.data``.
+    """
+    m, d, ee, lnk = loop.model, loop.data, loop.index.ee, loop.index.lnk
+    d.qpos[lnk] = q
+    d.qpos[loop.index.rot] = q
+    d.qvel[:] = 0.0
+    mujoco.mj_fwdPosition(m, d)
+    mujoco.mj_fwdVelocity(m, d)
+    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jacSite(m, d, jacp, jacr, ee)
+    Jp, Jr = jacp[:, lnk], jacr[:, lnk]
+    h = loop.hold
+    S = np.eye(3) - np.outer(loop.normal, loop.normal)
+    w_t = loop.F_d + S @ (h.K_t * (loop.x_0 - d.site_xpos[ee]) - h.D_t * (Jp @ q_dot))
+    R = d.site_xmat[ee].reshape(3, 3)
+    w_r = h.K_r * 0.5 * np.cross(R.T, loop.R_0.T).sum(axis=0) - h.D_r * (Jr @ q_dot)
+    return d.qfrc_bias[lnk] + Jp.T @ w_t + Jr.T @ w_r
