@@ -61,6 +61,17 @@ def _bringup(*args) -> subprocess.Popen:
                        stderr=subprocess.STDOUT, text=True)
 
 
+def _lockstep_bringup(*args: str) -> list[str]:
+    """Run a bringup that ends by itself (exit status 0 within 240 s); return its lines."""
+    proc = _bringup(*args)
+    out = _Lines(proc.stdout)
+    try:
+        assert proc.wait(timeout=240) == 0, '\n'.join(out.lines)
+    finally:
+        stop_groups([proc])
+    return out.join()
+
+
 def _graph_nodes(node) -> set[str]:
     return {name for name, ns in node.get_node_names_and_namespaces() if ns == '/'}
 
@@ -134,13 +145,7 @@ def test_lockstep_bringup_with_duration_records_the_exact_run_and_ends_itself(tm
     from mrfob_tools.offline.scenario import load_scenario
 
     bag = tmp_path / 'lockstep'
-    proc = _bringup('--timing', 'lockstep', '--duration', '0.2', '--record', str(bag))
-    out = _Lines(proc.stdout)
-    try:
-        assert proc.wait(timeout=240) == 0, '\n'.join(out.lines)
-    finally:
-        stop_groups([proc])
-    lines = out.join()
+    lines = _lockstep_bringup('--timing', 'lockstep', '--duration', '0.2', '--record', str(bag))
     assert sum(ln.startswith('bringup: 4 nodes up in 1 process (lockstep, preset validation)')
                for ln in lines) == 1
     run = load_run(bag)
@@ -248,14 +253,8 @@ def test_lockstep_bringup_of_the_arm_records_the_offline_run(tmp_path):
     from mrfob_tools.arm.runner import run_arm
 
     bag = tmp_path / 'arm'
-    proc = _bringup('--preset', 'arm', '--timing', 'lockstep', '--duration', '0.2', '--record',
-                    str(bag))
-    out = _Lines(proc.stdout)
-    try:
-        assert proc.wait(timeout=240) == 0, '\n'.join(out.lines)
-    finally:
-        stop_groups([proc])
-    lines = out.join()
+    lines = _lockstep_bringup('--preset', 'arm', '--timing', 'lockstep', '--duration', '0.2',
+                              '--record', str(bag))
     assert sum(ln.startswith('bringup: 3 nodes up in 1 process (lockstep, preset arm)')
                for ln in lines) == 1
     protocol = ArmProtocol()
