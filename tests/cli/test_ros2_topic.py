@@ -221,14 +221,19 @@ def test_hz_reports_the_reference_rate_within_5_percent(ros2_exe, cli_env, refer
 
 # --------------------------------------------------------------------------- pub
 
+# The publisher counts the probe as matched once it has discovered the probe's reader; the
+# reader may discover the writer later (a loaded machine: past the default 0.1 s keep-alive),
+# and a reliable writer can only repeat what the reader missed while it still exists.
+KEEP_ALIVE = ('--keep-alive', '2.0')
+
 
 def test_pub_once_reaches_a_probe(ros, ros2_exe, cli_env):
     """--once waits for the probe, publishes tau_ref 0.7 once; ros2cli's lines on stdout."""
     from mrfob_interfaces.msg import TorqueReference
 
     received = ros.probe('/cli_tau_ref', TorqueReference, 10)
-    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'topic', 'pub', '--once', '/cli_tau_ref',
-                              REF_TYPE, '{tau_ref: 0.7}')
+    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'topic', 'pub', '--once', *KEEP_ALIVE,
+                              '/cli_tau_ref', REF_TYPE, '{tau_ref: 0.7}')
     assert (rc, err) == (0, '')
     waiting = 'Waiting for at least 1 matching subscription(s)...\n'  # once per second waited
     assert out.startswith(waiting * out.count(waiting))
@@ -248,7 +253,7 @@ def test_pub_times_with_header_auto_stamps_each_message(ros, ros2_exe, cli_env):
     received = ros.probe('/cli_tau_ref_t', TorqueReference, 10)
     t0 = time.time()
     rc, out, err = run_beside(ros, ros2_exe, cli_env, 'topic', 'pub', '-t', '3', '-r', '20',
-                              '-p', '3', '/cli_tau_ref_t', REF_TYPE,
+                              '-p', '3', *KEEP_ALIVE, '/cli_tau_ref_t', REF_TYPE,
                               '{header: auto, tau_ref: -0.5}')
     assert (rc, err) == (0, '')
     assert out.count('publishing #') == 1 and 'publishing #3: ' in out  # -p 3: every 3rd
