@@ -296,12 +296,17 @@ def test_a_node_that_fails_to_start_leaves_nothing_in_the_graph(ros, cls, name, 
     from rclpy.node import Node
 
     probe = ros.add(Node(f'{name}_start_probe', context=ros.context))
+    # A name of its own: nodes of the earlier tests' participants may linger in this one's
+    # graph cache after they left (rmw_dds_common's ghost nodes).
+    bad_name = f'{name}_bad_start'
     # Kept, as a traceback in a log or a test report keeps the half-built node referenced.
     with pytest.raises((ValueError, InvalidParameterValueException)) as error:
-        cls(context=ros.context, parameter_overrides=[bad])
+        cls(context=ros.context, parameter_overrides=[bad],
+            cli_args=['--ros-args', '-r', f'__node:={bad_name}'])
     assert error.value is not None
     assert ros.spin_until(lambda: f'{name}_start_probe' in probe.get_node_names()
-                          and name not in probe.get_node_names(), 5.0), probe.get_node_names()
+                          and bad_name not in probe.get_node_names(), 30.0), \
+        probe.get_node_names()
     assert not any(n.endswith(('_state', 'tau_ref', 'tau_m_cmd')) for n, _ in
                    probe.get_topic_names_and_types() if probe.count_publishers(n)), \
         probe.get_topic_names_and_types()

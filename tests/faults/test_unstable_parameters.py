@@ -71,14 +71,16 @@ def test_pd_gains_are_judged_with_the_loop(ros):
 
 def test_an_unstable_start_up_setting_stops_the_node(ros):
     """-p omega_q:=1e6 at 2 kHz: the node is not built; the error is one line with the pole."""
+    # A name of its own: the earlier tests' participants (their nodes named 'controller') may
+    # linger in this one's graph cache after they left (rmw_dds_common's ghost nodes).
     with pytest.raises(ValueError, match='pole at z = -549 ') as info:
-        ControllerNode(context=ros.context,
+        ControllerNode(context=ros.context, cli_args=['--ros-args', '-r', '__node:=unstable'],
                        parameter_overrides=[Parameter('rate_hz', value=2000.0),
                                             Parameter('omega_q', value=1e6)])
     assert '\n' not in str(info.value) and 'omega_q < ~3636 rad/s' in str(info.value)
     # Nothing of it stays in the graph (a composed process goes on with its other nodes).
     probe = ros.add(Node('unstable_probe', context=ros.context))
-    assert ros.spin_until(lambda: 'controller' not in probe.get_node_names()
-                          and probe.count_publishers('/controller_state') == 0, 5.0), (
+    assert ros.spin_until(lambda: 'unstable' not in probe.get_node_names()
+                          and probe.count_publishers('/controller_state') == 0, 30.0), (
         probe.get_node_names_and_namespaces(), probe.count_publishers('/controller_state'))
     assert 'unstable_probe' in probe.get_node_names()
