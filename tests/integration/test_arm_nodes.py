@@ -104,13 +104,16 @@ def test_the_arm_publishes_both_sides_clamps_cuts_and_drops_bad_commands(ros):
     k = np.array([a.k for a in ArmParams().actuators])
     np.testing.assert_allclose(m.effort[:N], k * (theta - q), rtol=1e-9, atol=1e-12)
     assert np.all(np.isfinite(m.velocity))
-    # A command of the wrong length: dropped; the last good one stays in force.
-    ros.spin_until(lambda: (commands.publish(Float64MultiArray(data=[0.0] * 5)), False)[-1],
-                   timeout=0.02)
+    # A command of the wrong length: dropped, never applied; the good ones stay in force.
+    # (Checked over the states, not on one: a stall of this process longer than
+    # command_timeout may cut the torque to 0 in between, as it should.)
     n = len(out['states'])
-    ros.spin_until(lambda: len(out['states']) > n + 5 and not _command(commands, sent),
-                   timeout=10.0)
-    np.testing.assert_allclose(_motor(out['states'][-1]), [30.0, *sent[1:]])
+    ros.spin_until(lambda: (commands.publish(Float64MultiArray(data=[7.0] * 5)), False)[-1],
+                   timeout=0.02)
+    assert ros.spin_until(lambda: (_command(commands, sent), len(out['states']) > n + 5 and
+                                   np.allclose(_motor(out['states'][-1]),
+                                               [30.0, *sent[1:]]))[-1], timeout=10.0)
+    assert not any(7.0 in _motor(m) for m in out['states'][n:])
     # Lower joint2's limit live: clamped at once.
     assert arm.set_parameters([Parameter('joint2.tau_max', value=0.5)])[0].successful
     assert ros.spin_until(lambda: (_command(commands, sent),

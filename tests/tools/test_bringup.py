@@ -16,7 +16,7 @@ from pathlib import Path
 
 from mrfob_tools.analyze import load_run
 from mrfob_tools.bag import open_bag
-from mrfob_tools.processes import signal_group, start_group, stop_groups
+from mrfob_tools.processes import process_tree, signal_group, start_group, stop_groups
 import numpy as np
 import pytest
 
@@ -72,6 +72,18 @@ def _lockstep_bringup(*args: str) -> list[str]:
     return out.join()
 
 
+def _identities(pids) -> set[tuple[int, str]]:
+    """(pid, start time) of the live ones of ``pids``: a reused pid is another process."""
+    out = set()
+    for pid in pids:
+        try:
+            stat = Path(f'/proc/{pid}/stat').read_text()
+        except OSError:
+            continue
+        out.add((pid, stat.rsplit(')', 1)[1].split()[19]))
+    return out
+
+
 def _graph_nodes(node) -> set[str]:
     return {name for name, ns in node.get_node_names_and_namespaces() if ns == '/'}
 
@@ -102,6 +114,7 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
                 cls, topic, lambda _m, t=topic: seen.__setitem__(t, seen[t] + 1),
                 QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
         assert ros.spin_until(lambda: min(seen.values()) >= 1500, 60), seen
+        started = _identities(process_tree(proc.pid))
         signal_group(proc, signal.SIGINT)
         assert proc.wait(timeout=90) == 0
     finally:
@@ -127,8 +140,8 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
     # ros_discovery_info sample arrives after its participant's goodbye (seen twice: a ghost
     # 'controller', no process left, for a whole minute). A new participant only discovers
     # living ones; it first sees the probe, so discovery has run before it looks.
-    assert not subprocess.run(['pgrep', '-af', '/lib/mrfob_'], capture_output=True,
-                              text=True).stdout
+    left = started & _identities(pid for pid, _ in started)  # of bringup's own processes
+    assert not left, left
     observer = ros.add(Node('bringup_observer', context=ros.other_context()))
     assert ros.spin_until(lambda: 'bringup_probe' in _graph_nodes(observer), 30)
     ros.spin_for(3.0)
