@@ -11,24 +11,13 @@ lint: setup
 pytest: setup
 	@scripts/in_env python -m pytest
 
-# The README's test command: set-up, lint, the whole suite. Its parallel part runs on
-# TEST_WORKERS processes (pytest-xdist; a test file stays on one worker, so a module's nodes
-# are built once; the longest files first, in tests/conftest.py's order, not xdist's by test
-# count; each worker claims a ROS domain of its own, tests/conftest.py); then the
-# timing-sensitive real-time tests (marker `serial`) run alone, on a machine the other part
-# no longer loads. Last line: the suite's wall time.
-TEST_WORKERS ?= 2
+# The README's test command: set-up, lint, the whole suite (scripts/test_suite: the
+# timing-sensitive real-time tests, marker `serial`, at normal priority, and beside them the
+# rest on TEST_WORKERS pytest-xdist workers at nice 19). Last line: the suite's wall time.
+TEST_WORKERS ?= 4
 test: setup
 	@scripts/in_env ruff check .
-	@start=$$(date +%s); status=0; \
-	scripts/in_env python -m pytest -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder \
-	  -m 'not serial' \
-	  || status=$$?; \
-	scripts/in_env python -m pytest -m serial \
-	  $$(grep -rl --include='test_*.py' 'pytest.mark.serial' tests) || status=$$?; \
-	echo "make test: the suite took $$(( $$(date +%s) - start )) s (parallel part on" \
-	  "$(TEST_WORKERS) workers, then the serial tests)"; \
-	exit $$status
+	@scripts/test_suite $(TEST_WORKERS)
 
 # The README's main command: the paper's Fig. 7 protocol through the ROS nodes (lockstep),
 # one recorded bag per controller, analysed; report in reports/experiment.
