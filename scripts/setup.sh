@@ -3,7 +3,7 @@
 #   1. a virtual environment (.venv, or $MRFOB_VENV),
 #   2. ROS 2 Jazzy wheels and every Python dependency at pinned versions (requirements/),
 #   3. the fixes the wheels need to build an interface package (docs/pip_install.md),
-#   4. colcon build of the four packages into install/,
+#   4. colcon build of the four packages into install/, and their numba kernels compiled,
 #   5. the `ros2` stand-in for ros2cli (devtools/ros2_pip), only where no `ros2` exists.
 # Every step records a stamp of its inputs; a second run with nothing changed skips it.
 # On a machine with ROS 2 Jazzy from apt, do not use this script: see docs/setup.md.
@@ -116,7 +116,15 @@ if stamp_ok numba "$src_hash"; then
 else
   (cd "$ROOT" && find "${PACKAGES[@]}" -path '*/__pycache__/*' \( -name '*.nbi' -o -name '*.nbc' \) \
      -delete)
-  log 'numba cache: cleared (sources changed; the kernels compile again on first use)'
+  log 'numba cache: cleared (sources changed); compiling the kernels into it (~15 s)'
+  # Once here rather than in every process that starts before the cache is written
+  # (mrfob_tools/kernel_cache.py); a failure only costs that time later.
+  mkdir -p "$ROOT/log"
+  if "$ROOT/scripts/in_env" python -m mrfob_tools.kernel_cache >"$ROOT/log/kernel_cache.log" 2>&1; then
+    log 'numba cache: kernels compiled (log/kernel_cache.log)'
+  else
+    log "numba cache: $(tail -n 1 "$ROOT/log/kernel_cache.log")"
+  fi
   stamp_set numba "$src_hash"
 fi
 
