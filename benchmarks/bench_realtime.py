@@ -2,7 +2,7 @@
 
     scripts/in_env python benchmarks/bench_realtime.py [--seconds 20]
         [--presets validation two_joints six_joints arm] [--processes one each]
-        [--loads idle hogs] [--repeats 1] [--json PATH] [--keep DIR]
+        [--loads idle hogs] [--repeats 1] [--json PATH] [--keep DIR] [--param N:P:=V ...]
 
 Each set-up is ``ros2 run mrfob_tools bringup --preset P --processes L --record BAG`` for
 ``--seconds`` of wall time, on the machine as it is ("idle") or beside two CPU hogs
@@ -155,12 +155,14 @@ def _measure(cmd: list[str], seconds: float, log: Path, env: dict) -> dict:
     return {'cores': (c1 - c0) / (w1 - w0), 'rss_mb': rss, 'n_processes': len(pids)}
 
 
-def run_bringup(preset: str, processes: str, seconds: float, workdir: Path, env: dict) -> dict:
-    """One bringup run with the recorder; its figures."""
+def run_bringup(preset: str, processes: str, seconds: float, workdir: Path, env: dict,
+                params: list[str] = ()) -> dict:
+    """One bringup run with the recorder (``params``: its ``--param`` items); its figures."""
     bag = workdir / f'{preset}_{processes}'
     shutil.rmtree(bag, ignore_errors=True)
     cmd = ['ros2', 'run', 'mrfob_tools', 'bringup', '--preset', preset, '--processes', processes,
-           '--record', str(bag), '--duration', str(seconds)]
+           '--record', str(bag), '--duration', str(seconds),
+           *(a for item in params for a in ('--param', item))]
     out = _measure(cmd, seconds, workdir / f'{bag.name}.log', env)
     return {**out, **bag_figures(bag)} if bag.exists() else {**out, 'error': 'no bag'}
 
@@ -243,6 +245,8 @@ def main(argv=None) -> int:
     p.add_argument('--repeats', type=int, default=1)
     p.add_argument('--json', type=Path, default=None)
     p.add_argument('--keep', type=Path, default=None, help='keep the bags and logs here')
+    p.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
+                   help="bringup's --param, for every run (e.g. actuator:command_timeout:=0.05)")
     args = p.parse_args(argv)
     env = {**os.environ, 'PYTHONUNBUFFERED': '1'}
     env.setdefault('ROS_DOMAIN_ID', '88')
@@ -259,8 +263,10 @@ def main(argv=None) -> int:
                     rtt = {layout: run_rtt(layout, 8.0, env) for layout in args.processes}
                     for preset in args.presets:
                         for layout in args.processes:
-                            row = {'preset': preset, 'processes': layout, 'load': load}
-                            row.update(run_bringup(preset, layout, args.seconds, workdir, env))
+                            row = {'preset': preset, 'processes': layout, 'load': load,
+                                   'params': args.param}
+                            row.update(run_bringup(preset, layout, args.seconds, workdir, env,
+                                                   args.param))
                             row.update(run_floor(preset, layout, _trigger(preset, layout),
                                                  args.seconds, workdir, env))
                             row['over_floor'] = row['cores'] / row['floor_cores']

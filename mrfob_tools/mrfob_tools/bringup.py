@@ -550,7 +550,31 @@ def _parser(presets: Sequence[str]) -> CommandParser:
                         'controller (processes separated by /)')
     p.add_argument('--timeout', type=float, default=60.0, metavar='S',
                    help='give up when the nodes are not all up after S seconds')
+    p.add_argument('-p', '--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
+                   help="set a parameter of one node over the preset's, e.g. "
+                        'actuator:command_timeout:=0.05 (repeatable)')
     return p
+
+
+def node_params(items: Sequence[str], nodes: Sequence[str]) -> dict[str, list[str]]:
+    """``['actuator:command_timeout:=0.05']`` -> ``{'actuator': ['-p', 'command_timeout:=0.05']}``.
+
+    The node-specific form of rcl's ``--ros-args -p`` (``NODE:NAME:=VALUE``, as a
+    node-specific remap is written); ValueError naming the item when it is not that or the
+    node is not one of ``nodes``.
+    """
+    out: dict[str, list[str]] = {}
+    for item in items:
+        node, sep, assignment = item.partition(':')
+        name, eq, _ = assignment.partition(':=')
+        if not (sep and eq and node and name):
+            msg = f'--param {item!r} is not NODE:NAME:=VALUE (e.g. actuator:command_timeout:=0.05)'
+            raise ValueError(msg)
+        if node not in nodes:
+            msg = f'--param {item!r}: no node {node!r} in this preset ({", ".join(nodes)})'
+            raise ValueError(msg)
+        out.setdefault(node, []).extend(['-p', assignment])
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -573,7 +597,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         bringup = Bringup(opts.preset, timing=opts.timing, record=opts.record,
                           duration=opts.duration if lockstep else None,
-                          processes=opts.processes)
+                          processes=opts.processes,
+                          node_args=node_params(opts.param, preset_nodes(opts.preset)))
     except ValueError as exc:
         return report_error('bringup', exc, 2)
     status = 0

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 rclpy = pytest.importorskip('rclpy', reason='bringup tests need rclpy (run: make test)')
-from mrfob_tools.bringup import Bringup, BringupError  # noqa: E402
+from mrfob_tools.bringup import Bringup, BringupError, node_params  # noqa: E402
 from mrfob_interfaces.msg import ActuatorState, ControllerState  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -234,6 +234,32 @@ def test_composed_commands_run_the_groups_and_wait_only_for_readers_elsewhere(tm
                      ('actuator,environment,controller,reference,robot', 'unknown member')):
         with pytest.raises(ValueError, match=why):
             Bringup('validation', record=tmp_path / 'bag', processes=bad)
+
+
+def test_param_sets_one_nodes_parameter_in_either_layout(tmp_path):
+    """--param actuator:command_timeout:=0.05: after the preset's, for that node only."""
+    args = node_params(['actuator:command_timeout:=0.05', 'controller:trigger:=timer'], NODES)
+    assert args == {'actuator': ['-p', 'command_timeout:=0.05'],
+                    'controller': ['-p', 'trigger:=timer']}
+    each = Bringup('validation', processes='each', node_args=args).commands()
+    assert each['actuator'][-2:] == ['-p', 'command_timeout:=0.05']
+    assert 'command_timeout' not in ' '.join(each['environment'] + each['controller'])
+    one = Bringup('validation', node_args=args)
+    params = Path(one.commands()['all'][-1]).read_text()
+    assert params == ('controller:\n  ros__parameters:\n    trigger: timer\n'
+                      'actuator:\n  ros__parameters:\n    command_timeout: 0.05\n')
+    one.stop()
+    for bad, why in (('command_timeout:=0.05', 'is not NODE:NAME:=VALUE'),
+                     ('actuator:command_timeout=0.05', 'is not NODE:NAME:=VALUE'),
+                     ('robot:command_timeout:=0.05', "no node 'robot' in this preset")):
+        with pytest.raises(ValueError, match=why):
+            node_params([bad], NODES)
+    run = subprocess.run(['ros2', 'run', 'mrfob_tools', 'bringup', '--param', 'robot:x:=1'],
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2  # (ros2 run says so on stdout, as ros2cli's does)
+    assert run.stderr.strip().splitlines() == [
+        "bringup: error: --param 'robot:x:=1': no node 'robot' in this preset (controller, "
+        'reference, environment, actuator)'], run.stderr
 
 
 def test_the_arm_preset_brings_up_its_own_nodes(tmp_path):
