@@ -124,3 +124,19 @@ def test_gap_meter_reports_the_longest_gap_per_window_and_ever():
     assert g.take(8_000_000) == pytest.approx(0.002)
     assert g.take(30_000_000) == pytest.approx(0.023)  # silence since 7 ms
     assert g.longest == pytest.approx(0.023)
+
+
+def test_spin_nodes_freezes_what_start_up_made_while_it_spins(ros):
+    """Start-up objects are frozen while the nodes spin (a full pass skips them), then not."""
+    import gc
+
+    from mrfob_control.ros.runner import spin_nodes
+    from rclpy.node import Node
+
+    node = ros.add(Node('freeze_probe', context=ros.context))
+    during = []
+    assert gc.get_freeze_count() == 0
+    spin_nodes([node], until=lambda: during.append(gc.get_freeze_count()) or len(during) > 2,
+               timeout_sec=0.01, context=ros.context)
+    # The modules and the node, at least: tens of thousands of objects in a test process.
+    assert min(during) > 10_000 and gc.get_freeze_count() == 0
