@@ -84,6 +84,17 @@ def _identities(pids) -> set[tuple[int, str]]:
     return out
 
 
+def _endpoints_of(node, processes) -> list[tuple[str, str]]:
+    """(topic, GUID) of the mrfob endpoints in ``node``'s graph made by ``processes``."""
+    theirs = {pid & 0xFFFF for pid, _ in processes}
+    return [(topic, bytes(info.endpoint_gid).hex())
+            for topic in ('/controller_state', '/actuator_state', '/environment_state',
+                          '/tau_ref', '/tau_m_cmd')
+            for info in (*node.get_publishers_info_by_topic(topic),
+                         *node.get_subscriptions_info_by_topic(topic))
+            if int.from_bytes(bytes(info.endpoint_gid)[4:6], 'little') in theirs]
+
+
 def _graph_nodes(node) -> set[str]:
     return {name for name, ns in node.get_node_names_and_namespaces() if ns == '/'}
 
@@ -96,9 +107,6 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
     bag = tmp_path / 'my_run'
     probe = ros.add(Node('bringup_probe', context=ros.context))
     ros.spin_for(2.0)
-    # Names already in the graph are not bringup's (an earlier test of this session may leave
-    # a node of the same name behind); only the ones it brought must leave.
-    earlier = NODES & _graph_nodes(probe)
     proc = _bringup('--record', str(bag), '--processes', processes)
     out = _Lines(proc.stdout)
     n = 1 if processes == 'one' else 5
@@ -115,6 +123,7 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
                 QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
         assert ros.spin_until(lambda: min(seen.values()) >= 1500, 60), seen
         started = _identities(process_tree(proc.pid))
+        assert _endpoints_of(probe, started)  # while they run, the check finds theirs
         signal_group(proc, signal.SIGINT)
         assert proc.wait(timeout=90) == 0
     finally:
@@ -136,16 +145,17 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
                    if ln.startswith(f'[{recorder}] recorded {bag}'))
     assert summary > lines.index('bringup: stopping the nodes, then the recorder')
     assert lines[-1] == 'bringup: all processes stopped'
-    # No node process survives. The probe cannot tell: rmw_dds_common keeps a node whose last
-    # ros_discovery_info sample arrives after its participant's goodbye (seen twice: a ghost
-    # 'controller', no process left, for a whole minute). A new participant only discovers
-    # living ones; it first sees the probe, so discovery has run before it looks.
+    # No process of bringup survives, and the graph holds no endpoint of theirs. Not node
+    # names: rmw_dds_common keeps a node whose last ros_discovery_info sample arrives after its
+    # participant's goodbye (a ghost 'controller' for a whole minute, no process left; seen
+    # even by a new participant). Endpoints go with their participant, and a Fast DDS GUID
+    # names its process (bytes 4-5: the pid's low 16 bits, mrfob_control/ros/writers.py).
     left = started & _identities(pid for pid, _ in started)  # of bringup's own processes
     assert not left, left
     observer = ros.add(Node('bringup_observer', context=ros.other_context()))
     assert ros.spin_until(lambda: 'bringup_probe' in _graph_nodes(observer), 30)
     ros.spin_for(3.0)
-    assert not (NODES - earlier) & _graph_nodes(observer), _graph_nodes(observer)
+    assert not _endpoints_of(observer, started), _endpoints_of(observer, started)
     b = open_bag(bag)
     assert not b.recovered  # closed cleanly: metadata.yaml and the MCAP summary are there
     counts = {t.name: t.count for t in b.topics.values()}
