@@ -11,6 +11,7 @@ import importlib.util
 import json
 import math
 from pathlib import Path
+import time
 
 import pytest
 
@@ -20,15 +21,19 @@ report = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(report)
 
 
+# The run's times as run_all.py writes them (time.gmtime): the epoch and 1 h 2 min 3 s later.
+START, END = (time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime(t)) for t in (0, 3723))
+
+
 def _entry(command: str, seconds: float = 12.0, returncode: int = 0, tail=()) -> dict:
-    return {'command': command, 'started_utc': '2000-01-01 00:00:00 UTC', 'seconds': seconds,
+    return {'command': command, 'started_utc': START, 'seconds': seconds,
             'returncode': returncode, 'load_before': [1.5, 1.25, 1.0],
             'load_after': [1.75, 1.25, 1.0], 'tail': list(tail)}
 
 
 RUN = {
     'command': 'make bench', 'quick': False, 'note': '', 'commit': 'abc1234', 'dirty': True,
-    'started_utc': '2000-01-01 00:00:00 UTC', 'finished_utc': '2000-01-01 01:02:03 UTC',
+    'started_utc': START, 'finished_utc': END,
     'machine': {'cpu_model': 'Test CPU @ 2.00GHz', 'cores': 2, 'usable_cores': 2,
                 'memory_gib': 23.5, 'system': 'Linux 6.1'},
     'versions': {'python': '3.11.2', 'rclpy': '7.1.5'},
@@ -99,7 +104,7 @@ def test_header_names_commit_time_machine_load_and_versions(tmp_path):
     rows = [ln.strip('|').split('|') for ln in head.splitlines() if ln.startswith('| ')]
     fields = {k.strip(): v.strip() for k, v in rows}
     assert fields['commit'] == 'abc1234 (dirty: uncommitted changes)'
-    assert fields['run (UTC)'] == '2000-01-01 00:00:00 UTC to 2000-01-01 01:02:03 UTC'
+    assert fields['run (UTC)'] == f'{START} to {END}'
     assert fields['CPU'] == 'Test CPU @ 2.00GHz'
     assert fields['cores'].startswith('2 ')
     assert fields['load average (1, 5, 15 min)'] == \
