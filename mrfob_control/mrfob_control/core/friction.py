@@ -236,10 +236,20 @@ class _FrictionBase:
     """Common Python interface: kernel code, parameter vector, vectorised evaluation."""
 
     code: ClassVar[int] = CODE_NONE
+    # (field, P_* slot) pairs that as_array copies; the other slots stay 0. A plain class
+    # attribute in the models (no annotation), so that it is not a dataclass pseudo-field.
+    _slots: ClassVar[tuple[tuple[str, int], ...]] = ()
+
+    def __post_init__(self) -> None:
+        """Validate every field against its declared rule (ValueError naming the field)."""
+        validate_fields(self)
 
     def as_array(self) -> np.ndarray:
         """Return the parameter vector the jitted kernels take (layout ``P_*``)."""
-        return np.zeros(N_PARAMS)
+        p = np.zeros(N_PARAMS)
+        for name, slot in self._slots:
+            p[slot] = getattr(self, name)
+        return p
 
     @functools.cached_property
     def _kernel_params(self) -> np.ndarray:
@@ -288,16 +298,7 @@ class ViscousFriction(_FrictionBase):
 
     f_m: float = _f_m(_SIM)
     code: ClassVar[int] = CODE_VISCOUS
-
-    def __post_init__(self) -> None:
-        """Validate: f_m finite and >= 0."""
-        validate_fields(self)
-
-    def as_array(self) -> np.ndarray:
-        """Return the kernel parameter vector."""
-        p = np.zeros(N_PARAMS)
-        p[P_F_M] = self.f_m
-        return p
+    _slots = (('f_m', P_F_M),)
 
 
 @dataclass(frozen=True)
@@ -307,10 +308,6 @@ class CoulombFriction(_FrictionBase):
     f_c: float = _f_c(_SIM)
     v_eps: float = _v_eps()
     code: ClassVar[int] = CODE_COULOMB
-
-    def __post_init__(self) -> None:
-        """Validate: f_c >= 0, v_eps >= 0, all finite."""
-        validate_fields(self)
 
     def as_array(self) -> np.ndarray:
         """Return the kernel parameter vector (a Stribeck law with f_s = f_c, f_m = 0)."""
@@ -335,20 +332,8 @@ class StribeckFriction(_FrictionBase):
     f_m: float = _f_m(_VAL)
     v_eps: float = _v_eps()
     code: ClassVar[int] = CODE_STRIBECK
-
-    def __post_init__(self) -> None:
-        """Validate: f_c, f_s, f_m, v_eps >= 0, v_s > 0, all finite."""
-        validate_fields(self)
-
-    def as_array(self) -> np.ndarray:
-        """Return the kernel parameter vector."""
-        p = np.zeros(N_PARAMS)
-        p[P_F_M] = self.f_m
-        p[P_F_C] = self.f_c
-        p[P_F_S] = self.f_s
-        p[P_V_S] = self.v_s
-        p[P_V_EPS] = self.v_eps
-        return p
+    _slots = (('f_m', P_F_M), ('f_c', P_F_C), ('f_s', P_F_S), ('v_s', P_V_S),
+              ('v_eps', P_V_EPS))
 
     def model_torque(self, theta_dot):
         """Return the compensator's model g(v) sgn_eps(v) + f_m v [N m] (no stick term)."""
@@ -377,21 +362,8 @@ class LuGreFriction(_FrictionBase):
     v_s: float = _v_s(_SIM)
     f_m: float = _f_m(_SIM)
     code: ClassVar[int] = CODE_LUGRE
-
-    def __post_init__(self) -> None:
-        """Validate: sigma_0, f_c, v_s > 0 (g > 0), sigma_1, f_s, f_m >= 0, all finite."""
-        validate_fields(self)
-
-    def as_array(self) -> np.ndarray:
-        """Return the kernel parameter vector."""
-        p = np.zeros(N_PARAMS)
-        p[P_F_M] = self.f_m
-        p[P_F_C] = self.f_c
-        p[P_F_S] = self.f_s
-        p[P_V_S] = self.v_s
-        p[P_SIGMA_0] = self.sigma_0
-        p[P_SIGMA_1] = self.sigma_1
-        return p
+    _slots = (('f_m', P_F_M), ('f_c', P_F_C), ('f_s', P_F_S), ('v_s', P_V_S),
+              ('sigma_0', P_SIGMA_0), ('sigma_1', P_SIGMA_1))
 
 
 FRICTION_MODELS = ('none', 'viscous', 'coulomb', 'stribeck', 'lugre')
