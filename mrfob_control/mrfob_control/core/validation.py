@@ -13,7 +13,7 @@ broken, so that a ROS wrapper can pass it on as the reason for a rejected parame
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 import dataclasses
 from dataclasses import dataclass
 import math
@@ -27,6 +27,7 @@ __all__ = [
     'Bounds',
     'choice',
     'quantity',
+    'require_entries',
     'require_finite',
     'require_nonnegative',
     'require_positive',
@@ -123,6 +124,21 @@ def require_nonnegative(name: str, value: object) -> float:
 def require_positive_or_inf(name: str, value: object) -> float:
     """Return ``value`` as float if it is > 0 (``inf`` allowed, meaning no limit), else raise."""
     return POSITIVE_OR_INF.check(name, value)
+
+
+def require_entries(name: str, items: Iterable[object], types: type | tuple[type, ...],
+                    what: str | None = None) -> None:
+    """Raise ValueError if an entry of ``items`` is not an instance of ``types``.
+
+    The message reads ``{name} entries must be {what}, got {entry!r}``; ``what`` defaults to
+    the class name(s) of ``types``.
+    """
+    if what is None:
+        what = ' or '.join(t.__name__ for t in (types if isinstance(types, tuple) else (types,)))
+    for item in items:
+        if not isinstance(item, types):
+            msg = f'{name} entries must be {what}, got {item!r}'
+            raise ValueError(msg)
 
 
 def quantity(default: float | None, unit: str, doc: str, *, gt: float | None = None,

@@ -26,7 +26,12 @@ from mrfob_control.core.friction import (
     StribeckFriction,
     ViscousFriction,
 )
-from mrfob_control.core.validation import quantity, require_finite, validate_fields
+from mrfob_control.core.validation import (
+    quantity,
+    require_entries,
+    require_finite,
+    validate_fields,
+)
 from mrfob_sim.core.actuator import ActuatorParams
 
 __all__ = [
@@ -90,10 +95,7 @@ class SurfaceSchedule:
         if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
             msg = f'surface switch times must increase strictly: {self.times}'
             raise ValueError(msg)
-        for p in self.params:
-            if not isinstance(p, SurfaceParams):
-                msg = f'surface schedule entries must be SurfaceParams, got {p!r}'
-                raise ValueError(msg)
+        require_entries('surface schedule', self.params, SurfaceParams)
 
     @classmethod
     def constant(cls, params: SurfaceParams) -> SurfaceSchedule:
@@ -135,15 +137,9 @@ class ArmParams:
             if len(getattr(self, name)) != n:
                 msg = f'{name} needs one entry per joint ({n}), got {len(getattr(self, name))}'
                 raise ValueError(msg)
-        for a in self.actuators:
-            if not isinstance(a, ActuatorParams):
-                msg = f'actuators entries must be ActuatorParams, got {a!r}'
-                raise ValueError(msg)
-        for f in self.frictions:
-            if not isinstance(f, _FRICTIONS):
-                msg = f'frictions entries must be friction models of ' \
-                      f'mrfob_control.core.friction, got {f!r}'
-                raise ValueError(msg)
+        require_entries('actuators', self.actuators, ActuatorParams)
+        require_entries('frictions', self.frictions, _FRICTIONS,
+                        'friction models of mrfob_control.core.friction')
         for i, x in enumerate(self.contact_pose):
             require_finite(f'contact_pose[{i}]', x)
 
