@@ -86,6 +86,8 @@ API (all SI units), one module per section of the derivation:
   runs (:class:`LoopTiming`: period, delay, observer torque, velocity source) with the spring
   end free and the environment locked, the closed-form bound :func:`free_end_bound` and the
   exact stable omega_q range :func:`stable_omega_q`;
+- :mod:`.scan`: :func:`~.scan.passing_run`, the log-grid scan and bisection behind
+  :func:`jr_margin` and :func:`stable_omega_q`;
 - :mod:`.guard`: :func:`check_mrfob_parameters`, the small fast entry point of the runtime
   guard, :func:`sampled_guard_cases`, and :func:`guard`, the guard's rule (an unstable sampled
   loop is refused, continuous time decides passivity, sampled data warns) as one

@@ -54,6 +54,7 @@ from mrfob_control.core.pd import PDParams
 from mrfob_control.core.validation import choice, quantity, validate_fields
 from mrfob_control.core.velocity import DEFAULT_OMEGA_V
 
+from .scan import passing_run
 from .statespace import _plant, _zoh
 from .terminations import (
     Case,
@@ -192,34 +193,14 @@ def stable_omega_q(params: SystemParams, pd: PDParams | PDClosed, timing: LoopTi
     n = int(round(10 * math.log10(hi / lo))) + 1
     grid = sorted({*np.geomspace(lo / T, hi / T, n).tolist(), params.omega_q})
 
-    def ok(log_w: float) -> bool:
-        return _stable(replace(params, omega_q=math.exp(log_w)), pd, timing, terminations, f_m)
+    def ok(omega_q: float) -> bool:
+        return _stable(replace(params, omega_q=omega_q), pd, timing, terminations, f_m)
 
-    logs = [math.log(w) for w in grid]
-    flags = [ok(t) for t in logs]
-    if not any(flags):
+    run = passing_run(ok, grid, rtol, near=params.omega_q)
+    if run is None:
         return None
-    own = logs.index(math.log(params.omega_q))
-    runs = []  # (first, last) index of each run of stable grid points
-    for i, f in enumerate(flags):
-        if f and (i == 0 or not flags[i - 1]):
-            runs.append([i, i])
-        elif f:
-            runs[-1][1] = i
-    i, j = min(runs, key=lambda r: 0 if r[0] <= own <= r[1] else min(abs(own - r[0]),
-                                                                        abs(own - r[1])))
-
-    def bisect(bad: float, good: float) -> float:
-        while abs(good - bad) > rtol:
-            mid = 0.5 * (bad + good)
-            if ok(mid):
-                good = mid
-            else:
-                bad = mid
-        return math.exp(good)
-
-    low = 0.0 if i == 0 else bisect(logs[i - 1], logs[i])
-    high = math.inf if j == len(grid) - 1 else bisect(logs[j + 1], logs[j])
+    low = 0.0 if run.low is None else run.low
+    high = math.inf if run.high is None else run.high
     return low, high
 
 

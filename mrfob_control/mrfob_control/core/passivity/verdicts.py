@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from .port import port_model, PortModel, Positivity, positivity
+from .scan import passing_run
 from .terminations import (
     Case,
     ControlOpen,
@@ -248,31 +249,14 @@ def jr_margin(params: SystemParams, case: Case, sampling: Sampling | None = None
     lo_r, hi_r = ratio_range
     grid = np.logspace(math.log10(lo_r), math.log10(hi_r), 25)
 
-    def ok(log_ratio: float) -> bool:
-        return is_passive(replace(params, J_r=math.exp(log_ratio) * params.J_m), case,
-                           sampling)
+    def ok(ratio: float) -> bool:
+        return is_passive(replace(params, J_r=ratio * params.J_m), case, sampling)
 
-    logs = [math.log(r) for r in grid]
-    flags = [ok(t) for t in logs]
+    run = passing_run(ok, grid, rtol)
     searched = (lo_r * params.J_m, hi_r * params.J_m)
     method = 'log grid (4 per decade) + bisection on the exact test'
-    if not any(flags):
+    if run is None:
         return JrMargin(None, None, searched, False, method)
-    i = flags.index(True)
-    j = i
-    while j + 1 < len(flags) and flags[j + 1]:
-        j += 1
-    interval = not any(flags[j + 1:])
-
-    def bisect(fail: float, good: float) -> float:
-        while abs(good - fail) > rtol:
-            mid = 0.5 * (fail + good)
-            if ok(mid):
-                good = mid
-            else:
-                fail = mid
-        return good
-
-    lo = searched[0] if i == 0 else math.exp(bisect(logs[i - 1], logs[i])) * params.J_m
-    hi = None if j == len(flags) - 1 else math.exp(bisect(logs[j + 1], logs[j])) * params.J_m
-    return JrMargin(lo, hi, searched, interval, method)
+    lo = searched[0] if run.low is None else run.low * params.J_m
+    hi = None if run.high is None else run.high * params.J_m
+    return JrMargin(lo, hi, searched, run.single, method)
