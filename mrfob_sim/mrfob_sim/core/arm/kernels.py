@@ -68,6 +68,23 @@ def contact_force(delta, delta_dot, k_e, d_e):
 
 
 @njit(cache=True)
+def _contact(fns, m_ptr, d_ptr, ctrl, act_length, act_velocity, surface):
+    """Run MuJoCo's position and velocity stages (steps 1, 2 above), then the contact law.
+
+    Writes the surface force into ``ctrl`` (the contact actuator; step 4 maps it onto the
+    joints) and returns (F [N], delta [m], delta_dot [m/s]): what :func:`_rates` and
+    :func:`evaluate` both need of a state.
+    """
+    call_model_data(fns[F_POSITION], m_ptr, d_ptr)
+    call_model_data(fns[F_VELOCITY], m_ptr, d_ptr)
+    delta = act_length[0] - surface[2]
+    delta_dot = act_velocity[0]
+    f_c = contact_force(delta, delta_dot, surface[0], surface[1])
+    ctrl[0] = f_c
+    return f_c, delta, delta_dot
+
+
+@njit(cache=True)
 def _rates(fns, m_ptr, d_ptr, qpos, qvel, qfrc_applied, qfrc_passive, ctrl, act_length,
            act_velocity, qacc_smooth, rot, lnk, tau_m, codes, frp, surface, w, dq, dv, dw):
     """Evaluate the rates at the state in qpos, qvel (already written) and w.
@@ -75,12 +92,7 @@ def _rates(fns, m_ptr, d_ptr, qpos, qvel, qfrc_applied, qfrc_passive, ctrl, act_
     dq, dv receive qpos_dot and qvel_dot, dw the rates of w. Returns nothing.
     """
     n = rot.shape[0]
-    call_model_data(fns[F_POSITION], m_ptr, d_ptr)
-    call_model_data(fns[F_VELOCITY], m_ptr, d_ptr)
-    delta = act_length[0] - surface[2]
-    delta_dot = act_velocity[0]
-    f_c = contact_force(delta, delta_dot, surface[0], surface[1])
-    ctrl[0] = f_c
+    f_c, _, delta_dot = _contact(fns, m_ptr, d_ptr, ctrl, act_length, act_velocity, surface)
     for j in range(n):
         r = rot[j]
         tau_s = qfrc_passive[lnk[j]]
@@ -159,15 +171,8 @@ def evaluate(fns, m_ptr, d_ptr, qpos, qvel, qfrc_passive, ctrl, act_length, act_
     link), tau_frc (the friction at this state for the held tau_m), one column per joint;
     ``contact`` = [F [N], delta [m], delta_dot [m/s]].
     """
-    call_model_data(fns[F_POSITION], m_ptr, d_ptr)
-    call_model_data(fns[F_VELOCITY], m_ptr, d_ptr)
-    delta = act_length[0] - surface[2]
-    delta_dot = act_velocity[0]
-    f_c = contact_force(delta, delta_dot, surface[0], surface[1])
-    ctrl[0] = f_c
-    contact[0] = f_c
-    contact[1] = delta
-    contact[2] = delta_dot
+    contact[0], contact[1], contact[2] = _contact(fns, m_ptr, d_ptr, ctrl, act_length,
+                                                  act_velocity, surface)
     for j in range(rot.shape[0]):
         r = rot[j]
         tau_s = qfrc_passive[lnk[j]]
