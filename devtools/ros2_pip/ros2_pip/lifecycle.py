@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ros2_pip.errors import GraphError
+from ros2_pip.errors import GraphError, NodeNotFoundError
 from ros2_pip.graph import open_graph
 from ros2_pip.names import absolute, is_hidden_name
 from ros2_pip.options import GRAPH, HIDDEN_NODES, NODE, Verb, arg
@@ -18,7 +18,6 @@ from ros2_pip.options import GRAPH, HIDDEN_NODES, NODE, Verb, arg
 __all__ = ['VERBS', 'lifecycle_nodes']
 
 GET_STATE = 'lifecycle_msgs/srv/GetState'
-NOT_FOUND = 'Node not found'
 
 
 def _failed_call(node: str, error: GraphError) -> str:
@@ -33,11 +32,12 @@ def lifecycle_nodes(graph, include_hidden: bool) -> list[str]:
     return sorted(managed & set(graph.node_names(include_hidden)))
 
 
-def _node(graph, args: argparse.Namespace) -> str | None:
+def _node(graph, args: argparse.Namespace) -> str:
+    """Return the lifecycle node's full name; raise NodeNotFoundError if it is not in the graph."""
     node = absolute(args.node_name)
     hidden = is_hidden_name(f'{node}/get_state') and not args.include_hidden_nodes
     if hidden or not graph.find_node(node, args, include_hidden=True, service='get_state'):
-        return None
+        raise NodeNotFoundError
     return node
 
 
@@ -55,10 +55,7 @@ def _nodes(args: argparse.Namespace) -> None:
 def _get(args: argparse.Namespace) -> int | str | None:
     with open_graph(args) as graph:
         if args.node_name:
-            node = _node(graph, args)
-            if node is None:
-                return NOT_FOUND
-            targets = [node]
+            targets = [_node(graph, args)]
         else:
             graph.discovered(args.spin_time)
             targets = lifecycle_nodes(graph, args.include_hidden_nodes)
@@ -79,8 +76,6 @@ def _get(args: argparse.Namespace) -> int | str | None:
 def _list(args: argparse.Namespace) -> str | None:
     with open_graph(args) as graph:
         node = _node(graph, args)
-        if node is None:
-            return NOT_FOUND
         try:
             transitions = graph.call('lifecycle_transitions', node=node, every=args.all)
         except GraphError as error:
@@ -93,8 +88,6 @@ def _list(args: argparse.Namespace) -> str | None:
 def _set(args: argparse.Namespace) -> int | str | None:
     with open_graph(args) as graph:
         node = _node(graph, args)
-        if node is None:
-            return NOT_FOUND
         try:
             available = graph.call('lifecycle_transitions', node=node)
         except GraphError as error:

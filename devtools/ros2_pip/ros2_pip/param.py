@@ -11,6 +11,7 @@ import os
 import re
 import sys
 
+from ros2_pip.errors import NodeNotFoundError
 from ros2_pip.graph import open_graph
 from ros2_pip.names import absolute
 from ros2_pip.options import GRAPH, HIDDEN_NODES, NODE, TIMEOUT, Verb, arg
@@ -30,7 +31,6 @@ TYPE_NAMES = {
     8: ('double array', 'Double values are:'),
     9: ('string array', 'String values are:'),
 }
-NOT_FOUND = 'Node not found'
 
 
 def python_value(tagged: dict):
@@ -40,12 +40,13 @@ def python_value(tagged: dict):
     return tagged['value']
 
 
-def _node(graph, args: argparse.Namespace, timeout: float) -> str | None:
-    """Return the node's full name once it is in the graph, None if it does not appear."""
+def _node(graph, args: argparse.Namespace, timeout: float) -> str:
+    """Return the node's full name once it is in the graph; raise NodeNotFoundError if not."""
     node = absolute(args.node_name)
-    found = graph.find_node(node, args, include_hidden=args.include_hidden_nodes,
-                            timeout=timeout, service='get_parameters')
-    return node if found else None
+    if not graph.find_node(node, args, include_hidden=args.include_hidden_nodes,
+                           timeout=timeout, service='get_parameters'):
+        raise NodeNotFoundError
+    return node
 
 
 # --------------------------------------------------------------------------- verbs
@@ -55,10 +56,7 @@ def _list(args: argparse.Namespace) -> str | None:
     pattern = re.compile(args.filter[0]) if args.filter else None
     with open_graph(args) as graph:
         if args.node_name:
-            node = _node(graph, args, timeout=0.0)
-            if node is None:
-                return NOT_FOUND
-            targets = [node]
+            targets = [_node(graph, args, timeout=0.0)]
         else:
             graph.discovered(args.spin_time)
             with_services = {name[:-len('/list_parameters')] for name, _ in
@@ -84,8 +82,6 @@ def _list(args: argparse.Namespace) -> str | None:
 def _get(args: argparse.Namespace) -> str | None:
     with open_graph(args) as graph:
         node = _node(graph, args, args.timeout)
-        if node is None:
-            return NOT_FOUND
         values = graph.call('param_get', node=node, names=[args.parameter_name])
     if not values:
         return 'Parameter not set'
@@ -105,8 +101,6 @@ def _get(args: argparse.Namespace) -> str | None:
 def _set(args: argparse.Namespace) -> str | None:
     with open_graph(args) as graph:
         node = _node(graph, args, args.timeout)
-        if node is None:
-            return NOT_FOUND
         ok, reason = graph.call('param_set', node=node, name=args.parameter_name,
                                 value=args.value)
     # A refusal is reported but is not a failure of the command (exit 0), as in ros2cli:
@@ -121,8 +115,6 @@ def _set(args: argparse.Namespace) -> str | None:
 def _describe(args: argparse.Namespace) -> str | None:
     with open_graph(args) as graph:
         node = _node(graph, args, args.timeout)
-        if node is None:
-            return NOT_FOUND
         descriptors = graph.call('param_describe', node=node, names=args.parameter_names)
     for d in descriptors:
         print(f'Parameter name: {d["name"]}')
@@ -159,8 +151,6 @@ def _dump(args: argparse.Namespace) -> str | None:
 
     with open_graph(args) as graph:
         node = _node(graph, args, args.timeout)
-        if node is None:
-            return NOT_FOUND
         names = sorted(graph.call('param_list', node=node))
         values = [python_value(v) for v in graph.call('param_get', node=node, names=names)]
     tree = {node: {'ros__parameters': _nested(names, values)}}
@@ -171,8 +161,6 @@ def _dump(args: argparse.Namespace) -> str | None:
 def _load(args: argparse.Namespace) -> str | None:
     with open_graph(args) as graph:
         node = _node(graph, args, args.timeout)
-        if node is None:
-            return NOT_FOUND
         results = graph.call('param_load', node=node, path=os.path.abspath(args.parameter_file),
                              use_wildcard=not args.no_use_wildcard)
     for name, ok, reason in results:
