@@ -7,7 +7,8 @@ omega_d 628.3 rad/s, J_m 0.14, k 58; ``mrfob_control/config/validation.yaml``):
    whole loop (free and locked, PD, f_r);
 2. the model against time-domain runs with the project's kernels 0.5 % on each side of the
    bound: the controller's ``ForceController`` (controller_step) on the simulator's RK4
-   actuator, and the offline runner itself (lockstep's loop) against a 1e9 kg m^2 environment;
+   actuator (``mrfob_tools.offline.sampled_loop``), and the offline runner itself (lockstep's
+   loop) against a 1e9 kg m^2 environment;
 3. the worst pole over passive environments between the two terminations (J_e, k_e, d_e);
 4. the loop of a starved real-time controller: ticks dt apart with P, D and omega_q scaled by
    ``compensation.gain_scale`` (gain_scale_interval 2 ms);
@@ -24,7 +25,7 @@ import math
 
 import numpy as np
 
-from mrfob_control.core.compensation import ControllerParams, ForceController, gain_scale
+from mrfob_control.core.compensation import ControllerParams, gain_scale
 from mrfob_control.core.friction import NoFriction
 from mrfob_control.core.passivity import (
     EnvironmentImpedance,
@@ -41,8 +42,8 @@ from mrfob_control.core.pd import PDParams
 from mrfob_sim.core.actuator import ActuatorParams
 from mrfob_sim.core.environment import EnvironmentParams, EnvironmentSchedule
 from mrfob_sim.core.integrator import N_STATE
-from mrfob_sim.core.plant import ActuatorSim
 from mrfob_tools.offline.runner import PlantSetup, simulate
+from mrfob_tools.offline.sampled_loop import FREE_END_K, run_sampled_loop
 
 J_M, K, T = 0.14, 58.0, 5e-4
 J_R, F_R, OMEGA_Q = 0.154, 0.26, 2 * math.pi * 20
@@ -72,22 +73,9 @@ def bounds() -> None:
         print(f'| {label} | {c} | {high:.6g} [{J_R * high * T / J_M:.4g}] |')
 
 
-def _run(omega_q: float, locked: bool, timing: LoopTiming, n: int = 3000) -> np.ndarray:
-    k = K if locked else 1e-9
-    sim = ActuatorSim(ActuatorParams(J_m=J_M, k=k), h=T / 20)
-    sim.x[1] = 1.0  # theta_dot = 1 rad/s at the start, tau_ref = 0
-    ctl = ForceController(ControllerParams(compensation='mrfob', J_r=J_R, f_r=0.0,
-                                           omega_q=omega_q, pd=PD))
-    queue, applied, out = [0.0] * timing.delay, 0.0, np.empty(n)
-    for i in range(n):
-        use = timing.observer_torque == 'applied' and i > 0
-        tau_c = ctl.update(0.0, k * sim.x[0], sim.x[0], sim.x[1], T,
-                           tau_applied=applied if use else None)
-        queue.append(tau_c)
-        applied = queue.pop(0)
-        sim.step(applied, 0.0, 0.0, T)
-        out[i] = tau_c
-    return out
+def _run(omega_q: float, locked: bool, timing: LoopTiming) -> np.ndarray:
+    ctl = ControllerParams(compensation='mrfob', J_r=J_R, f_r=0.0, omega_q=omega_q, pd=PD)
+    return run_sampled_loop(ctl, timing, J_M, K if locked else FREE_END_K, 3000)
 
 
 def _rate(x: np.ndarray) -> float:

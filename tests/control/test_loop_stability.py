@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from mrfob_control.core.compensation import ControllerParams, ForceController
+from mrfob_control.core.compensation import ControllerParams
 from mrfob_control.core.passivity import (
     EnvironmentLocked,
     free_end_bound,
@@ -27,8 +27,7 @@ from mrfob_control.core.passivity import (
     SystemParams,
 )
 from mrfob_control.core.pd import PDParams
-from mrfob_sim.core.actuator import ActuatorParams
-from mrfob_sim.core.plant import ActuatorSim
+from mrfob_tools.offline.sampled_loop import FREE_END_K, run_sampled_loop
 
 J_M, K, T = 0.14, 58.0, 5e-4  # Table I, 2 kHz
 TIMINGS = {
@@ -133,32 +132,15 @@ def test_pd_instability_is_found_on_the_locked_end_only():
 
 
 # ------------------------------------------------------------------ time domain
-def _run(omega_q: float, environment: str, timing: LoopTiming, n: int = 3000) -> np.ndarray:
-    """Return the command tau_m[k] of a run of the core's controller on the RK4 actuator.
+def _run(omega_q: float, environment: str, timing: LoopTiming) -> np.ndarray:
+    """Return the commands tau_m[k] of 3000 ticks of the core's controller on the RK4 actuator.
 
-    ForceController.update is controller_step (the nodes' and the offline runner's kernel);
-    ActuatorSim the simulator's RK4 with q = q_dot = 0 (locked) or a spring of 1e-9 N m/rad
-    (free end). Started at theta_dot = 1 rad/s, tau_ref = 0.
+    ``run_sampled_loop``: ForceController.update is controller_step (the nodes' and the offline
+    runner's kernel), ActuatorSim the simulator's RK4 with q = q_dot = 0 (locked) or a spring
+    of FREE_END_K (free end). Started at theta_dot = 1 rad/s, tau_ref = 0.
     """
-    k = K if environment == 'locked' else 1e-9
-    sim = ActuatorSim(ActuatorParams(J_m=J_M, k=k), h=T / 20)
-    sim.x[1] = 1.0
-    ctl = ForceController(ControllerParams(compensation='mrfob', J_r=0.154, f_r=0.0,
-                                           omega_q=omega_q, velocity=timing.velocity))
-    queue = [0.0] * timing.delay  # commands computed, not yet applied
-    applied = 0.0
-    out = np.empty(n)
-    for i in range(n):
-        theta, theta_dot = sim.x[0], sim.x[1]
-        tau_e = k * theta
-        use = timing.observer_torque == 'applied' and i > 0
-        tau_c = ctl.update(0.0, tau_e, theta, theta_dot, T,
-                           tau_applied=applied if use else None)
-        queue.append(tau_c)
-        applied = queue.pop(0)
-        sim.step(applied, 0.0, 0.0, T)
-        out[i] = tau_c
-    return out
+    ctl = ControllerParams(compensation='mrfob', J_r=0.154, f_r=0.0, omega_q=omega_q)
+    return run_sampled_loop(ctl, timing, J_M, K if environment == 'locked' else FREE_END_K, 3000)
 
 
 def _rate(x: np.ndarray) -> float:
