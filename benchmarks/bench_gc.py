@@ -93,7 +93,8 @@ def main(argv=None) -> int:
     print(f'\nobjects frozen at the steady state: {state.get("frozen", 0)}'
           + (' (unfrozen after 2 s)' if args.unfrozen else ''))
     for way, ms in forced.items():
-        print(f'forced full pass, {way:8s}: ' + ', '.join(f'{d:.1f}' for d in ms) + ' ms')
+        if ms:
+            print(f'forced full pass, {way:8s}: ' + ', '.join(f'{d:.1f}' for d in ms) + ' ms')
     print('gen-2 passes of the collector itself (t [s], ms): '
           + (', '.join(f'{t:.1f} s {d:.1f}' for t, d in own) or 'none'))
     return status or 0
