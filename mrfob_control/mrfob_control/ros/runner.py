@@ -74,11 +74,12 @@ def spin_nodes(nodes: Sequence[Node], until: Callable[[], bool] | None = None,
     timer = nodes[0].create_timer(timeout_sec, check,
                                   clock=Clock(clock_type=ClockType.STEADY_TIME)) \
         if nodes else None
-    # What start-up made (modules, nodes, numba dispatchers: ~150k objects in a composed
-    # process) is kept for the whole run, yet each full pass of the garbage collector scanned
-    # it again: 43-59 ms with every callback of the process stopped, longer than the
-    # actuator's command_timeout (benchmarks/bench_gc.py). Frozen, a pass scans only what the
-    # run itself keeps; unfrozen at the end, so that a process spinning again can free it.
+    # What start-up made (modules, nodes, numba dispatchers: ~144k objects in a composed
+    # process) is kept for the whole run, yet each full pass of the garbage collector would
+    # scan it again: 86-88 ms with every callback of the process stopped, longer than the
+    # actuator's command_timeout (benchmarks/bench_gc.py; frozen 0.3 ms). Frozen, a pass
+    # scans only what the run itself keeps; unfrozen at the end, so that a process spinning
+    # again can free it.
     gc.collect()
     gc.freeze()
     try:
