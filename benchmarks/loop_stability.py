@@ -14,7 +14,7 @@ omega_d 628.3 rad/s, J_m 0.14, k 58; ``mrfob_control/config/validation.yaml``):
    ``compensation.gain_scale`` (gain_scale_interval 2 ms);
 5. whether a stable set can fail the guard's sampled-data passivity check (the warning).
 
-Never asserts (tests/control/test_loop_stability.py does); about a minute.
+Never asserts (tests/control/test_loop_stability.py does); a few seconds.
 
     scripts/in_env python benchmarks/loop_stability.py
 """
