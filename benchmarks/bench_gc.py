@@ -36,11 +36,9 @@ def main(argv=None) -> int:
                    help='unfreeze after 2 s and only time what the collector does itself')
     args = p.parse_args(argv)
 
-    from mrfob_tools.ros_domains import claim_domain_ids
+    from mrfob_tools.ros_domains import use_own_domain
 
-    claim = claim_domain_ids(1)
-    os.environ['ROS_DOMAIN_ID'] = str(claim.ids[0])
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    claim = use_own_domain()
     t0 = time.perf_counter()
     own, forced = [], {'frozen': [], 'unfrozen': []}
     state = {'start': 0.0, 'forcing': False}

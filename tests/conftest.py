@@ -1,7 +1,7 @@
 """Session-wide test isolation: every test process gets its own ROS 2 domain on localhost only.
 
 A free ``ROS_DOMAIN_ID`` is claimed with an exclusive lock file
-(:func:`mrfob_tools.ros_domains.claim_domain_ids`), held for the whole session, so two test
+(:func:`mrfob_tools.ros_domains.use_own_domain`), held for the whole session, so two test
 runs on one machine (two developers, CI beside a session) and the pytest-xdist workers of one
 run never see each other's nodes; discovery is limited to this host. Child processes
 (``ros2 run ...``) inherit both.
@@ -13,7 +13,7 @@ import os
 
 import pytest
 
-from mrfob_tools.ros_domains import claim_domain_ids
+from mrfob_tools.ros_domains import use_own_domain
 
 _claim = None  # this process's domain, held for the whole session
 # The longest test files, longest first (per-file sums of `pytest --durations=0`: minutes each
@@ -39,11 +39,7 @@ def pytest_configure(config) -> None:
     global _claim
     # Every pytest-xdist worker is a process of its own and claims its own domain here (the
     # one it inherits from the controller is skipped: held by the controller).
-    _claim = claim_domain_ids(1)
-    os.environ['ROS_DOMAIN_ID'] = str(_claim.ids[0])
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    os.environ.pop('ROS_STATIC_PEERS', None)
-    os.environ.pop('ROS_LOCALHOST_ONLY', None)  # deprecated in Jazzy; the range above rules
+    _claim = use_own_domain()
 
 
 def pytest_collection_modifyitems(session, config, items) -> None:

@@ -15,7 +15,6 @@ four nodes in lockstep, the arm), every Fig. 7 controller and every arm controll
 from __future__ import annotations
 
 import dataclasses
-import os
 import sys
 import time
 
@@ -49,15 +48,11 @@ def compile_kernels(log=print) -> None:
     log(f'kernel cache: arm ({time.monotonic() - t2:.0f} s)')
 
 
-def main(argv=None) -> int:
+def main() -> int:
     """Compile; 0, or 1 with the error in one line (the kernels then compile on first use)."""
-    del argv
-    from mrfob_tools.ros_domains import claim_domain_ids
+    from mrfob_tools.ros_domains import use_own_domain
 
-    # The nodes' few steps run in a ROS domain of their own, seen by no other run here.
-    claim = claim_domain_ids(1)
-    os.environ['ROS_DOMAIN_ID'] = str(claim.ids[0])
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    claim = use_own_domain()  # the nodes' few steps, seen by no other run here
     try:
         compile_kernels()
     except Exception as exc:  # noqa: BLE001 (a warning: nothing is lost, only time)

@@ -18,7 +18,7 @@ from pathlib import Path
 import tempfile
 from typing import IO
 
-__all__ = ['DOMAIN_IDS', 'DomainClaim', 'claim_domain_ids', 'lock_dir']
+__all__ = ['DOMAIN_IDS', 'DomainClaim', 'claim_domain_ids', 'lock_dir', 'use_own_domain']
 
 DOMAIN_IDS = range(1, 101)
 
@@ -85,4 +85,20 @@ def claim_domain_ids(n: int, *, avoid: Iterable[int] = ()) -> DomainClaim:
         msg = (f'only {len(claim.ids)} of {n} ROS domain ids in {DOMAIN_IDS.start}..'
                f'{DOMAIN_IDS.stop - 1} are free (lock files in {folder})')
         raise RuntimeError(msg)
+    return claim
+
+
+def use_own_domain() -> DomainClaim:
+    """Claim one free domain id and make it this process's: seen by no other run here.
+
+    Sets ``ROS_DOMAIN_ID`` to it and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, and drops
+    ``ROS_STATIC_PEERS`` and the deprecated ``ROS_LOCALHOST_ONLY`` (the range rules), for the
+    nodes of this process and its children; call it before rclpy creates a context. The id is
+    held until the claim is released or the process ends.
+    """
+    claim = claim_domain_ids(1)
+    os.environ['ROS_DOMAIN_ID'] = str(claim.ids[0])
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.pop('ROS_STATIC_PEERS', None)
+    os.environ.pop('ROS_LOCALHOST_ONLY', None)
     return claim
