@@ -57,6 +57,7 @@ def test_parameter_service_rejects_invalid_values_and_keeps_previous(ros):
     assert all(m.tau_ref == pytest.approx(1.25) for m in received)
 
 
+@pytest.mark.serial  # a rate over 3 s of wall time: a starved worker misses whole periods
 def test_heartbeat_keeps_its_rate_when_every_callback_runs_late(ros):
     """Callbacks 0-15 ms late (a busy executor) still give 1 / HEARTBEAT on average.
 

@@ -130,6 +130,7 @@ def _publish_to(proc, ros, seconds: float, rate: float = 500.0) -> _Publisher:
     return pub
 
 
+@pytest.mark.serial  # best-effort messages at a real-time rate: 90 % of them must arrive
 def test_ros2_run_record_closes_the_bag_on_sigint_and_prints_counters(ros, tmp_path):
     """After SIGINT: exit 0, a closed MCAP with summary, and counters equal to the bag's counts."""
     bag = tmp_path / 'run'
@@ -154,6 +155,7 @@ def test_ros2_run_record_closes_the_bag_on_sigint_and_prints_counters(ros, tmp_p
     assert ticks == sorted(ticks) and len(ticks) >= 0.9 * pub.k
 
 
+@pytest.mark.serial  # 500 Hz for 2 s and a bound in seconds on what the kill loses
 def test_sigkilled_recorder_leaves_a_bag_recovered_up_to_the_last_chunk(ros, tmp_path):
     """After SIGKILL, recovery returns an in-order prefix missing at most the last chunk.
 
