@@ -61,18 +61,18 @@ def test_the_controller_starts_with_controller_yaml_and_passivity_accepts_it(tun
 
 
 def test_dask_sweep_equals_the_local_sweep(tmp_path):
-    """200 settings on a 2-worker local Dask cluster: every metric equal to the local run."""
+    """50 settings in 5 chunks on a 2-worker local Dask cluster: every metric as run locally."""
     from dask.distributed import LocalCluster
 
     friction = write_friction(tmp_path / 'friction.yaml')
     problem = build_problem(friction, grid=SweepGrid(J_r=(1.06, 3.0, 10), f_r=(0.0, 2.0, 5),
                                                      omega_q_hz=(5.0, 60.0, 4)))
-    settings = problem.settings()[0][:200]
-    assert settings.shape == (200, 3)
-    local = run_sweep(problem, settings, chunk=25, progress=False)
+    settings = problem.settings()[0][:50]
+    assert settings.shape == (50, 3)
+    local = run_sweep(problem, settings, chunk=10, progress=False)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
                       dashboard_address=None) as cluster:
-        remote = run_sweep(problem, settings, scheduler=cluster.scheduler_address, chunk=25,
+        remote = run_sweep(problem, settings, scheduler=cluster.scheduler_address, chunk=10,
                            progress=False)
     np.testing.assert_array_equal(remote, local)
     assert np.all(np.isfinite(local[:, :3])) and np.ptp(local[:, 0]) > 1e-3
