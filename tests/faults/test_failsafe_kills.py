@@ -1,4 +1,4 @@
-"""SIGKILL the controller, then the environment, 3 times each: zero torque within a bound.
+"""SIGKILL the controller, then the environment, twice each: zero torque within a bound.
 
 The kill-to-zero-torque path of benchmarks/bench_failsafe.py on a small count: the four nodes as
 ``ros2 run`` processes at 2 kHz with the validation presets and the nodes' default transport
@@ -25,7 +25,7 @@ import pytest
 
 pytestmark = pytest.mark.serial  # zero torque within a real-time bound after a kill
 
-KILLS = 3
+KILLS = 2  # per node and path: a check; the benchmark's 30 per row give the figures
 # The margin covers a loaded CI machine; a shared-memory stall (~1000 ms) and a raised 1 s
 # timeout stay far outside it (benchmarks/bench_failsafe.py measures the delays).
 MARGIN = 0.1  # s
