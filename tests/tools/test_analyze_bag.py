@@ -156,6 +156,30 @@ def test_controller_ticks_missing_from_the_bag_are_noted(tmp_path):
         f'transport or by the recorder; {keep.sum()} present)']
 
 
+@pytest.mark.parametrize('lag', [0.0, 0.6])
+def test_ground_truth_a_loop_latency_before_each_tick_is_that_ticks(tmp_path, lag):
+    """A period's ground truth, stamped ``lag`` T before its tick, is that tick's.
+
+    lag 0: lockstep; 0.6: a real-time loop latency. A tick whose sample is not there (here: it
+    came after the tick) is missing, not given the previous period's, (1 + lag) T before it.
+    """
+    t, one = _run()
+    e_frc = 0.8 * t
+    e_frc[-1] = np.nan  # the last tick starts no period
+    truth_t = t - lag * T
+    truth_t[100] = t[100] + 0.2 * T
+    ctrl = {'tau_ref': one, 'tau_e': one, 'tau_err': 0.0 * one, 'mode': 'none'}
+    write_run_bag(tmp_path / 'rt', t, ctrl, ground_truth={'tau_frc': 0.4 * one, 'e_frc': e_frc},
+                  ground_truth_t=truth_t)
+    run = load_run(tmp_path / 'rt')
+    assert np.isnan(run.E_frc[100]) and np.isnan(run.E_frc[-1])
+    others = np.delete(np.arange(t.size - 1), 100)
+    np.testing.assert_array_equal(run.E_frc[others], e_frc[others])
+    assert [n for n in run.notes if n.startswith('ground truth missing')] == [
+        'ground truth missing at 1 of 8000 ticks (energy metrics use the ticks where it is '
+        'present)']
+
+
 @pytest.mark.parametrize(('gaps', 'note'), [
     ((), None), ((100, 200, 300), 'ground truth missing at 3 of 8000 ticks')])
 def test_only_real_ground_truth_gaps_are_noted(tmp_path, gaps, note):

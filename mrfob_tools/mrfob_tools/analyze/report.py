@@ -125,8 +125,8 @@ READING = (
     'yes" is a transient of this run, not a contradiction; a lasting negative trend is what '
     'Fig. 4a shows for a non-passive J_r. The RMSE is over the ticks that used an input (the '
     '"excluded" ticks ran on stale input or a lost environment); energies are left out (-) '
-    'where ground truth pairs with fewer than 99 % of the ticks (real-time runs stamp truth '
-    'and ticks apart).')
+    'where ground truth pairs with fewer than 99 % of the ticks (in real time a tick that '
+    'came more than 0.9 of a period after its plant period began has none).')
 
 
 def _event_rows(rep: RunReport) -> list[list[str]]:

@@ -152,8 +152,9 @@ def _reduce_finite(values, how: Callable = np.mean) -> float | None:
     return float(how(a)) if a.size else None
 
 
-# Energies only where ground truth pairs with nearly every tick (real-time runs stamp truth and
-# ticks on separate timers, so most ticks have none): else the segment says how much there was.
+# Energies only where ground truth pairs with nearly every tick (in real time a late or stale
+# tick, more than 0.9 T after its plant period began, has none): else the segment says how
+# much there was.
 _TRUTH_SHARE = 0.99
 
 

@@ -111,6 +111,7 @@ def _stamps(t_ns: np.ndarray) -> dict[str, np.ndarray]:
 
 def write_run_bag(path: Path | str, t: np.ndarray, controller: Mapping[str, object], *,
                   ground_truth: Mapping[str, object] | None = None,
+                  ground_truth_t: np.ndarray | None = None,
                   environment: Mapping[str, object] | None = None,
                   parameter_events: Sequence[tuple[float, str, dict]] = (),
                   t0_ns: int = 1_000_000_000, storage: str = 'mcap',
@@ -119,7 +120,9 @@ def write_run_bag(path: Path | str, t: np.ndarray, controller: Mapping[str, obje
 
     ``controller`` / ``ground_truth`` / ``environment``: ControllerState / SimGroundTruth /
     EnvironmentState field values (scalars or arrays like ``t``); a string field that changes
-    (e.g. ``mode``) is written in runs of constant value. ``parameter_events``:
+    (e.g. ``mode``) is written in runs of constant value. ``ground_truth_t``: the ground
+    truth's own times [s] (as many as ``t``; default ``t``), e.g. the plant's period starts a
+    loop latency before the controller's ticks in real time. ``parameter_events``:
     (t [s], node, {name: value}) changes published on /parameter_events. Bag timestamps equal
     the header stamps. Returns the bag path.
     """
@@ -127,16 +130,21 @@ def write_run_bag(path: Path | str, t: np.ndarray, controller: Mapping[str, obje
     t_ns = t0_ns + np.round(np.asarray(t) * 1e9).astype(np.int64)
     n = t_ns.size
     with BagWriter(path, storage=storage, typestore=store, **writer_options) as w:
+        gt_ns = t_ns if ground_truth_t is None else \
+            t0_ns + np.round(np.asarray(ground_truth_t) * 1e9).astype(np.int64)
         streams = []
-        for topic, msgtype, values in (
-                ('/controller_state', 'mrfob_interfaces/msg/ControllerState', controller),
-                ('/sim_ground_truth', 'mrfob_interfaces/msg/SimGroundTruth', ground_truth),
-                ('/environment_state', 'mrfob_interfaces/msg/EnvironmentState', environment)):
+        for topic, msgtype, values, stamps in (
+                ('/controller_state', 'mrfob_interfaces/msg/ControllerState', controller,
+                 t_ns),
+                ('/sim_ground_truth', 'mrfob_interfaces/msg/SimGroundTruth', ground_truth,
+                 gt_ns),
+                ('/environment_state', 'mrfob_interfaces/msg/EnvironmentState', environment,
+                 t_ns)):
             if values is None:
                 continue
             conn = w.add_connection(topic, msgtype)
-            streams.append((conn, _encode_runs(msgtype, n, {**values, **_stamps(t_ns)},
-                                               store)))
+            streams.append((conn, stamps, _encode_runs(msgtype, n, {**values, **_stamps(stamps)},
+                                                       store)))
         events = []
         if parameter_events:
             pe = w.add_connection('/parameter_events', 'rcl_interfaces/msg/ParameterEvent')
@@ -148,8 +156,8 @@ def write_run_bag(path: Path | str, t: np.ndarray, controller: Mapping[str, obje
             while k < len(events) and events[k][0] <= t_ns[i]:
                 w.write(pe, events[k][0], events[k][1])
                 k += 1
-            for conn, datas in streams:
-                w.write(conn, int(t_ns[i]), datas[i])
+            for conn, stamps, datas in streams:
+                w.write(conn, int(stamps[i]), datas[i])
         for stamp, data in events[k:]:
             w.write(pe, stamp, data)
     return Path(path)
