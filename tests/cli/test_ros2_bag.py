@@ -185,6 +185,7 @@ def test_record_errors(tmp_path, ros2_exe, cli_env):
 # --------------------------------------------------------------------------- play
 
 
+@pytest.mark.serial  # the recorded span at --rate 2, in wall time
 def test_play_into_a_second_recorder_reproduces_the_counts(tmp_path, ros2_exe, cli_env):
     """A played bag recorded again: the same 150 + 150 messages and both /controller events."""
     original = _write_run(tmp_path / 'original')
@@ -215,6 +216,7 @@ def test_play_into_a_second_recorder_reproduces_the_counts(tmp_path, ros2_exe, c
     assert abs(span - 1.49 / 2) < 0.25, span  # the recorded timing at rate 2
 
 
+@pytest.mark.serial  # --clock 50: clock messages counted over wall time
 def test_play_topics_filter_and_clock(ros, tmp_path, ros2_exe, cli_env):
     """--topics plays only /controller_state; --clock 50 publishes bag time at about 50 Hz."""
     from mrfob_interfaces.msg import ControllerState, EnvironmentState

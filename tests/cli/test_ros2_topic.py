@@ -199,6 +199,7 @@ def test_echo_adapts_to_a_reliable_transient_local_publisher(ros, ros2_exe, cli_
 # --------------------------------------------------------------------------- hz
 
 
+@pytest.mark.serial  # a 20 Hz rate within 5 %, over wall time
 def test_hz_reports_the_reference_rate_within_5_percent(ros2_exe, cli_env, reference):
     """Three blocks of ros2cli's hz layout; the last average rate is 50 Hz +- 5 %."""
     process = start_ros2(ros2_exe, cli_env, 'topic', 'hz', '/tau_ref', '--window', '100')
