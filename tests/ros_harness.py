@@ -6,6 +6,7 @@ Shared by every test folder through the ``ros`` fixture of ``tests/conftest.py``
 from __future__ import annotations
 
 from collections.abc import Callable
+import gc
 import time
 
 import rclpy
@@ -27,6 +28,11 @@ class RosHarness:
         self.executor = SingleThreadedExecutor(context=self.context)
         self._executors = {self.context: self.executor}
         self.nodes = []
+        # As the nodes' own processes spin (mrfob_control.ros.runner.spin_nodes): what the
+        # test process holds is kept out of the collector's full passes, each ~90 ms here with
+        # every callback stopped (seen: the real-time arm test's tool bounced off the surface).
+        # No collect first (~0.1 s per test); what was garbage is freed after close().
+        gc.freeze()
 
     def other_context(self):
         """Return a new context, spun with the first (nodes of it go through :meth:`add`)."""
@@ -80,3 +86,4 @@ class RosHarness:
         for context, executor in self._executors.items():
             executor.shutdown()
             rclpy.try_shutdown(context=context)
+        gc.unfreeze()

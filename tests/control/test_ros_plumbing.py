@@ -135,6 +135,7 @@ def test_spin_nodes_freezes_what_start_up_made_while_it_spins(ros):
 
     node = ros.add(Node('freeze_probe', context=ros.context))
     during = []
+    gc.unfreeze()  # the harness freezes as spin_nodes does: start from nothing frozen
     assert gc.get_freeze_count() == 0
     spin_nodes([node], until=lambda: during.append(gc.get_freeze_count()) or len(during) > 2,
                timeout_sec=0.01, context=ros.context)
