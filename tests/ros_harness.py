@@ -29,9 +29,10 @@ class RosHarness:
         self._executors = {self.context: self.executor}
         self.nodes = []
         # As the nodes' own processes spin (mrfob_control.ros.runner.spin_nodes): what the
-        # test process holds is kept out of the collector's full passes, each ~90 ms here with
-        # every callback stopped (seen: the real-time arm test's tool bounced off the surface).
-        # No collect first (~0.1 s per test); what was garbage is freed after close().
+        # test process holds is kept out of the collector's full passes, which stop every
+        # callback for longer than a real-time test's timeouts (benchmarks/bench_gc.py).
+        # No collect first, which would cost each test a full pass; garbage frozen with the
+        # rest is freed after close().
         gc.freeze()
 
     def other_context(self):

@@ -259,10 +259,10 @@ def load_run(path: Path | str, *, recover: bool = False, label: str | None = Non
     has_truth = bool(gt_topic and raw[gt_topic].data)
     if has_truth:
         # Ground truth is stamped at the start of the plant period a tick acts in; in real
-        # time the tick follows it by the loop latency, a good part of a period at 2 kHz (half
-        # a period lost 13 % of an idle run's ticks). 0.9 T and not T: in lockstep the
+        # time the tick follows it by the loop latency, at 2 kHz often half a period or more
+        # (loop latency in docs/benchmarks.md). 0.9 T and not T: in lockstep the
         # previous period's sample is exactly T before a tick and must not stand in for a
-        # lost one.
+        # lost one (tests/tools/test_analyze_bag.py).
         gt = _at_ticks(ts, *_read_sorted(bag, raw, path, gt_topic, _GT), ('tau_frc', 'e_frc'),
                        0.9 * period_ns)
         tau_frc, e_frc = gt['tau_frc'], gt['e_frc']

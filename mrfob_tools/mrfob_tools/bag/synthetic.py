@@ -127,11 +127,14 @@ def write_run_bag(path: Path | str, t: np.ndarray, controller: Mapping[str, obje
     the header stamps. Returns the bag path.
     """
     store = typestore or mrfob_typestore()
-    t_ns = t0_ns + np.round(np.asarray(t) * 1e9).astype(np.int64)
+
+    def stamps_of(times) -> np.ndarray:
+        return t0_ns + np.round(np.asarray(times) * 1e9).astype(np.int64)
+
+    t_ns = stamps_of(t)
+    gt_ns = t_ns if ground_truth_t is None else stamps_of(ground_truth_t)
     n = t_ns.size
     with BagWriter(path, storage=storage, typestore=store, **writer_options) as w:
-        gt_ns = t_ns if ground_truth_t is None else \
-            t0_ns + np.round(np.asarray(ground_truth_t) * 1e9).astype(np.int64)
         streams = []
         for topic, msgtype, values, stamps in (
                 ('/controller_state', 'mrfob_interfaces/msg/ControllerState', controller,
