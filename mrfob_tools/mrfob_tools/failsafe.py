@@ -8,7 +8,8 @@ and reception times (system clock), so the figures do not depend on how fast the
   in between, and returns each kill-to-flag delay: the first state received with
   ``command_timeout`` / ``environment_lost`` and tau_m = 0 (the actuator's decision plus one
   send, so a send blocked behind a dead peer shows in it), and the loop's health before the
-  kills (states per second, ``loop_latency`` percentiles);
+  kills (states per second, ``loop_latency`` percentiles); :func:`run_kill_phases` does so
+  for several parameter sets on one stack, restarting only what a set changes;
 - :func:`arrival_gaps` records an undisturbed loop and returns, per second, the longest gap
   between command arrivals and between environment states as the actuator measures them
   (its /diagnostics): what ``command_timeout`` and ``environment_timeout`` must exceed.
@@ -30,7 +31,8 @@ import numpy as np
 from mrfob_tools.presets import installed_config
 from mrfob_tools.processes import signal_group, start_group, stop_groups
 
-__all__ = ['FLAG', 'LAYOUTS', 'LoopProcesses', 'OVER_MS', 'Probe', 'arrival_gaps', 'run_kills']
+__all__ = ['FLAG', 'LAYOUTS', 'LoopProcesses', 'OVER_MS', 'Probe', 'arrival_gaps',
+           'run_kill_phases', 'run_kills']
 
 NODES = {
     'controller': ('mrfob_control', 'controller', 'mrfob_control'),
@@ -81,6 +83,15 @@ class LoopProcesses:
             pkg, exe, _ = NODES[name]
             cmd = ['ros2', 'run', pkg, exe]
         self.procs[name] = start_group([*cmd, '--ros-args', *args], log=log, env=self.env)
+
+    def process_of(self, node: str) -> str:
+        """Return the name of the process that runs ``node``."""
+        return 'plant' if node in _COMPOSED and 'plant' in self.names else node
+
+    def restart(self, name: str) -> None:
+        """Stop process ``name`` (SIGINT, SIGKILL after 15 s) and start it again."""
+        stop_groups([self.procs[name]], grace=15.0)
+        self.start(name)
 
     def kill(self, name: str) -> int:
         """SIGKILL ``name``'s group; return the wall time of the kill [ns, system clock]."""
@@ -146,10 +157,13 @@ class Probe:
                 return True
         return False
 
-    def clean_for(self, seconds: float, flags=(2, 3), timeout: float = 60.0) -> bool:
+    def clean_for(self, seconds: float, flags=(2, 3), timeout: float = 60.0,
+                  since_ns: int = 0) -> bool:
         """Wait until the last ``seconds`` of states carry none of ``flags`` and keep coming.
 
-        ``flags``: row indices (2 command_timeout, 3 environment_lost).
+        ``flags``: row indices (2 command_timeout, 3 environment_lost). ``since_ns``: those
+        seconds must all be received after this time [ns, system clock], e.g. a restart of the
+        actuator, whose last states before it would pass for a clean loop.
         """
         def ok() -> bool:
             # Judged on the middleware's receive times, not on when this process took the
@@ -157,9 +171,10 @@ class Probe:
             newest = self.rows[-1][0]
             if newest < time.time_ns() - 1e9:
                 return False  # states must still be coming
-            recent = [r for r in self.rows[-4000:] if r[0] >= newest - seconds * 1e9]
+            start = newest - seconds * 1e9
+            recent = [r for r in self.rows[-4000:] if r[0] >= start]
             return (len(recent) > 50 and not any(r[f] for r in recent for f in flags)
-                    and self.rows[0][0] <= newest - seconds * 1e9)
+                    and self.rows[0][0] <= start and start >= since_ns)
         return self.spin_until(lambda: bool(self.rows) and ok(), timeout)
 
     def close(self) -> None:
@@ -184,8 +199,8 @@ def loop_health(rows: list[tuple]) -> dict:
 
 def run_kills(nodes: Sequence[str], kills: int, workdir: Path, env: dict,
               seed: int = 1, fifo: bool = False, log: Callable[[str], None] | None = None,
-              params: dict[str, list[str]] | None = None,
-              layout: str = 'each') -> dict[str, dict]:
+              params: dict[str, list[str]] | None = None, layout: str = 'each',
+              health_seconds: float = 3.0) -> dict[str, dict]:
     """Start the stack, kill each of ``nodes`` ``kills`` times in turn; {node: its result}.
 
     One start-up serves every node. ``params`` ({node: ['name:=value', ...]}) sets parameters
@@ -194,26 +209,52 @@ def run_kills(nodes: Sequence[str], kills: int, workdir: Path, env: dict,
 
     Each result holds ``delays`` (kill -> flagged state received) and ``stamps`` (kill -> its
     source time), both [ms], ``misses`` (kills not flagged within 10 s) and
-    :func:`loop_health`.
-    ``log`` gets one line per kill. Raises RuntimeError if the loop does not come up or
-    recover (the nodes' logs are in ``workdir``).
+    :func:`loop_health` over ``health_seconds`` of undisturbed loop before the kills (none
+    when 0). ``log`` gets one line per kill. Raises RuntimeError if the loop does not come up
+    or recover (the nodes' logs are in ``workdir``).
+    """
+    return run_kill_phases({'': params or {}}, nodes, kills, workdir, env, seed, fifo, log,
+                           layout, health_seconds)['']
+
+
+def run_kill_phases(phases: dict[str, dict[str, list[str]]], nodes: Sequence[str], kills: int,
+                    workdir: Path, env: dict, seed: int = 1, fifo: bool = False,
+                    log: Callable[[str], None] | None = None, layout: str = 'each',
+                    health_seconds: float = 3.0) -> dict[str, dict[str, dict]]:
+    """:func:`run_kills` for each parameter set of ``phases``, on one stack: {phase: results}.
+
+    ``phases`` maps a name to the ``params`` of that phase, in order. Between two phases only
+    the processes whose parameters change are restarted (SIGINT, then started with the new
+    ones), and the loop must run clean for 1 s again before the next kills.
     """
     for name in nodes:
         if name not in LAYOUTS[layout]:
             raise ValueError(f'{name} has no process of its own in layout {layout}')
     rng = random.Random(seed)
-    stack, probe = LoopProcesses(workdir, env, fifo, params, layout), Probe()
-    results = {}
+    stack, probe = LoopProcesses(workdir, env, fifo, None, layout), Probe()
+    results: dict[str, dict[str, dict]] = {}
     try:
-        for name in stack.names:
-            stack.start(name)
-        if not probe.clean_for(1.0, timeout=90.0):
-            raise RuntimeError(f'the loop did not come up clean (logs in {workdir})')
-        t_health = time.time_ns()
-        probe.spin_until(lambda: False, 3.0)  # 3 s of undisturbed loop for the health figures
-        health = loop_health([r for r in probe.rows if r[0] >= t_health])
-        for name in nodes:
-            results[name] = {**_kill_series(stack, probe, name, kills, rng, log), **health}
+        for phase, params in phases.items():
+            if not results:
+                stack.params = dict(params)
+                for name in stack.names:
+                    stack.start(name)
+            else:
+                changed = {stack.process_of(node) for node in {*params, *stack.params}
+                           if params.get(node, []) != stack.params.get(node, [])}
+                stack.params = dict(params)
+                for name in sorted(changed):
+                    stack.restart(name)
+            if not probe.clean_for(1.0, timeout=90.0, since_ns=time.time_ns()):
+                which = f' for phase {phase}' if phase else ''
+                raise RuntimeError(f'the loop did not come up clean{which} (logs in {workdir})')
+            health = {}
+            if health_seconds > 0:
+                t_health = time.time_ns()
+                probe.spin_until(lambda: False, health_seconds)  # undisturbed, for health
+                health = loop_health([r for r in probe.rows if r[0] >= t_health])
+            results[phase] = {name: {**_kill_series(stack, probe, name, kills, rng, log),
+                                     **health} for name in nodes}
     finally:
         stack.stop()
         probe.close()

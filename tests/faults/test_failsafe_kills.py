@@ -10,8 +10,8 @@ tau_m = 0, so a send blocked behind the dead peer would show.
 Two paths cut the torque: the actuator watches the processes of its inputs' writers on this
 host (``watch_writers``: a dead writer's process is known at the next tick), and its timeouts
 (``command_timeout``, ``environment_timeout``) catch whatever that does not (a stalled
-writer, one on another host). Each is tested alone: the process watch with both timeouts
-raised to 1 s, the timeouts with the watch off.
+writer, one on another host). Each is tested alone, in turn on one stack: the process watch
+with both timeouts raised to 1 s, then the timeouts with the watch off.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import os
 import sys
 
 from mrfob_sim.schemas import actuator_schema
-from mrfob_tools.failsafe import run_kills
+from mrfob_tools.failsafe import run_kill_phases
 import pytest
 
 pytestmark = pytest.mark.serial  # zero torque within a real-time bound after a kill
@@ -45,24 +45,26 @@ def subnet_env(monkeypatch):
     return {**os.environ, 'PYTHONUNBUFFERED': '1'}
 
 
-@pytest.mark.parametrize('path', ['process', 'timeout'])
-def test_a_killed_node_means_zero_torque_within_its_bound_plus_margin(tmp_path, subnet_env, path):
+# Each path alone, one after the other on one stack (only the actuator restarts between them).
+PATHS = {'process': {'actuator': ['command_timeout:=1.0', 'environment_timeout:=1.0']},
+         'timeout': {'actuator': ['watch_writers:=false']}}
+
+
+def test_a_killed_node_means_zero_torque_within_its_bound_plus_margin(tmp_path, subnet_env):
     """Every kill is flagged at 0 N m, each within 100 ms (the timeout path: its timeout + it).
 
-    The controller, then the environment, on one stack (one start-up for both).
+    The controller, then the environment, for each path.
     """
-    if path == 'process':
-        params = ['command_timeout:=1.0', 'environment_timeout:=1.0']
-    else:
-        params = ['watch_writers:=false']
-    results = run_kills(('controller', 'environment'), KILLS, tmp_path, subnet_env, seed=3,
-                        params={'actuator': params},
-                        log=lambda line: print(line, file=sys.stderr))
-    for node, r in results.items():
-        name, bound = ('watch_writers', WATCH_BOUND) if path == 'process' else (
-            TIMEOUTS[node], _default(TIMEOUTS[node]))
-        print(f'\n{node} SIGKILL x{KILLS}: flagged after {[round(d, 1) for d in r["delays"]]} '
-              f'ms ({name} {bound * 1e3:g} ms)')
-        assert r['misses'] == 0, node
-        assert len(r['delays']) == KILLS, node
-        assert max(r['delays']) <= (bound + MARGIN) * 1e3, (node, r['delays'])
+    results = run_kill_phases(PATHS, ('controller', 'environment'), KILLS, tmp_path,
+                              subnet_env, seed=3, health_seconds=0.0,
+                              log=lambda line: print(line, file=sys.stderr))
+    assert list(results) == list(PATHS)
+    for path, by_node in results.items():
+        for node, r in by_node.items():
+            name, bound = ('watch_writers', WATCH_BOUND) if path == 'process' else (
+                TIMEOUTS[node], _default(TIMEOUTS[node]))
+            print(f'\n{path} path, {node} SIGKILL x{KILLS}: flagged after '
+                  f'{[round(d, 1) for d in r["delays"]]} ms ({name} {bound * 1e3:g} ms)')
+            assert r['misses'] == 0, (path, node)
+            assert len(r['delays']) == KILLS, (path, node)
+            assert max(r['delays']) <= (bound + MARGIN) * 1e3, (path, node, r['delays'])
