@@ -20,12 +20,9 @@ def reference(ros2_exe, cli_env):
 
 
 @pytest.fixture(params=[0, 2], ids=['idle', 'two-hogs'])
-def hogs(request):
-    """Run ``request.param`` processes that each keep a core busy, for the test's length."""
-    from mrfob_tools.processes import CpuHogs
-
-    with CpuHogs(request.param, seconds=120.0):
-        yield request.param
+def hogs(request) -> int:
+    """Return how many processes keep a core busy each while the command runs."""
+    return request.param
 
 
 def _events(ros, publisher: str) -> list:
@@ -58,13 +55,17 @@ def _events(ros, publisher: str) -> list:
 def test_one_set_gives_one_parameter_event(ros, ros2_exe, cli_env, reference, hogs, mode):
     """Amplitude set to a new value once: exactly one event of /reference changes it.
 
-    The events are counted for 3 s after the command has ended (a resend came 1 s apart).
+    The hogs run from the command's start to its end; the events are counted for 3 s more
+    (a resend came 1 s apart).
     """
+    from mrfob_tools.processes import CpuHogs
+
     events = _events(ros, 'reference')
     value = 1.25 + 0.25 * hogs + 0.125 * len(mode)  # a value no other case sets
-    rc, out, err = run_beside(ros, ros2_exe, cli_env, 'param', 'set', '/reference',
-                              'amplitude', str(value), '--timeout', NODE_TIMEOUT, *mode,
-                              timeout=60.0)
+    with CpuHogs(hogs, seconds=120.0):
+        rc, out, err = run_beside(ros, ros2_exe, cli_env, 'param', 'set', '/reference',
+                                  'amplitude', str(value), '--timeout', NODE_TIMEOUT, *mode,
+                                  timeout=60.0)
     assert (rc, out, err) == (0, 'Set parameter successful\n', '')
     ros.spin_for(3.0)
     changes = [p.value.double_value for e in events if e.node == '/reference'
