@@ -16,15 +16,22 @@ import pytest
 from mrfob_tools.ros_domains import use_own_domain
 
 _claim = None  # this process's domain, held for the whole session
-# The longest test files, longest first (per-file sums of `pytest --durations=0`: minutes each
-# on 2 shared cores: simulations, sweeps, node runs) start first, so that under pytest-xdist no
-# worker starts one of them while the other runs out of work; the others keep their order.
-_LONG_FIRST = ('tuning/test_close_loop.py', 'tuning/test_tune_cli.py',
-               'identification/test_identification_runs.py', 'tools/test_live_tuning.py',
-               'tools/test_offline.py', 'tools/test_analyze_bag.py', 'cli/test_ros2_topic.py',
-               'cli/test_ros2_cli.py', 'tools/test_passivity_cli.py',
-               'integration/test_experiment.py', 'tools/test_bringup.py',
-               'cli/test_ros2_lifecycle.py', 'integration/test_lockstep.py')
+# The longest test files first, so that under pytest-xdist (a file at a time to whichever
+# worker runs out of work) no worker starts one of them while the others run out. Ranked by
+# how long each takes beside the real-time tests at nice 19, where a worker gets about a
+# quarter of a core: its CPU time (simulations, node runs) x 3, or its own wall time if that
+# is longer (processes started and awaited, timeouts run out), each file run alone by
+# `pytest FILE`. The others keep their order.
+_LONG_FIRST = ('integration/test_experiment.py', 'identification/test_identification_runs.py',
+               'tools/test_analyze_bag.py', 'tuning/test_tune_cli.py',
+               'faults/test_startup_input.py', 'cli/test_ros2_param_once.py',
+               'tools/test_bringup.py', 'faults/test_shm_reclaim.py', 'tuning/test_close_loop.py',
+               'cli/test_ros2_topic.py', 'integration/test_multiprocess.py',
+               'faults/test_security.py', 'faults/test_corrupt_bags.py',
+               'cli/test_ros2_lifecycle.py', 'cli/test_ros2_bag.py',
+               'control/test_net_friction.py', 'cli/test_ros2_cli.py',
+               'tools/test_fig7_claims.py', 'integration/test_lockstep.py',
+               'control/test_passivity_time_domain.py', 'cli/test_ros2_daemon.py')
 _worker_domains: dict[str, str] = {}  # pytest-xdist controller: worker id -> its domain
 
 
