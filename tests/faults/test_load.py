@@ -36,11 +36,16 @@ def test_lockstep_under_two_cpu_hogs_is_bit_identical_to_idle(scenario):
     spec = scenario.controllers[3]
     idle = run_stack(scenario, spec, timeout=120.0)
     with CpuHogs(2, seconds=120.0) as hogs:
+        before, t0 = hogs.cpu_seconds(), time.monotonic()
         loaded = run_stack(scenario, spec, timeout=120.0)
-        cpu = hogs.cpu_seconds()
+        wall = time.monotonic() - t0
+        cpu = [b - a for a, b in zip(before, hogs.cpu_seconds(), strict=True)]
     print(f'\nlockstep under load: real-time factor {idle.real_time_factor:.2f} idle, '
-          f'{loaded.real_time_factor:.2f} with 2 hogs (hog CPU {cpu[0]:.1f} s, {cpu[1]:.1f} s)')
-    assert min(cpu) > 0.3 * loaded.wall_time  # the hogs did run during the loaded run
+          f'{loaded.real_time_factor:.2f} with 2 hogs (hog CPU {cpu[0]:.2f} s, {cpu[1]:.2f} s '
+          f'during the {wall:.2f} s run)')
+    # The hogs ran during the loaded run: together more than half a core on average. Not a
+    # share each: the run's own threads (four nodes, their middleware) compete with them.
+    assert sum(cpu) > 0.5 * wall and min(cpu) > 0.0, cpu
     assert len(idle.t) == len(loaded.t) == round(0.3 * 2000) + 1
     for name in ('t', 'tau_ref', 'tau_e', 'tau_err', 'tau_m', 'u', 'tau_frc_hat', 'theta_dot',
                  'E_frc'):
