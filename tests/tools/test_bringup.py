@@ -106,7 +106,6 @@ def test_realtime_bringup_comes_up_once_prefixes_output_and_stops_on_sigint(ros,
     """Up: all in the graph, one ready line, lines prefixed; SIGINT: all gone, 0, bag closed."""
     bag = tmp_path / 'my_run'
     probe = ros.add(Node('bringup_probe', context=ros.context))
-    ros.spin_for(2.0)
     proc = _bringup('--record', str(bag), '--processes', processes)
     out = _Lines(proc.stdout)
     n = 1 if processes == 'one' else 5
