@@ -341,8 +341,10 @@ def test_realtime_burst_of_delayed_and_duplicated_states_makes_no_torque_spike(r
           f'{"never" if np.all(np.diff(used) >= 0) else "DID"} go back')
     assert np.all(np.isfinite(burst))
     assert np.all(np.diff(used) >= 0)  # no delayed state was ever used
-    # A delayed state (tau_e 25-75 mN m lower) would kick P and D by > 1 N m.
-    bound = max(3.0 * normal.max(), 0.3)
+    # A delayed state (tau_e 25-75 mN m lower) would kick P and D by > 1 N m. The floor is
+    # half that: a starved feeder's timer catches up in bursts, several ramp steps in one
+    # tick, and D turns them into a step too (0.30 N m on a loaded machine).
+    bound = max(3.0 * normal.max(), 0.5)
     assert burst.max() <= bound
     assert ctl.tick > 0
 
