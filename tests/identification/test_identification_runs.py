@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import json
 
-from mrfob_tools.experiment import main as experiment_main
 from mrfob_tools.identification.cli import main as identify_main
 import pytest
+from recorded_runs import identification_recording
 import yaml
 
+# 'second' is also the truth of tests/tuning/test_close_loop.py, which tunes from its recording.
 SECOND = {'J_m': 0.09, 'friction_model': 'stribeck', 'friction.f_c': 0.25,
           'friction.f_s': 0.35, 'friction.v_s': 0.03, 'friction.f_m': 0.08}
 RUNS = {
@@ -24,17 +25,11 @@ RUNS = {
 
 
 def _run(tmp_path_factory, name):
-    tmp = tmp_path_factory.mktemp(name)
-    args = ['--protocol', 'identification', '--compressed', '--rate_hz', '1000',
-            '--out', str(tmp / 'run')]
-    if RUNS[name] is not None:
-        path = tmp / 'actuator.yaml'
-        path.write_text(yaml.safe_dump({'actuator': {'ros__parameters': RUNS[name]}}))
-        args += ['--actuator-params', str(path)]
-    assert experiment_main(args) == 0
-    assert identify_main([str(tmp / 'run' / 'bag'), '--out', str(tmp / 'id'), '--quiet']) == 0
-    protocol = yaml.safe_load((tmp / 'run' / 'protocol.yaml').read_text())
-    result = json.loads((tmp / 'id' / 'identification.json').read_text())
+    run = identification_recording(tmp_path_factory, name, RUNS[name])
+    out = tmp_path_factory.mktemp(name) / 'id'
+    assert identify_main([str(run / 'bag'), '--out', str(out), '--quiet']) == 0
+    protocol = yaml.safe_load((run / 'protocol.yaml').read_text())
+    result = json.loads((out / 'identification.json').read_text())
     return protocol['actuator']['ros__parameters'], result
 
 

@@ -8,16 +8,24 @@ from mrfob_tools.passivity_cli import main as passivity_main
 from mrfob_tools.tuning.close_loop import close_loop
 from mrfob_tools.tuning.problem import SweepGrid
 import pytest
+from recorded_runs import identification_recording
 import yaml
 
 TRUTH = {'J_m': 0.09, 'friction_model': 'stribeck', 'friction.f_c': 0.25,
          'friction.f_s': 0.35, 'friction.v_s': 0.03, 'friction.f_m': 0.08}
 
 
-def test_tuned_setting_is_passive_and_no_worse_than_the_papers_on_fig7(tmp_path):
-    """On the true actuator the tuned objective <= the paper's; passivity exits 0; J_m in 5 %."""
-    report = close_loop(tmp_path, actuator_params=TRUTH, compressed=True,
-                        protocol_rate_hz=1000.0, log=lambda m: None,
+def test_tuned_setting_is_passive_and_no_worse_than_the_papers_on_fig7(tmp_path,
+                                                                       tmp_path_factory):
+    """On the true actuator the tuned objective <= the paper's; passivity exits 0; J_m in 5 %.
+
+    From the compressed protocol at 1 kHz recorded on that actuator (shared with
+    tests/identification/test_identification_runs.py, whose 'second' actuator it is).
+    """
+    run = identification_recording(tmp_path_factory, 'second', TRUTH)
+    assert yaml.safe_load((run / 'protocol.yaml').read_text())['actuator'][
+        'ros__parameters'].items() >= TRUTH.items()  # the recording is of the truth
+    report = close_loop(tmp_path, actuator_params=TRUTH, bag=run / 'bag', log=lambda m: None,
                         grid=SweepGrid(J_r=(1.06, 2.0, 3), f_r=(0.0, 2.0, 3),
                                        omega_q_hz=(5.0, 40.0, 3)))
     rows = [r.split('|') for r in report.read_text().splitlines()
@@ -34,3 +42,13 @@ def test_tuned_setting_is_passive_and_no_worse_than_the_papers_on_fig7(tmp_path)
     ident = json.loads((tmp_path / 'identification' / 'identification.json').read_text())
     assert ident['chosen'] == 'stribeck'
     assert (tmp_path / 'fig7_tuned_vs_paper.png').stat().st_size > 20_000
+
+
+def test_a_missing_bag_is_one_line_and_status_2(tmp_path, capsys):
+    """``close_loop --bag`` of a folder that is not there: one error line naming it, exit 2."""
+    from mrfob_tools.tuning.close_loop import main
+
+    assert main(['--bag', str(tmp_path / 'nope'), '--out', str(tmp_path / 'out')]) == 2
+    errors = [ln for ln in capsys.readouterr().err.splitlines() if 'error' in ln]
+    assert errors == [f'close_loop: error: no such bag: {tmp_path / "nope"}']
+    assert not (tmp_path / 'out' / 'report.md').exists()

@@ -1,7 +1,9 @@
 """``ros2 run mrfob_tools close_loop --out DIR``: identify, tune, and check on Fig. 7, in one go.
 
 1. the identification protocol through the nodes, recorded (:mod:`mrfob_tools.identification.
-   protocol`; the simulated actuator from ``--actuator-params``, default Table I validation);
+   protocol`; the simulated actuator from ``--actuator-params``, default Table I validation),
+   or a recording of it made before (``--bag``, from ``experiment --protocol identification``;
+   ``--actuator-params`` then names the actuator it ran with, the truth of step 4);
 2. ``identify`` on that bag -> ``DIR/identification/friction.yaml``;
 3. ``tune`` for it on Fig. 7 -> ``DIR/tune/controller.yaml``;
 4. the Fig. 7 protocol on the *true* simulated actuator (the one of step 1, not the identified
@@ -60,8 +62,12 @@ def _metrics(t, r, y) -> dict:
 
 def close_loop(out: Path, *, actuator_params: dict | None = None, compressed: bool = False,
                protocol_rate_hz: float = 2000.0, grid=None, fig7: str = 'offline',
-               log: Callable[[str], None] = print) -> Path:
-    """Run steps 1-5 of the module docstring; return the path of report.md."""
+               log: Callable[[str], None] = print, bag: Path | None = None) -> Path:
+    """Run steps 1-5 of the module docstring; return the path of report.md.
+
+    ``bag``: the identification protocol recorded before, instead of step 1 (``compressed``
+    and ``protocol_rate_hz`` are then unused).
+    """
     from mrfob_control.core.compensation import ControllerParams
     from mrfob_tools.identification import COMPRESSED, ExcitationParams, identify_bags
     from mrfob_tools.identification import write_outputs as write_identification
@@ -73,10 +79,13 @@ def close_loop(out: Path, *, actuator_params: dict | None = None, compressed: bo
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    log('1/4 identification protocol through the nodes')
-    bag = run_protocol(out / 'protocol', excitation=COMPRESSED if compressed
-                       else ExcitationParams(), actuator_params=actuator_params,
-                       rate_hz=protocol_rate_hz, log=log)
+    if bag is None:
+        log('1/4 identification protocol through the nodes')
+        bag = run_protocol(out / 'protocol', excitation=COMPRESSED if compressed
+                           else ExcitationParams(), actuator_params=actuator_params,
+                           rate_hz=protocol_rate_hz, log=log)
+    else:
+        log(f'1/4 identification protocol: recorded before, {bag}')
     log('2/4 identify')
     ident = identify_bags([bag])
     write_identification(ident, out / 'identification')
@@ -158,6 +167,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog='close_loop', description=__doc__.splitlines()[0])
     parser.add_argument('--out', type=Path, default=Path('reports/close_loop'))
     parser.add_argument('--actuator-params', type=Path, default=None, metavar='FILE')
+    parser.add_argument('--bag', type=Path, default=None, metavar='DIR',
+                        help='an identification protocol recorded before (experiment '
+                        '--protocol identification): step 1 is skipped')
     parser.add_argument('--compressed', action='store_true',
                         help='short identification protocol (and 1 kHz)')
     parser.add_argument('--fig7', choices=('offline', 'nodes'), default='offline')
@@ -166,7 +178,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         params = load_actuator_params(args.actuator_params) if args.actuator_params else None
         report = close_loop(args.out, actuator_params=params, compressed=args.compressed,
                             protocol_rate_hz=1000.0 if args.compressed else 2000.0,
-                            fig7=args.fig7,
+                            fig7=args.fig7, bag=args.bag,
                             log=lambda m: print(m, file=sys.stderr, flush=True))
     except (IdentificationError, TuneError) as exc:
         print(f'close_loop: error: {exc}', file=sys.stderr)
