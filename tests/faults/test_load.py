@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 
 from fault_helpers import CpuHogs
@@ -36,21 +37,28 @@ def test_lockstep_under_two_cpu_hogs_is_bit_identical_to_idle(scenario):
     spec = scenario.controllers[3]
     idle = run_stack(scenario, spec, timeout=120.0)
     with CpuHogs(2, seconds=120.0) as hogs:
-        before, t0 = hogs.cpu_seconds(), time.monotonic()
+        before, own0 = hogs.cpu_seconds(), _own_cpu()
         loaded = run_stack(scenario, spec, timeout=120.0)
-        wall = time.monotonic() - t0
+        own = _own_cpu() - own0
         cpu = [b - a for a, b in zip(before, hogs.cpu_seconds(), strict=True)]
     print(f'\nlockstep under load: real-time factor {idle.real_time_factor:.2f} idle, '
           f'{loaded.real_time_factor:.2f} with 2 hogs (hog CPU {cpu[0]:.2f} s, {cpu[1]:.2f} s '
-          f'during the {wall:.2f} s run)')
-    # The hogs ran during the loaded run: together more than half a core on average. Not a
-    # share each: the run's own threads (four nodes, their middleware) compete with them.
-    assert sum(cpu) > 0.5 * wall and min(cpu) > 0.0, cpu
+          f"beside the run's {own:.2f} s)")
+    # The hogs competed with the run: together they had at least half the CPU time it had
+    # (about twice that when the machine is ours: two hogs and one busy process on two
+    # cores). Relative, because a shared host can slow every process of this machine alike.
+    assert sum(cpu) > 0.5 * own and min(cpu) > 0.0, (cpu, own)
     assert len(idle.t) == len(loaded.t) == round(0.3 * 2000) + 1
     for name in ('t', 'tau_ref', 'tau_e', 'tau_err', 'tau_m', 'u', 'tau_frc_hat', 'theta_dot',
                  'E_frc'):
         np.testing.assert_array_equal(getattr(loaded, name), getattr(idle, name),
                                       err_msg=name)
+
+
+def _own_cpu() -> float:
+    """CPU time [s] of this process so far (the nodes of run_stack run in its threads)."""
+    t = os.times()
+    return t.user + t.system
 
 
 class _Watch(Node):
