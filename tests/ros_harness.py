@@ -46,6 +46,7 @@ class RosHarness:
         """Add ``node`` to its context's executor (destroyed by :meth:`close`); return it."""
         self.nodes.append(node)
         self._executors[node.context].add_node(node)
+        gc.freeze()  # the node, built after the harness, joins what the full passes skip
         return node
 
     def remove(self, node) -> None:

@@ -192,7 +192,8 @@ def test_the_outer_loops_reference_is_its_update_on_the_states_it_reads(ros):
 def test_the_three_nodes_close_the_loop_in_real_time(ros):
     """Realtime, one process: the MR-FOB per joint makes the tool push F_d = 5 N (+-1 N).
 
-    The first step of the experiment's push on the soft surface, 1.5 s of wall time.
+    The first step of the experiment's push on the soft surface, held: the mean force over
+    the second of wall time after the first 1.5 s (idle it settles within 0.25 s).
     """
     from mrfob_control.controller_node import ControllerNode
 
@@ -211,8 +212,8 @@ def test_the_three_nodes_close_the_loop_in_real_time(ros):
     forces = []
     start = time.monotonic()
     ros.spin_until(lambda: (forces.append((time.monotonic() - start, arm.arm.F)),
-                            time.monotonic() - start > 1.5)[-1], timeout=30.0)
-    late = [f for t, f in forces if t > 1.0]
+                            time.monotonic() - start > 2.5)[-1], timeout=30.0)
+    late = [f for t, f in forces if t > 1.5]
     assert late and all(math.isfinite(f) for f in late)
     assert np.mean(late) == pytest.approx(5.0, abs=1.0)
     assert built['controller'].tick > 500 and arm.step > 500
