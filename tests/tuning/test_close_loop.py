@@ -52,3 +52,14 @@ def test_a_missing_bag_is_one_line_and_status_2(tmp_path, capsys):
     errors = [ln for ln in capsys.readouterr().err.splitlines() if 'error' in ln]
     assert errors == [f'close_loop: error: no such bag: {tmp_path / "nope"}']
     assert not (tmp_path / 'out' / 'report.md').exists()
+
+
+def test_the_truth_of_a_recording_is_the_actuator_of_its_protocol_file(tmp_path_factory):
+    """``--bag``: the protocol.yaml beside the bag names the actuator that ran (the truth)."""
+    from mrfob_tools.identification.protocol import load_actuator_params
+    from mrfob_tools.tuning.close_loop import recorded_truth
+
+    run = identification_recording(tmp_path_factory, 'second', TRUTH)
+    assert recorded_truth(run / 'bag') == run / 'protocol.yaml'
+    assert load_actuator_params(run / 'protocol.yaml').items() >= TRUTH.items()
+    assert recorded_truth(run / 'elsewhere' / 'bag') is None

@@ -2,8 +2,9 @@
 
 1. the identification protocol through the nodes, recorded (:mod:`mrfob_tools.identification.
    protocol`; the simulated actuator from ``--actuator-params``, default Table I validation),
-   or a recording of it made before (``--bag``, from ``experiment --protocol identification``;
-   ``--actuator-params`` then names the actuator it ran with, the truth of step 4);
+   or a recording of it made before (``--bag``, from ``experiment --protocol identification``:
+   the truth of step 4 is then the actuator of the ``protocol.yaml`` beside the bag, unless
+   ``--actuator-params`` names one);
 2. ``identify`` on that bag -> ``DIR/identification/friction.yaml``;
 3. ``tune`` for it on Fig. 7 -> ``DIR/tune/controller.yaml``;
 4. the Fig. 7 protocol on the *true* simulated actuator (the one of step 1, not the identified
@@ -24,7 +25,7 @@ import sys
 
 import numpy as np
 
-__all__ = ['close_loop', 'main']
+__all__ = ['close_loop', 'main', 'recorded_truth']
 
 WINDOWS = (('soft', 0.0, 15.0), ('stiff', 15.0, 30.0))
 
@@ -158,6 +159,16 @@ def _figure(runs: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def recorded_truth(bag: Path) -> Path | None:
+    """Return the ``protocol.yaml`` beside ``bag``, or None if there is none.
+
+    ``experiment --protocol identification`` writes it; its ``actuator`` is the simulated
+    actuator of the run.
+    """
+    path = Path(bag).parent / 'protocol.yaml'
+    return path if path.is_file() else None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line; see the module docstring."""
     from mrfob_tools.identification.errors import IdentificationError
@@ -169,13 +180,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--actuator-params', type=Path, default=None, metavar='FILE')
     parser.add_argument('--bag', type=Path, default=None, metavar='DIR',
                         help='an identification protocol recorded before (experiment '
-                        '--protocol identification): step 1 is skipped')
+                        '--protocol identification): step 1 is skipped, and the truth is the '
+                        'actuator of the protocol.yaml beside it unless --actuator-params')
     parser.add_argument('--compressed', action='store_true',
                         help='short identification protocol (and 1 kHz)')
     parser.add_argument('--fig7', choices=('offline', 'nodes'), default='offline')
     args = parser.parse_args(argv)
     try:
-        params = load_actuator_params(args.actuator_params) if args.actuator_params else None
+        truth = args.actuator_params or (recorded_truth(args.bag) if args.bag else None)
+        params = load_actuator_params(truth) if truth else None
+        if args.bag and truth:
+            print(f'close_loop: the truth is the actuator of {truth}', file=sys.stderr)
         report = close_loop(args.out, actuator_params=params, compressed=args.compressed,
                             protocol_rate_hz=1000.0 if args.compressed else 2000.0,
                             fig7=args.fig7, bag=args.bag,
