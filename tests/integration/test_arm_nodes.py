@@ -193,9 +193,13 @@ def test_the_three_nodes_close_the_loop_in_real_time(ros):
     """Realtime, one process: the MR-FOB per joint makes the tool push F_d = 5 N (+-1 N).
 
     The first step of the experiment's push on the soft surface, held: the mean force over
-    the second of wall time after the first 1.5 s (idle it settles within 0.25 s).
+    the second of wall time after the first 1.5 s (idle it settles within 0.25 s). The three
+    nodes spin on one EventsExecutor, as ``compose`` and every node process run them
+    (mrfob_control.ros.runner.spin_nodes): the test harness's spin_once loop needs more than
+    a core for them, and beside other work the loop fell behind and the force drifted.
     """
     from mrfob_control.controller_node import ControllerNode
+    from mrfob_control.ros.runner import spin_nodes
 
     protocol = ArmProtocol()
     params = arm_node_parameters(protocol, default_controllers(protocol.arm)[4],
@@ -204,19 +208,28 @@ def test_the_three_nodes_close_the_loop_in_real_time(ros):
     params['outer_loop']['push.sine_duration'] = 0.0
     params['arm'].pop('duration')
     built = {}
-    for name, cls in (('controller', ControllerNode), ('outer_loop', OuterLoopNode),
-                      ('arm', ArmNode)):
-        built[name] = ros.add(cls(context=ros.context, parameter_overrides=[
-            Parameter(k, value=v) for k, v in params[name].items()]))
-    arm = built['arm']
-    forces = []
-    start = time.monotonic()
-    ros.spin_until(lambda: (forces.append((time.monotonic() - start, arm.arm.F)),
-                            time.monotonic() - start > 2.5)[-1], timeout=30.0)
+    try:
+        for name, cls in (('controller', ControllerNode), ('outer_loop', OuterLoopNode),
+                          ('arm', ArmNode)):
+            built[name] = cls(context=ros.context, parameter_overrides=[
+                Parameter(k, value=v) for k, v in params[name].items()])
+        arm = built['arm']
+        forces = []
+        start = time.monotonic()
+
+        def sampled_until_done() -> bool:
+            forces.append((time.monotonic() - start, arm.arm.F))
+            return forces[-1][0] > 2.5
+        spin_nodes(list(built.values()), until=sampled_until_done, timeout_sec=0.01,
+                   context=ros.context)
+        ticks, steps = built['controller'].tick, arm.step
+    finally:
+        for node in built.values():
+            node.destroy_node()
     late = [f for t, f in forces if t > 1.5]
-    assert late and all(math.isfinite(f) for f in late)
+    assert len(late) > 50 and all(math.isfinite(f) for f in late)
     assert np.mean(late) == pytest.approx(5.0, abs=1.0)
-    assert built['controller'].tick > 500 and arm.step > 500
+    assert ticks > 500 and steps > 500
 
 
 def test_both_nodes_report_on_diagnostics(ros):
