@@ -269,11 +269,17 @@ def test_a_starved_controller_scales_its_gains_and_recovers(ros):
     node = _driver(ros)
     _feed_at_rest(node)
 
-    def fresh_tau_m(seconds, stall, every):
+    def fresh_tau_m(seconds, stall, every, count=11):
+        """Fresh tau_m of ``seconds`` of the stalled loop, longer until ``count`` of them.
+
+        A loaded machine can take the 10 ms gaps between stalls too (7 fresh ticks in 1 s
+        in one CI run), so the window grows until the test has its sample.
+        """
         timer = node.create_timer(every, lambda: time.sleep(stall))  # the executor stops
         ros.spin_for(0.2)
         del out[:]
         ros.spin_for(seconds)
+        ros.spin_until(lambda: sum(not m.stale_input for _, m in out) >= count, timeout=5.0)
         node.destroy_timer(timer)
         fresh = [m.tau_m for _, m in out if not m.stale_input]
         ros.spin_for(0.3)  # the hold measure forgets within its 0.1 s memory
