@@ -10,6 +10,7 @@ run never see each other's nodes; discovery is limited to this host. Child proce
 from __future__ import annotations
 
 import os
+import signal
 
 import pytest
 
@@ -37,6 +38,13 @@ _worker_domains: dict[str, str] = {}  # pytest-xdist controller: worker id -> it
 
 def pytest_configure(config) -> None:
     """Claim a domain before any test (or any node) starts; clear dead DDS segments."""
+    # A session started in the background of a script (scripts/test_suite's parallel one, a
+    # CI runner) inherits SIGINT ignored, and so would every process the tests start: a plain
+    # Python child then outlives its SIGINT and is killed only at the end of stop_groups'
+    # grace (10 s). The tests' children get SIGINT as from a terminal
+    # (tests/tools/test_processes.py::test_sigint_stops_the_whole_group_at_once).
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         from mrfob_tools.processes import clean_dead_dds_segments
     except ImportError:  # not built yet: the tests that need it say so
