@@ -26,7 +26,8 @@ import sys
 import textwrap
 from typing import NamedTuple
 
-__all__ = ['PRESETS', 'Preset', 'installed_config', 'main', 'preset_parameters', 'render']
+__all__ = ['PRESETS', 'Preset', 'generated_paths', 'installed_config', 'main',
+           'preset_parameters', 'render']
 
 
 def installed_config(package: str) -> Path:
@@ -214,6 +215,15 @@ def _reference_text() -> str:
                 f'`{p.feeds}`' if p.feeds else '', p.description)) + ' |')
         lines.append('')
     return '\n'.join(lines)
+
+
+def generated_paths() -> list[str]:
+    """Return the path (relative to the repository root) of every generated file, in order.
+
+    Without rendering them (that runs the scenarios' mappings: most of a second).
+    """
+    return [*(f'{package}/config/{name}.yaml' for name, preset in PRESETS.items()
+              for package, _ in _PACKAGES[preset.source]), 'docs/parameters.md']
 
 
 def render() -> dict[str, str]:

@@ -10,8 +10,6 @@ import math
 
 import numpy as np
 import pytest
-import scipy.signal as sg
-import sympy as sp
 
 from mrfob_control.core.passivity import (
     Case,
@@ -30,6 +28,7 @@ J_M, K, OMEGA_Q = 0.14, 58.0, 2 * math.pi * 100.0
 
 def test_tau_net_follows_from_eqs_1_and_2():
     """Passes if tau_frc - tau_frc_hat = (1 - Q) tau_frc + H theta' solves eqs. (1)-(2)."""
+    import sympy as sp  # here, not at collection: every pytest-xdist worker imports the module
     s = sp.Symbol('s')
     J_m, J_r, w_q = sp.symbols('J_m J_r omega_q', positive=True)
     f_r = sp.Symbol('f_r', nonnegative=True)
@@ -85,6 +84,8 @@ def test_fig4_energy_splits_into_the_two_parts(scenario, sign):
     tick (up to 16 N m, changing by up to 0.15 N m per 0.1 ms tick at the end of the chirp),
     so tau_frc_hat lags the continuous one by up to 0.46 N m there.
     """
+    import scipy.signal as sg  # here, not at collection (as sympy above)
+
     sc = load_scenario(scenario)
     (r,) = run_scenario(sc)
     c = sc.controllers[0].params

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import itertools
 
-from mrfob_tools import figures
 import numpy as np
 
 
 def _boxes(times, labels):
+    from mrfob_tools import figures  # matplotlib: not at collection, in every xdist worker
+
     fig, ax = figures.plt.subplots(figsize=(7.0, 1.9))
     t = np.linspace(0.0, 18.0, 100)
     ax.plot(t, np.sin(t))

@@ -7,22 +7,31 @@ scenario, a schema or a default that is not re-generated fails here.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import pytest
 import yaml
 
 from mrfob_tools.offline.scenario import load_scenario
-from mrfob_tools.presets import main, preset_parameters, PRESETS, render
+from mrfob_tools.presets import generated_paths, main, preset_parameters, PRESETS, render
 from mrfob_tools.stack import node_parameters
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.mark.parametrize('rel', sorted(render()))
+_rendered = functools.cache(render)  # once per test process, at the first test that needs it
+
+
+def test_generated_paths_are_what_render_writes():
+    """The test ids below come from generated_paths, without rendering: the same files."""
+    assert generated_paths() == list(_rendered())
+
+
+@pytest.mark.parametrize('rel', sorted(generated_paths()))
 def test_committed_file_equals_generated(rel):
     """Each generated file is committed exactly as `ros2 run mrfob_tools presets` writes it."""
-    assert (ROOT / rel).read_text(encoding='utf-8') == render()[rel], \
+    assert (ROOT / rel).read_text(encoding='utf-8') == _rendered()[rel], \
         f'{rel} is stale: run `ros2 run mrfob_tools presets`'
 
 
@@ -55,7 +64,7 @@ def test_one_joint_presets_are_the_scenario_runs():
 
 def test_check_names_a_stale_file(tmp_path, capsys):
     """--check on a tree with one edited preset exits 1 naming that file, writing nothing."""
-    for rel, text in render().items():
+    for rel, text in _rendered().items():
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / rel).write_text(text)
     stale = tmp_path / 'mrfob_control' / 'config' / 'validation.yaml'
