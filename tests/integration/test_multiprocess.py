@@ -46,12 +46,16 @@ def test_lockstep_across_processes_matches_offline(ros):
         ['mrfob_sim', 'actuator', '--params-file', sim_preset, *lockstep,
          '-p', f'duration:={DURATION}', '-p', 'lockstep_timeout:=30.0'],
     ]
+    n_ticks = round(DURATION * 2000) + 1
     probe = ros.add(Node('multiprocess_probe', context=ros.context))
     rows = {}
+    # Room for every tick: the nodes run in their own processes, as fast as they can, and a
+    # probe spun at nice 19 beside them fell behind its depth of 100 (saw 285 of 1001 ticks).
+    qos = state_qos('lockstep')
+    qos.depth = 2 * n_ticks
     probe.create_subscription(
         ControllerState, 'controller_state',
-        lambda m: rows.setdefault(ns_from_stamp(m.header.stamp), (m.tau_e, m.tau_m)),
-        state_qos('lockstep'))
+        lambda m: rows.setdefault(ns_from_stamp(m.header.stamp), (m.tau_e, m.tau_m)), qos)
     processes = []
     try:
         for pkg, exe, *args in commands:
@@ -64,7 +68,6 @@ def test_lockstep_across_processes_matches_offline(ros):
             processes.append(start_group(['ros2', 'run', pkg, exe, '--ros-args', *args],
                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
             time.sleep(0.2)
-        n_ticks = round(DURATION * 2000) + 1
         final_ns = round(DURATION * 1e9)
         assert ros.spin_until(lambda: final_ns in rows, timeout=120.0), (
             f'{len(rows)} of {n_ticks} ticks received')
