@@ -149,13 +149,24 @@ class Probe:
         return take
 
     def spin_until(self, cond, timeout: float) -> bool:
-        """Spin until ``cond()`` or ``timeout`` [s]; return whether ``cond()`` held."""
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
+        """Spin until ``cond()`` or ``timeout`` [s]; return whether ``cond()`` held.
+
+        ``cond`` is asked every 5 ms, not after every sample: at 2 kHz a check per sample
+        cost this process about 0.4 of a core beside the loop it measures (and the figures
+        are the middleware's receive times of the rows, not the times a check ran). rclpy's
+        EventsExecutor would take the samples cheaper still, but it fails on a callback
+        that takes the message info ("SystemError: null argument to internal routine").
+        """
+        now = time.monotonic()
+        end, check = now + timeout, now
+        while now < end:
             self.executor.spin_once(timeout_sec=0.01)
-            if cond():
-                return True
-        return False
+            now = time.monotonic()
+            if now >= check:
+                if cond():
+                    return True
+                check = now + 0.005
+        return cond()
 
     def clean_for(self, seconds: float, flags=(2, 3), timeout: float = 60.0,
                   since_ns: int = 0) -> bool:
@@ -172,9 +183,14 @@ class Probe:
             if newest < time.time_ns() - 1e9:
                 return False  # states must still be coming
             start = newest - seconds * 1e9
-            recent = [r for r in self.rows[-4000:] if r[0] >= start]
-            return (len(recent) > 50 and not any(r[f] for r in recent for f in flags)
-                    and self.rows[0][0] <= start and start >= since_ns)
+            recent = 0
+            for r in reversed(self.rows):  # newest first, back to the window's start
+                if r[0] < start:
+                    break
+                if any(r[f] for f in flags):
+                    return False
+                recent += 1
+            return recent > 50 and self.rows[0][0] <= start and start >= since_ns
         return self.spin_until(lambda: bool(self.rows) and ok(), timeout)
 
     def close(self) -> None:
