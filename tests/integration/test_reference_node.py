@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 from mrfob_control.core.reference import evaluate, ReferenceProfile
 from mrfob_control.reference_node import ReferenceNode
 from mrfob_interfaces.msg import TorqueReference
@@ -59,7 +61,7 @@ def test_parameter_service_rejects_invalid_values_and_keeps_previous(ros):
 
 @pytest.mark.serial  # a rate over 3 s of wall time: a starved worker misses whole periods
 def test_heartbeat_keeps_its_rate_when_every_callback_runs_late(ros):
-    """Callbacks 0-15 ms late (a busy executor) still give 1 / HEARTBEAT on average.
+    """Callbacks 0-15 ms late (a busy executor) still come every HEARTBEAT on average.
 
     The timer counts from when each tick was due: reset from the callback instead, the
     lateness added to every period (this test saw 15.5 Hz for the 20 Hz heartbeat so).
@@ -76,5 +78,11 @@ def test_heartbeat_keeps_its_rate_when_every_callback_runs_late(ros):
         ros.executor.spin_once(timeout_sec=0.001)
         time.sleep(0.015)  # the executor is busy elsewhere: the next tick is taken late
     stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in received]
-    rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
-    assert rate == pytest.approx(1.0 / HEARTBEAT, rel=0.02), (rate, len(stamps))
+    # A tick taken more than a period late is skipped (rcl's timer keeps to its grid): a
+    # stall of this test process (a loaded CI machine) costs whole ticks, which is not what
+    # is tested here, so those gaps are left out and must stay few. Reset from the callback,
+    # every period would be longer by the lateness: 57.5 ms on average here.
+    periods = [b - a for a, b in itertools.pairwise(stamps)]
+    kept = [p for p in periods if p < 1.5 * HEARTBEAT]
+    assert len(kept) >= 0.9 * len(periods), periods
+    assert sum(kept) / len(kept) == pytest.approx(HEARTBEAT, rel=0.02), (periods, len(stamps))
