@@ -41,12 +41,25 @@ def own_host_id(node, topic: str) -> bytes | None:
     return None
 
 
+_PF_EXITING = 0x4  # the kernel's task flag: do_exit has begun
+_SIGKILL_BIT = 1 << (9 - 1)
+
+
 def _alive(pid: int) -> bool:
-    """Whether process ``pid`` runs (a zombie, exited but not yet reaped, does not)."""
+    """Whether process ``pid`` runs: not gone, not a zombie, not already dying.
+
+    A SIGKILL is certain death from the moment kill() returns, yet the process becomes a
+    zombie only once every one of its threads has run its exit (up to 25 ms beside CPU hogs
+    for a node with its DDS threads, tests/control/test_writer_processes.py). So a pending
+    SIGKILL (/proc/<pid>/stat field 31, the main thread's pending signals: the kernel adds
+    SIGKILL to every thread's at once) or the exiting flag (field 9) counts as dead already.
+    """
     try:
         with open(f'/proc/{pid}/stat', 'rb') as f:
-            return f.read().rsplit(b')', 1)[1].split()[0] != b'Z'
-    except (OSError, IndexError):
+            fields = f.read().rsplit(b')', 1)[1].split()
+        return not (fields[0] in (b'Z', b'X') or int(fields[6]) & _PF_EXITING
+                    or int(fields[28]) & _SIGKILL_BIT)
+    except (OSError, IndexError, ValueError):
         return False
 
 
