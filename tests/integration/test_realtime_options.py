@@ -101,10 +101,16 @@ def test_trigger_timer_commands_name_the_state_they_used(ros):
         sent.append(stamp)
         pub.publish(_state(stamp, 0.1))
 
+    def named() -> list[int]:  # the state stamps the commands name
+        return [ns_from_stamp(c.state_stamp) for c in cmds if ns_from_stamp(c.state_stamp)]
+
     timer = node.create_timer(0.02, send)
-    assert ros.spin_until(lambda: len(sent) >= 10, timeout=10.0)
+    # At least 10 states, and on until the ticks outnumber them (within 10 s): a stall of this
+    # process costs ticks and states alike, and over 0.2 s one left 14 ticks for 8 states.
+    assert ros.spin_until(lambda: len(sent) >= 10 and len(named()) > 3 * len(sent),
+                          timeout=10.0), (len(sent), len(named()))
     timer.cancel()
-    used = [ns_from_stamp(c.state_stamp) for c in cmds if ns_from_stamp(c.state_stamp)]
+    used = named()
     assert len(used) > 2 * len(set(used))  # timer ticks reuse the held state (ZOH)
     assert set(used) <= set(sent)
     assert used == sorted(used)
