@@ -217,22 +217,28 @@ def _reference_text() -> str:
     return '\n'.join(lines)
 
 
+_REFERENCE = 'docs/parameters.md'
+
+
+def _preset_files():
+    """Yield (path, preset name, its nodes) of every preset file, in order."""
+    for name, preset in PRESETS.items():
+        for package, nodes in _PACKAGES[preset.source]:
+            yield f'{package}/config/{name}.yaml', name, nodes
+
+
 def generated_paths() -> list[str]:
     """Return the path (relative to the repository root) of every generated file, in order.
 
     Without rendering them (that runs the scenarios' mappings: most of a second).
     """
-    return [*(f'{package}/config/{name}.yaml' for name, preset in PRESETS.items()
-              for package, _ in _PACKAGES[preset.source]), 'docs/parameters.md']
+    return [*(path for path, _, _ in _preset_files()), _REFERENCE]
 
 
 def render() -> dict[str, str]:
     """Return {path relative to the repository root: text} of every generated file."""
-    files = {}
-    for name, preset in PRESETS.items():
-        for package, nodes in _PACKAGES[preset.source]:
-            files[f'{package}/config/{name}.yaml'] = _preset_text(name, nodes)
-    files['docs/parameters.md'] = _reference_text()
+    files = {path: _preset_text(name, nodes) for path, name, nodes in _preset_files()}
+    files[_REFERENCE] = _reference_text()
     return files
 
 

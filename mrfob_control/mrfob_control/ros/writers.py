@@ -49,10 +49,11 @@ def _alive(pid: int) -> bool:
     """Whether process ``pid`` runs: not gone, not a zombie, not already dying.
 
     A SIGKILL is certain death from the moment kill() returns, yet the process becomes a
-    zombie only once every one of its threads has run its exit (up to 25 ms beside CPU hogs
-    for a node with its DDS threads, tests/control/test_writer_processes.py). So a pending
-    SIGKILL (/proc/<pid>/stat field 31, the main thread's pending signals: the kernel adds
-    SIGKILL to every thread's at once) or the exiting flag (field 9) counts as dead already.
+    zombie only once every one of its threads has run its exit (a node with its DDS threads:
+    0.2 ms idle, up to 25 ms beside eight nice-19 CPU hogs). So a pending SIGKILL
+    (/proc/<pid>/stat field 31, the main thread's pending signals: the kernel adds SIGKILL to
+    every thread's at once) or the exiting flag (field 9) counts as dead already
+    (tests/control/test_writer_processes.py: dead when kill() returns).
     """
     try:
         with open(f'/proc/{pid}/stat', 'rb') as f:
