@@ -247,20 +247,18 @@ def run_kill_phases(phases: dict[str, dict[str, list[str]]], nodes: Sequence[str
         if name not in LAYOUTS[layout]:
             raise ValueError(f'{name} has no process of its own in layout {layout}')
     rng = random.Random(seed)
-    stack, probe = LoopProcesses(workdir, env, fifo, None, layout), Probe()
+    first = dict(next(iter(phases.values()), {}))
+    stack, probe = LoopProcesses(workdir, env, fifo, first, layout), Probe()
     results: dict[str, dict[str, dict]] = {}
     try:
+        for name in stack.names:
+            stack.start(name)
         for phase, params in phases.items():
-            if not results:
-                stack.params = dict(params)
-                for name in stack.names:
-                    stack.start(name)
-            else:
-                changed = {stack.process_of(node) for node in {*params, *stack.params}
-                           if params.get(node, []) != stack.params.get(node, [])}
-                stack.params = dict(params)
-                for name in sorted(changed):
-                    stack.restart(name)
+            changed = {stack.process_of(node) for node in {*params, *stack.params}
+                       if params.get(node, []) != stack.params.get(node, [])}
+            stack.params = dict(params)
+            for name in sorted(changed):  # none for the first phase: it started with them
+                stack.restart(name)
             if not probe.clean_for(1.0, timeout=90.0, since_ns=time.time_ns()):
                 which = f' for phase {phase}' if phase else ''
                 raise RuntimeError(f'the loop did not come up clean{which} (logs in {workdir})')
