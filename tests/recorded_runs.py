@@ -18,6 +18,10 @@ import yaml
 
 # The compressed protocol at 1 kHz (noisy sensors, the defaults): what both files identify.
 ARGS = ('--protocol', 'identification', '--compressed', '--rate_hz', '1000')
+# The actuator of the recording named 'second' (a friction set not in Table I): both files
+# use it, and a recording is made once per name, so it is written here once.
+SECOND = {'J_m': 0.09, 'friction_model': 'stribeck', 'friction.f_c': 0.25,
+          'friction.f_s': 0.35, 'friction.v_s': 0.03, 'friction.f_m': 0.08}
 
 
 def identification_recording(tmp_path_factory, name: str,

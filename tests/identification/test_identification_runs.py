@@ -11,12 +11,10 @@ import json
 
 from mrfob_tools.identification.cli import main as identify_main
 import pytest
-from recorded_runs import identification_recording
+from recorded_runs import identification_recording, SECOND
 import yaml
 
 # 'second' is also the truth of tests/tuning/test_close_loop.py, which tunes from its recording.
-SECOND = {'J_m': 0.09, 'friction_model': 'stribeck', 'friction.f_c': 0.25,
-          'friction.f_s': 0.35, 'friction.v_s': 0.03, 'friction.f_m': 0.08}
 RUNS = {
     'validation': None,
     'lugre': {'friction_model': 'lugre', 'friction_preset': 'simulation'},

@@ -8,11 +8,8 @@ from mrfob_tools.passivity_cli import main as passivity_main
 from mrfob_tools.tuning.close_loop import close_loop
 from mrfob_tools.tuning.problem import SweepGrid
 import pytest
-from recorded_runs import identification_recording
+from recorded_runs import identification_recording, SECOND as TRUTH
 import yaml
-
-TRUTH = {'J_m': 0.09, 'friction_model': 'stribeck', 'friction.f_c': 0.25,
-         'friction.f_s': 0.35, 'friction.v_s': 0.03, 'friction.f_m': 0.08}
 
 
 def test_tuned_setting_is_passive_and_no_worse_than_the_papers_on_fig7(tmp_path,
